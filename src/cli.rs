@@ -1,0 +1,260 @@
+//! Command-line interface.
+//!
+//! Exit codes: 0 success; 2 bad input (scene, flags, files); 3 the run
+//! stopped on a numerical guard; 4 an I/O error while running; 130 stopped
+//! by SIGINT/SIGTERM after checkpointing.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+use crate::error::{SceneError, SimError};
+use crate::sim::{RunOptions, Simulation};
+
+#[derive(Parser, Debug)]
+#[command(name = "sinter", version, about = "Soft-sphere DEM with cohesive bonds", long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Run a scene.
+    Run {
+        /// Scene file (RON).
+        scene: PathBuf,
+        /// Output directory. Default: runs/<scene name>.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Worker threads (results are identical for any count). Default: all cores.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Override a scene field: --set run.seed=3 --set materials.glass.tangential.mu_s=0.2
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        sets: Vec<String>,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Validate a scene and print its schedule and time-step analysis.
+    Check {
+        scene: PathBuf,
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        sets: Vec<String>,
+    },
+    /// Throughput benchmarks (particle-steps per second); see docs/performance.md.
+    Bench {
+        /// Smaller sizes and shorter runs.
+        #[arg(long)]
+        quick: bool,
+        /// Write the results as JSON here.
+        #[arg(long)]
+        json: Option<PathBuf>,
+    },
+}
+
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Run {
+            scene,
+            out,
+            threads,
+            sets,
+            quiet,
+        } => run(&scene, out, threads, &sets, quiet),
+        Command::Check { scene, sets } => check(&scene, &sets),
+        Command::Bench { quick, json } => crate::bench::main(quick, json.as_deref()),
+    }
+}
+
+fn scene_error(e: &SceneError) -> ExitCode {
+    eprintln!("{e}");
+    ExitCode::from(2)
+}
+
+/// Run `f` inside a pool of `threads` workers (or the default pool).
+pub fn with_threads<T: Send>(
+    threads: Option<usize>,
+    f: impl FnOnce() -> T + Send,
+) -> Result<T, String> {
+    match threads {
+        None => Ok(f()),
+        Some(0) => Err("--threads must be at least 1".into()),
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .map_err(|e| format!("cannot start {n} threads: {e}"))
+            .map(|p| p.install(f)),
+    }
+}
+
+fn default_out(scene: &Path) -> PathBuf {
+    let stem = scene
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "run".into());
+    PathBuf::from("runs").join(stem)
+}
+
+fn run(
+    scene: &Path,
+    out: Option<PathBuf>,
+    threads: Option<usize>,
+    sets: &[String],
+    quiet: bool,
+) -> ExitCode {
+    let loaded = match crate::scene::load(scene, sets) {
+        Ok(l) => l,
+        Err(e) => return scene_error(&e),
+    };
+    let out = out.unwrap_or_else(|| default_out(scene));
+    if out.exists() && !out.is_dir() {
+        eprintln!(
+            "error: --out {}: exists and is not a directory",
+            out.display()
+        );
+        return ExitCode::from(2);
+    }
+    let nthreads = threads.unwrap_or_else(rayon::current_num_threads);
+    let result = with_threads(threads, || {
+        let mut sim = match Simulation::new(
+            loaded,
+            &RunOptions {
+                out_dir: Some(out.clone()),
+            },
+        ) {
+            Ok(s) => s,
+            Err(e) => return Err(scene_error(&e)),
+        };
+        for w in &sim.dt.warnings {
+            eprintln!("warning: {w}");
+        }
+        crate::signals::install();
+        let bar = progress_bar(sim.end_step, quiet);
+        let r = sim.run(|s| {
+            bar.set_position(s.res.step);
+            bar.set_message(format!("t = {:.4e} s", s.res.time));
+        });
+        bar.finish_and_clear();
+        Ok((sim, r))
+    });
+    let (mut sim, r) = match result {
+        Ok(Ok(v)) => v,
+        Ok(Err(code)) => return code,
+        Err(msg) => {
+            eprintln!("error: {msg}");
+            return ExitCode::from(2);
+        }
+    };
+    let (status, code) = match &r {
+        Ok(()) => ("completed".to_string(), ExitCode::SUCCESS),
+        Err(SimError::Numerical { .. }) => (
+            format!("stopped: {}", r.as_ref().unwrap_err()),
+            ExitCode::from(3),
+        ),
+        Err(SimError::Interrupted { .. }) => ("interrupted".to_string(), ExitCode::from(130)),
+        Err(e) => (format!("failed: {e}"), ExitCode::from(4)),
+    };
+    let doc = crate::summary::summary(&mut sim, &status, nthreads);
+    let text = serde_json::to_string_pretty(&doc).expect("summary serialises");
+    if let Err(e) = crate::output::atomic_write(&out.join("summary.json"), text.as_bytes()) {
+        eprintln!("error: writing {}: {e}", out.join("summary.json").display());
+        return ExitCode::from(4);
+    }
+    if let Err(e) = &r {
+        eprintln!("error: {e}");
+    } else if !quiet {
+        eprintln!(
+            "{} steps, {:.4e} s simulated in {:.2} s wall ({:.0} steps/s); outputs in {}",
+            sim.res.step,
+            sim.res.time,
+            sim.wall_seconds,
+            sim.res.step as f64 / sim.wall_seconds.max(1e-12),
+            out.display()
+        );
+    }
+    code
+}
+
+fn progress_bar(len: u64, quiet: bool) -> indicatif::ProgressBar {
+    if quiet || !std::io::stderr().is_terminal() {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new(len);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:40.cyan/blue} {pos}/{len} steps {msg} {per_sec} ETA {eta}",
+        )
+        .expect("valid template"),
+    );
+    bar
+}
+
+fn check(scene: &Path, sets: &[String]) -> ExitCode {
+    let loaded = match crate::scene::load(scene, sets) {
+        Ok(l) => l,
+        Err(e) => return scene_error(&e),
+    };
+    let dt = crate::timestep::analyse(&loaded.scene, &loaded.built);
+    println!("scene: {}", scene.display());
+    println!(
+        "particles: {} ({} projectiles), bonds: {}, walls: {}",
+        loaded.built.particles.len(),
+        loaded
+            .built
+            .particles
+            .iter()
+            .filter(|p| p.projectile)
+            .count(),
+        loaded.built.bonds.len(),
+        loaded.built.walls.len()
+    );
+    println!("time step: {:.4e} s", dt.dt);
+    println!();
+    println!(
+        "{:<28} {:>10} {:>10} {:>10} {:>8} {:>9} {:>10} {:>9} {:>8}",
+        "pair", "k [N/m]", "mu [kg]", "tau [s]", "steps", "v [m/s]", "x_v [m]", "F [N]", "x/r"
+    );
+    for r in &dt.rows {
+        println!(
+            "{:<28} {:>10.3e} {:>10.3e} {:>10.3e} {:>8.1} {:>9.3} {:>10.3e} {:>9.3e} {:>7.2}%",
+            r.pair,
+            r.k,
+            r.mu,
+            r.tau,
+            r.steps_per_collision,
+            r.approach_speed,
+            r.overlap_kinetic,
+            r.load,
+            100.0 * r.overlap_fraction
+        );
+    }
+    println!();
+    println!(
+        "overlap guards: warn {:.0} %, severe {:.0} %, stop {:.0} % of the smaller radius",
+        100.0 * loaded.scene.guards.warn,
+        100.0 * loaded.scene.guards.severe,
+        100.0 * loaded.scene.guards.stop
+    );
+    for w in &dt.warnings {
+        println!("warning: {w}");
+    }
+    if !dt.errors.is_empty() {
+        for e in &dt.errors {
+            eprintln!("error: {}: {e}", scene.display());
+        }
+        return ExitCode::from(2);
+    }
+    match Simulation::new(loaded, &RunOptions::default()) {
+        Ok(sim) => {
+            println!("schedule: {}", sim.schedule.names().join(" → "));
+            println!("steps to run: {}", sim.end_step);
+            ExitCode::SUCCESS
+        }
+        Err(e) => scene_error(&e),
+    }
+}

@@ -1,0 +1,399 @@
+//! The SSDEM contact model of Schwartz, Richardson & Michel (2012) as fixed
+//! slots, evaluated in the documented order
+//! normal → damping → tangential (frame, accumulate, Coulomb cap) → rolling → twisting.
+//!
+//! Each slot is a pure function over the contact geometry [`Geom`] and
+//! kinematics [`Kin`]; the particle–particle and the wall kernels both call
+//! [`evaluate`], so walls get exactly the same laws. Forces are "on i" (the
+//! lower-id particle, PHYSICS.md's p); j (n, or the wall) gets the opposite
+//! force and the torque `m_j`.
+
+pub mod frame;
+pub mod rolling;
+
+use glam::DVec3;
+
+use crate::materials::{NormalLaw, PairParams, Rolling, Twisting};
+use crate::resources::ContactHistory;
+
+/// Geometry of an overlapping contact (PHYSICS.md §1).
+#[derive(Debug, Clone, Copy)]
+pub struct Geom {
+    /// Unit normal from i towards j.
+    pub n: DVec3,
+    /// Centre distance |ρ| \[m\].
+    pub dist: f64,
+    /// Overlap x = s_i + s_j − |ρ| > 0 \[m\].
+    pub x: f64,
+    /// Centre-to-contact-point distances \[m\].
+    pub l_i: f64,
+    pub l_j: f64,
+    /// Contact-circle radius \[m\].
+    pub r_c: f64,
+    /// R* = s_i s_j / (s_i + s_j), or s_i at a wall \[m\].
+    pub r_star: f64,
+    /// Lever arm of the constant-torque rolling law: min(l_i, l_j), or l_i at a wall \[m\].
+    pub l_roll: f64,
+}
+
+impl Geom {
+    /// Geometry of two spheres with contact radii `si`, `sj` at centre offset
+    /// `d` (from i to j). None when they do not overlap.
+    #[inline(always)]
+    pub fn spheres(d: DVec3, si: f64, sj: f64) -> Option<Geom> {
+        let dist2 = d.length_squared();
+        let sum = si + sj;
+        if dist2 >= sum * sum || dist2 == 0.0 {
+            return None;
+        }
+        let dist = dist2.sqrt();
+        let n = d / dist;
+        let l_i = (si * si - sj * sj + dist2) / (2.0 * dist);
+        let l_j = dist - l_i;
+        let r_c = (si * si - l_i * l_i).max(0.0).sqrt();
+        Some(Geom {
+            n,
+            dist,
+            x: sum - dist,
+            l_i,
+            l_j,
+            r_c,
+            r_star: si * sj / sum,
+            l_roll: l_i.min(l_j).max(0.0),
+        })
+    }
+
+    /// Geometry of a sphere of radius `s` whose centre is at signed distance
+    /// `d` from a wall with unit normal `wall_normal` (pointing to the sphere's side).
+    #[inline(always)]
+    pub fn wall(d: f64, s: f64, wall_normal: DVec3) -> Option<Geom> {
+        let x = s - d;
+        if x <= 0.0 {
+            return None;
+        }
+        let l_i = d;
+        Some(Geom {
+            n: -wall_normal,
+            dist: d,
+            x,
+            l_i,
+            l_j: 0.0,
+            r_c: (s * s - l_i * l_i).max(0.0).sqrt(),
+            r_star: s,
+            l_roll: l_i.max(0.0),
+        })
+    }
+}
+
+/// Relative kinematics at the contact point.
+#[derive(Debug, Clone, Copy)]
+pub struct Kin {
+    /// u = v_j − v_i + l_j (n̂ × ω_j) + l_i (n̂ × ω_i) at the predicted velocities.
+    pub u: DVec3,
+    /// The same from the half-step (drift) velocities; the spring accumulates it.
+    pub u_half: DVec3,
+    /// ω_i − ω_j, predicted and half-step.
+    pub w: DVec3,
+    pub w_half: DVec3,
+}
+
+impl Kin {
+    /// Kinematics of a sphere pair. PHYSICS.md §2: the l_i term has a PLUS sign
+    /// (the 2012 paper's Eq. 8 prints a minus, which makes friction add spin).
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    pub fn spheres(
+        g: &Geom,
+        vi: DVec3,
+        vj: DVec3,
+        wi: DVec3,
+        wj: DVec3,
+        vi_h: DVec3,
+        vj_h: DVec3,
+        wi_h: DVec3,
+        wj_h: DVec3,
+    ) -> Kin {
+        let n = g.n;
+        Kin {
+            u: vj - vi + g.l_j * n.cross(wj) + g.l_i * n.cross(wi),
+            u_half: vj_h - vi_h + g.l_j * n.cross(wj_h) + g.l_i * n.cross(wi_h),
+            w: wi - wj,
+            w_half: wi_h - wj_h,
+        }
+    }
+}
+
+/// Per-pair constants cached at neighbour rebuild.
+#[derive(Debug, Clone, Copy)]
+pub struct Coeffs {
+    pub c_n: f64,
+    pub c_t: f64,
+    /// Collision time τ \[s\]: rolling and twisting start once the contact is this old.
+    pub tau: f64,
+}
+
+/// Result of one contact evaluation.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct Eval {
+    pub f: DVec3,
+    pub m_i: DVec3,
+    pub m_j: DVec3,
+    /// |F_N| of the SSDEM normal force \[N\].
+    pub f_n: f64,
+    /// |k_t S + C_t u_t| before any cap \[N\] (the bonded shear check reads it).
+    pub trial_t: f64,
+    /// Constant-torque rolling / twisting caps for the post-kick impulse pass \[N m\].
+    pub roll_cap: f64,
+    pub twist_cap: f64,
+    /// Powers \[W\] (force on i · relative velocity, positive = taken from motion).
+    pub p_normal_damping: f64,
+    pub p_tangential: f64,
+    pub p_tangential_damping: f64,
+    pub p_rolling: f64,
+    pub p_rolling_damping: f64,
+    pub p_twisting: f64,
+    pub p_twisting_damping: f64,
+    /// Stored energies \[J\].
+    pub e_normal: f64,
+    pub e_tangential: f64,
+    pub e_rolling: f64,
+    pub e_twisting: f64,
+}
+
+/// Evaluate one overlapping contact and update its history.
+///
+/// `bonded`: the pair is held by an intact bond — the tangential spring is
+/// not capped (the bond breaks instead, see `trial_t`) and the rolling and
+/// twisting caps use the SSDEM normal force k_n x rather than |F_N|.
+/// `RT`: whether the scene uses any rolling/twisting law; when false that
+/// code is compiled out of the kernel.
+#[inline(always)]
+pub fn evaluate<const RT: bool>(
+    p: &PairParams,
+    c: &Coeffs,
+    g: &Geom,
+    k: &Kin,
+    hist: &mut ContactHistory,
+    bonded: bool,
+    h: f64,
+) -> Eval {
+    let n = g.n;
+    let mut e = Eval::default();
+
+    // Normal: spring, then dashpot; the clamped variant never pulls.
+    let un = k.u.dot(n);
+    let f_el = -p.k_n * g.x;
+    let mut fn_scalar = f_el + c.c_n * un;
+    if p.normal == NormalLaw::LinearClamped && fn_scalar > 0.0 {
+        fn_scalar = 0.0;
+    }
+    let f_normal = fn_scalar * n;
+    e.f_n = fn_scalar.abs();
+    e.p_normal_damping = (fn_scalar - f_el) * un;
+    e.e_normal = 0.5 * p.k_n * g.x * g.x;
+    let kx = p.k_n * g.x;
+
+    // A fresh contact starts with an empty history.
+    if !hist.active {
+        *hist = ContactHistory {
+            n_prev: n,
+            active: true,
+            ..Default::default()
+        };
+    }
+
+    let mut f_t = DVec3::ZERO;
+    if let Some(t) = p.tangential {
+        // Keep S in the current tangent plane as n̂ turns, then accumulate
+        // the half-step tangential displacement (PHYSICS.md §3).
+        hist.s = frame::follow(hist.s, hist.n_prev, n, t.frame);
+        let u_t = k.u - un * n;
+        let uh_t = k.u_half - k.u_half.dot(n) * n;
+        hist.s += uh_t * h;
+        let trial = t.k_t * hist.s + c.c_t * u_t;
+        let trial_mag = trial.length();
+        e.trial_t = trial_mag;
+        let cap = t.mu_s * e.f_n;
+        if !bonded && trial_mag > cap {
+            // Slip: force at the cap along its own direction; spring restarts at b × cap.
+            let dir = trial / trial_mag;
+            f_t = cap * dir;
+            hist.s = (t.slip_reset * cap / t.k_t) * dir;
+        } else {
+            f_t = trial;
+            e.p_tangential_damping = c.c_t * u_t.length_squared();
+        }
+        e.p_tangential = f_t.dot(u_t);
+        e.e_tangential = 0.5 * t.k_t * hist.s.length_squared();
+    }
+    e.f = f_normal + f_t;
+    e.m_i = g.l_i * n.cross(f_t);
+    e.m_j = g.l_j * n.cross(f_t);
+
+    if RT {
+        let persistent = hist.age >= c.tau;
+        // Bonded pairs rest at zero net normal force, so caps use the SSDEM k_n x.
+        let f_cap = if bonded { kx } else { e.f_n };
+        match p.rolling {
+            Rolling::None => {}
+            Rolling::ConstantTorque { mu_r } => {
+                if persistent {
+                    e.roll_cap = mu_r * g.l_roll * f_cap;
+                }
+            }
+            Rolling::Beta { mu_r, beta } => {
+                let r = beta * g.r_star;
+                let (m, p_tot, p_damp, en) = rolling::beta_rolling(
+                    &mut hist.roll,
+                    hist.n_prev,
+                    n,
+                    k.w,
+                    k.w_half,
+                    p.k_n * r * r,
+                    c.c_n * r * r,
+                    mu_r * r * f_cap,
+                    persistent,
+                    h,
+                );
+                e.m_i += m;
+                e.m_j -= m;
+                e.p_rolling = p_tot;
+                e.p_rolling_damping = p_damp;
+                e.e_rolling = en;
+            }
+        }
+        match p.twisting {
+            Twisting::None => {}
+            Twisting::ConstantTorque { mu_t } => {
+                if persistent {
+                    e.twist_cap = mu_t * g.r_c * f_cap;
+                }
+            }
+            Twisting::Beta { mu_t, beta } => {
+                let r = beta * g.r_star;
+                let t = p
+                    .tangential
+                    .expect("validated: β twisting needs a tangential spring");
+                let (m, p_tot, p_damp, en) = rolling::beta_twisting(
+                    &mut hist.twist,
+                    n,
+                    k.w,
+                    k.w_half,
+                    2.0 * t.k_t * r * r,
+                    2.0 * c.c_t * r * r,
+                    mu_t * r * t.mu_s * f_cap,
+                    persistent,
+                    h,
+                );
+                e.m_i += m;
+                e.m_j -= m;
+                e.p_twisting = p_tot;
+                e.p_twisting_damping = p_damp;
+                e.e_twisting = en;
+            }
+        }
+    }
+    hist.n_prev = n;
+    hist.age += h;
+    e
+}
+
+/// What a kernel pass sums besides forces: powers and stored energies for
+/// the ledger, and the overlap guard statistics.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct Tally {
+    pub powers: crate::resources::PowerSums,
+    pub elastic: crate::resources::ElasticSums,
+    pub warn: u64,
+    pub severe: u64,
+    pub max_frac: f64,
+    pub max_ids: (u64, u64),
+    /// First pair (in pair order) beyond the stop threshold: (fraction, id, id).
+    pub stop: Option<(f64, u64, u64)>,
+}
+
+impl Tally {
+    #[inline(always)]
+    pub fn add_eval(&mut self, e: &Eval) {
+        let p = &mut self.powers;
+        p.normal_damping += e.p_normal_damping;
+        p.tangential_total += e.p_tangential;
+        p.tangential_damping += e.p_tangential_damping;
+        p.rolling_total += e.p_rolling;
+        p.rolling_damping += e.p_rolling_damping;
+        p.twisting_total += e.p_twisting;
+        p.twisting_damping += e.p_twisting_damping;
+        let el = &mut self.elastic;
+        el.normal += e.e_normal;
+        el.tangential += e.e_tangential;
+        el.rolling += e.e_rolling;
+        el.twisting += e.e_twisting;
+    }
+
+    /// Record an overlap of `frac` (fraction of the smaller radius).
+    #[inline(always)]
+    pub fn guard(&mut self, frac: f64, ids: (u64, u64), g: &crate::scene::schema::GuardSpec) {
+        if frac > g.warn {
+            self.warn += 1;
+            if frac > g.severe {
+                self.severe += 1;
+                if frac > g.stop && self.stop.is_none() {
+                    self.stop = Some((frac, ids.0, ids.1));
+                }
+            }
+        }
+        if frac > self.max_frac {
+            self.max_frac = frac;
+            self.max_ids = ids;
+        }
+    }
+
+    /// Combine with a later chunk's tally (order matters only for the float sums).
+    pub fn merge(mut self, o: Tally) -> Tally {
+        self.powers.add(&o.powers);
+        self.elastic.add(&o.elastic);
+        self.warn += o.warn;
+        self.severe += o.severe;
+        if o.max_frac > self.max_frac {
+            self.max_frac = o.max_frac;
+            self.max_ids = o.max_ids;
+        }
+        if self.stop.is_none() {
+            self.stop = o.stop;
+        }
+        self
+    }
+
+    /// Fold into the shared resources; an overlap past the stop guard is an error.
+    pub fn commit(
+        self,
+        res: &mut crate::resources::Resources,
+        what: &str,
+    ) -> Result<(), crate::error::SimError> {
+        res.powers.add(&self.powers);
+        res.elastic.add(&self.elastic);
+        let gc = &mut res.guards;
+        gc.warn_events += self.warn;
+        gc.severe_events += self.severe;
+        if self.max_frac > gc.max_fraction {
+            gc.max_fraction = self.max_frac;
+            gc.max_at_step = res.step + 1;
+            gc.max_ids = self.max_ids;
+        }
+        if let Some((frac, a, b)) = self.stop {
+            return Err(crate::error::SimError::Numerical {
+                step: res.step + 1,
+                time: res.time,
+                last_good_step: res.step,
+                particles: vec![a, b],
+                cause: format!(
+                    "{what} overlap reached {:.1} % of the smaller radius (stop guard {:.0} %)",
+                    100.0 * frac,
+                    100.0 * res.params.guards.stop
+                ),
+                hint: "Likely causes: a stiffness too low for the approach speed (run `sinter check` for the predicted overlap), or a time step too large for the stiffness.".into(),
+            });
+        }
+        Ok(())
+    }
+}

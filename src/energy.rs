@@ -1,0 +1,102 @@
+//! The energy ledger: what is stored, what came in, what went out.
+//!
+//! Stored: kinetic (translational, rotational) and elastic energy of every
+//! spring kind at the current state. In: the work of moving walls, driven
+//! particles and gravity. Out: the dissipation of every damping and friction
+//! term and the stored energy that vanished with broken bonds. The powers
+//! are integrated by the trapezoid rule over force evaluations (`kick`), the
+//! constant-torque impulses are booked exactly, so the residual
+//! (stored − initial) − in + out is the integrator's own error: O(h²) and
+//! bounded for conservative runs.
+//!
+//! History springs (tangential, β rolling/twisting) book their dissipation as
+//! the work done on them minus the change of their stored energy; a spring
+//! reset by a break is counted once, as released energy.
+
+use crate::resources::{EnergyLedger, Resources};
+
+/// Energy that vanished with broken bonds, per stored-energy kind, so the
+/// history-spring dissipation does not count it a second time.
+#[derive(Debug, Default, Clone, Copy, serde::Serialize, serde::Deserialize, PartialEq)]
+pub struct Removed {
+    pub tangential: f64,
+    pub rolling: f64,
+    pub twisting: f64,
+}
+
+/// Kinetic energies (translational, rotational) of the synchronised state,
+/// summed in slot order.
+pub fn kinetic(res: &Resources) -> (f64, f64) {
+    let st = &res.state;
+    let mut t = 0.0;
+    let mut r = 0.0;
+    for k in 0..st.len() {
+        let d = &st.dy[k];
+        t += 0.5 * st.mass[k] * d.vel.length_squared();
+        r += 0.5 * st.inertia[k] * d.omega.length_squared();
+    }
+    (t, r)
+}
+
+/// Build the ledger for the current (synchronised) state.
+pub fn report(res: &mut Resources) -> EnergyLedger {
+    let (kt, kr) = kinetic(res);
+    let l = &mut res.ledger;
+    let el = res.elastic;
+    let e0 = l.initial_elastic;
+    let int = l.int;
+    let rm = l.removed;
+    let mut out = EnergyLedger {
+        kinetic_translational: kt,
+        kinetic_rotational: kr,
+        elastic_normal: el.normal,
+        elastic_tangential: el.tangential,
+        elastic_rolling: el.rolling,
+        elastic_twisting: el.twisting,
+        elastic_bond: el.bond,
+        elastic_other: el.other,
+        work_walls: int.walls,
+        work_prescribed: int.prescribed,
+        work_gravity: int.gravity,
+        dissipated_normal_damping: int.normal_damping,
+        dissipated_tangential_damping: int.tangential_damping,
+        dissipated_sliding: int.tangential_total
+            - int.tangential_damping
+            - (el.tangential - e0.tangential)
+            - rm.tangential,
+        dissipated_rolling: int.rolling_total - (el.rolling - e0.rolling) - rm.rolling
+            + l.rolling_impulse,
+        dissipated_twisting: int.twisting_total - (el.twisting - e0.twisting) - rm.twisting
+            + l.twisting_impulse,
+        dissipated_bond_damping: int.bond_damping,
+        dissipated_other: int.other_total - (el.other - e0.other),
+        released_at_breaks: l.released_at_breaks,
+        initial_total: l.initial_total,
+        ..Default::default()
+    };
+    let total = out.total();
+    l.max_kinetic = l.max_kinetic.max(kt + kr);
+    out.residual = total - out.initial_total - out.work() + out.dissipated();
+    out.scale = out
+        .initial_total
+        .abs()
+        .max(l.max_kinetic)
+        .max(out.work_walls.abs() + out.work_prescribed.abs() + out.work_gravity.abs())
+        .max(out.dissipated().abs());
+    out.relative_residual = if out.scale > 0.0 {
+        out.residual / out.scale
+    } else {
+        0.0
+    };
+    out
+}
+
+/// Record the initial state after the priming pass.
+pub fn initialise(res: &mut Resources) {
+    let (kt, kr) = kinetic(res);
+    let el = res.elastic;
+    res.ledger.initial_elastic = el;
+    res.ledger.initial_total =
+        kt + kr + el.normal + el.tangential + el.rolling + el.twisting + el.bond + el.other;
+    res.ledger.max_kinetic = kt + kr;
+}

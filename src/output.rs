@@ -1,0 +1,144 @@
+//! Writers. Snapshot files are written whole to a temporary name, fsynced
+//! and renamed, so a crash never leaves a half-written snapshot; streamed
+//! files (`energy.csv`, `walls.csv`, `bonds_broken.csv`) are appended a
+//! whole row at a time and cut back to the checkpoint on resume.
+
+use std::fmt::Write as _;
+use std::fs::{File, OpenOptions};
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use crate::resources::{EnergyLedger, Resources};
+
+/// Write `bytes` to `path` atomically: temp file in the same directory, fsync, rename.
+pub fn atomic_write(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
+    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+    {
+        let mut f = File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+    }
+    std::fs::rename(&tmp, path)?;
+    if let Ok(d) = File::open(dir) {
+        let _ = d.sync_all();
+    }
+    Ok(())
+}
+
+/// A streamed CSV: header written once, rows appended, flushed on demand.
+pub struct Stream {
+    pub path: PathBuf,
+    w: BufWriter<File>,
+}
+
+impl Stream {
+    /// Create (truncating) with a header line.
+    pub fn create(path: PathBuf, header: &str) -> std::io::Result<Stream> {
+        let mut w = BufWriter::new(File::create(&path)?);
+        writeln!(w, "{header}")?;
+        Ok(Stream { path, w })
+    }
+    /// Reopen for appending after cutting the file back to `len` bytes (resume).
+    pub fn resume(path: PathBuf, len: u64) -> std::io::Result<Stream> {
+        let f = OpenOptions::new().write(true).open(&path)?;
+        f.set_len(len)?;
+        drop(f);
+        let f = OpenOptions::new().append(true).open(&path)?;
+        Ok(Stream {
+            path,
+            w: BufWriter::new(f),
+        })
+    }
+    pub fn row(&mut self, line: &str) -> std::io::Result<()> {
+        self.w.write_all(line.as_bytes())?;
+        self.w.write_all(b"\n")
+    }
+    /// Flush and return the file length (for checkpoints).
+    pub fn flush(&mut self) -> std::io::Result<u64> {
+        self.w.flush()?;
+        Ok(self.w.get_ref().metadata()?.len())
+    }
+    pub fn sync(&mut self) -> std::io::Result<()> {
+        self.w.flush()?;
+        self.w.get_ref().sync_data()
+    }
+}
+
+/// Column header of `energy.csv`.
+pub fn energy_header() -> String {
+    let mut s = String::from("time,step");
+    for (name, _) in EnergyLedger::default().columns() {
+        s.push(',');
+        s.push_str(name);
+    }
+    s
+}
+
+pub fn energy_row(time: f64, step: u64, l: &EnergyLedger) -> String {
+    let mut s = format!("{time},{step}");
+    for (_, v) in l.columns() {
+        let _ = write!(s, ",{v}");
+    }
+    s
+}
+
+/// Extra per-particle columns that later stages fill in.
+#[derive(Debug, Default, Clone)]
+pub struct ParticleExtras<'a> {
+    /// Intact bonds per slot.
+    pub bonds: Option<&'a [u32]>,
+    /// Fragment label per slot.
+    pub fragment: Option<&'a [u64]>,
+}
+
+/// `particles.csv` text: one row per particle in id order. Numbers use
+/// Rust's shortest round-trip format, so files compare bit for bit.
+pub fn particles_csv(res: &Resources, extra: &ParticleExtras) -> String {
+    let st = &res.state;
+    let mut s = String::with_capacity(st.len() * 200 + 200);
+    s.push_str("id,x,y,z,vx,vy,vz,wx,wy,wz,radius,mass,material,body,projectile,bonds,fragment\n");
+    for k in 0..st.len() {
+        let d = &st.dy[k];
+        let _ = write!(
+            s,
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},",
+            st.id[k],
+            d.pos.x,
+            d.pos.y,
+            d.pos.z,
+            d.vel.x,
+            d.vel.y,
+            d.vel.z,
+            d.omega.x,
+            d.omega.y,
+            d.omega.z,
+            st.radius[k],
+            st.mass[k],
+            res.params.materials.names[st.material[k] as usize],
+        );
+        if st.body[k] == u32::MAX {
+            s.push_str("-1,");
+        } else {
+            let _ = write!(s, "{},", st.body[k]);
+        }
+        s.push_str(if st.projectile[k] { "1," } else { "0," });
+        match extra.bonds {
+            Some(b) => {
+                let _ = write!(s, "{},", b[k]);
+            }
+            None => s.push_str("0,"),
+        }
+        match extra.fragment {
+            Some(f) => {
+                let _ = writeln!(s, "{}", f[k]);
+            }
+            None => s.push_str("-1\n"),
+        }
+    }
+    s
+}

@@ -1,0 +1,40 @@
+//! Determinism helpers.
+//!
+//! How work is split depends on the scene alone, never on the thread-pool
+//! size: chunks have a constant length, results are collected in order, and
+//! floating-point sums over chunks are combined sequentially in chunk order.
+//! Per-particle force sums never cross threads at all (see `Incidence`).
+
+use rayon::prelude::*;
+
+/// Items per parallel chunk. A constant, so the split never depends on the pool.
+pub const CHUNK: usize = 1024;
+
+/// Scenes with fewer particles than this run the serial kernels (rayon's
+/// per-call overhead would dominate). Decided once per scene from its size.
+pub const PARALLEL_MIN_PARTICLES: usize = 4096;
+
+/// Map fixed chunks of `0..n` to partial results in parallel and fold them in chunk order.
+pub fn chunked_fold<T, F, G>(n: usize, parallel: bool, map: F, mut fold: G, init: T) -> T
+where
+    T: Send,
+    F: Fn(std::ops::Range<usize>) -> T + Sync + Send,
+    G: FnMut(T, T) -> T,
+{
+    let chunks = n.div_ceil(CHUNK);
+    let parts: Vec<T> = if parallel {
+        (0..chunks)
+            .into_par_iter()
+            .map(|c| map(c * CHUNK..((c + 1) * CHUNK).min(n)))
+            .collect()
+    } else {
+        (0..chunks)
+            .map(|c| map(c * CHUNK..((c + 1) * CHUNK).min(n)))
+            .collect()
+    };
+    let mut acc = init;
+    for p in parts {
+        acc = fold(acc, p);
+    }
+    acc
+}

@@ -1,0 +1,555 @@
+//! What systems share: the dense per-step particle arrays, the pair lists
+//! with their contact history, walls, bonds, the energy ledger, counters.
+//!
+//! Layout rules (DESIGN.md "Data layout for speed"): particles sit in slots
+//! ordered by `ParticleId`, so a pair list sorted by pair key is also sorted
+//! by (lower slot, higher slot) and every per-particle sum runs over partners
+//! in ascending id order — the same order whichever thread computed a pair.
+
+use std::collections::BTreeMap;
+
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+use crate::components::{Motion, TensileLimit};
+use crate::materials::MaterialTable;
+use crate::scene::schema::GuardSpec;
+
+/// Marker for "this contact pair has no bond".
+pub const NO_BOND: u32 = u32::MAX;
+
+/// Pair key of two particle ids: (lower << 32) | higher. Total and unique.
+#[inline]
+pub fn pair_key(a: u64, b: u64) -> u64 {
+    let (lo, hi) = if a < b { (a, b) } else { (b, a) };
+    debug_assert!(hi < (1 << 32), "particle ids are limited to 2^32");
+    (lo << 32) | hi
+}
+
+/// The two ids of a pair key.
+#[inline]
+pub fn key_ids(k: u64) -> (u64, u64) {
+    (k >> 32, k & 0xffff_ffff)
+}
+
+/// The integrator's per-particle state, kept together because drift, kick
+/// and the pair kernels touch all of it for the same particle.
+#[derive(Debug, Default, Clone, Copy, PartialEq)]
+pub struct Dyn {
+    /// x \[m\]: x_n between steps, x_{n+1} after the drift.
+    pub pos: DVec3,
+    /// v \[m/s\]: synchronised between steps, v_{n+½} between drift and kick.
+    pub vel: DVec3,
+    /// Predicted v_{n+1} = v_{n+½} + (h/2) a_n, used by every velocity-dependent force (PHYSICS.md §4).
+    pub vel_pred: DVec3,
+    /// ω \[rad/s\], like `vel`.
+    pub omega: DVec3,
+    pub omega_pred: DVec3,
+    /// Accumulated force \[N\] and torque \[N m\] of the current evaluation.
+    pub force: DVec3,
+    pub torque: DVec3,
+}
+
+/// Dense particle arrays, one entry per slot (slots in ParticleId order).
+#[derive(Debug, Default, Clone)]
+pub struct ParticleState {
+    pub entity: Vec<hecs::Entity>,
+    pub id: Vec<u64>,
+    pub dy: Vec<Dyn>,
+    pub radius: Vec<f64>,
+    pub mass: Vec<f64>,
+    /// 1/m for free particles, 0 for fixed or prescribed ones (so kicks leave them alone).
+    pub inv_mass: Vec<f64>,
+    pub inertia: Vec<f64>,
+    /// 1/I when the spin is free, 0 when held or prescribed.
+    pub inv_inertia: Vec<f64>,
+    pub material: Vec<u16>,
+    pub motion: Vec<Motion>,
+    pub projectile: Vec<bool>,
+    pub body: Vec<u32>,
+    /// slot of an entity, indexed by `Entity::id()`; u32::MAX if not a particle.
+    pub slot_of: Vec<u32>,
+}
+
+impl ParticleState {
+    pub fn len(&self) -> usize {
+        self.id.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.id.is_empty()
+    }
+    pub fn slot(&self, e: hecs::Entity) -> Option<usize> {
+        self.slot_of
+            .get(e.id() as usize)
+            .copied()
+            .filter(|&s| s != u32::MAX && self.entity[s as usize] == e)
+            .map(|s| s as usize)
+    }
+}
+
+/// Per-contact history, carried across neighbour rebuilds by pair key.
+#[derive(Debug, Default, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ContactHistory {
+    /// Tangential spring S \[m\], kept in the tangent plane.
+    pub s: DVec3,
+    /// Contact normal at the last evaluation (frame rotation needs it).
+    pub n_prev: DVec3,
+    /// β rolling spring: accumulated relative rolling angle \[rad\] (tangent plane).
+    pub roll: DVec3,
+    /// β twisting spring: accumulated relative twist \[rad\].
+    pub twist: f64,
+    /// Time in contact \[s\] (rolling/twisting start after one collision time).
+    pub age: f64,
+    /// Whether the pair overlapped at the last evaluation.
+    pub active: bool,
+}
+
+/// What one pair evaluation leaves for the per-particle gather.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct PairOut {
+    /// Force on the lower-slot particle i \[N\] (j gets −f).
+    pub f: DVec3,
+    /// Torques on i and j \[N m\].
+    pub m_i: DVec3,
+    pub m_j: DVec3,
+}
+
+/// Constant-torque rolling/twisting work order for the post-kick impulse pass.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct FrictionOrder {
+    /// Contact normal.
+    pub n: DVec3,
+    /// Rolling torque cap \[N m\] (0: inactive).
+    pub roll_cap: f64,
+    /// Twisting torque cap \[N m\] (0: inactive).
+    pub twist_cap: f64,
+}
+
+/// CSR incidence: for each particle, its pairs in ascending partner id
+/// (= pair index) order, each flagged i-side or j-side.
+#[derive(Debug, Default, Clone)]
+pub struct Incidence {
+    pub start: Vec<u32>,
+    /// (pair index << 1) | (1 if the particle is the j side).
+    pub entries: Vec<u32>,
+}
+
+impl Incidence {
+    /// Build from (i, j) slot lists of a pair list sorted by key.
+    pub fn build(n: usize, i: &[u32], j: &[u32]) -> Incidence {
+        let mut count = vec![0u32; n + 1];
+        for (&a, &b) in i.iter().zip(j) {
+            count[a as usize + 1] += 1;
+            count[b as usize + 1] += 1;
+        }
+        for k in 0..n {
+            count[k + 1] += count[k];
+        }
+        let mut fill = count.clone();
+        let mut entries = vec![0u32; i.len() * 2];
+        // Pairs are visited in key order, so each particle's list is filled in
+        // ascending pair index: for particle p, pairs (k, p) with k < p come
+        // first (lower keys), then (p, j) by ascending j — ascending partner id.
+        for (k, (&a, &b)) in i.iter().zip(j).enumerate() {
+            entries[fill[a as usize] as usize] = (k as u32) << 1;
+            fill[a as usize] += 1;
+            entries[fill[b as usize] as usize] = ((k as u32) << 1) | 1;
+            fill[b as usize] += 1;
+        }
+        Incidence {
+            start: count,
+            entries,
+        }
+    }
+}
+
+/// Particle–particle pairs within the neighbour cutoff, sorted by key, with
+/// per-pair cached parameters, contact history and evaluation output.
+#[derive(Debug, Default, Clone)]
+pub struct PairList {
+    pub key: Vec<u64>,
+    pub i: Vec<u32>,
+    pub j: Vec<u32>,
+    /// Index into the material pair table.
+    pub mat: Vec<u32>,
+    /// Reduced mass \[kg\], C_n, C_t \[kg/s\], collision time \[s\], cached per pair.
+    pub mu: Vec<f64>,
+    pub c_n: Vec<f64>,
+    pub c_t: Vec<f64>,
+    pub tau: Vec<f64>,
+    /// Radii the contact sees (the real radii, or the post-break contact radii).
+    pub radii: Vec<[f64; 2]>,
+    /// Index into the bond table, or NO_BOND.
+    pub bond: Vec<u32>,
+    pub hist: Vec<ContactHistory>,
+    pub out: Vec<PairOut>,
+    /// Set by the contact kernel when a bonded pair's trial tangential force
+    /// exceeds μ_s k_n x (applied by `bond_break` after the force stage).
+    pub shear_break: Vec<bool>,
+    pub friction: Vec<FrictionOrder>,
+    pub incidence: Incidence,
+    /// Bumped at every rebuild, so systems can tell their cached indices are stale.
+    pub generation: u64,
+}
+
+impl PairList {
+    pub fn len(&self) -> usize {
+        self.key.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.key.is_empty()
+    }
+    /// Index of a key (binary search).
+    pub fn find(&self, key: u64) -> Option<usize> {
+        self.key.binary_search(&key).ok()
+    }
+}
+
+/// Particle–wall candidates, sorted by (slot, wall).
+#[derive(Debug, Default, Clone)]
+pub struct WallPairList {
+    pub slot: Vec<u32>,
+    /// Particle ids (history is matched by (id, wall) across rebuilds).
+    pub id: Vec<u64>,
+    pub wall: Vec<u16>,
+    pub mat: Vec<u32>,
+    pub c_n: Vec<f64>,
+    pub c_t: Vec<f64>,
+    pub tau: Vec<f64>,
+    pub hist: Vec<ContactHistory>,
+    /// Force and torque on the particle.
+    pub out: Vec<PairOut>,
+    pub friction: Vec<FrictionOrder>,
+}
+
+impl WallPairList {
+    pub fn len(&self) -> usize {
+        self.slot.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.slot.is_empty()
+    }
+}
+
+/// Dense wall arrays (walls are entities; this is their per-step copy).
+#[derive(Debug, Default, Clone)]
+pub struct WallState {
+    pub entity: Vec<hecs::Entity>,
+    pub name: Vec<String>,
+    pub point: Vec<DVec3>,
+    pub normal: Vec<DVec3>,
+    pub velocity: Vec<DVec3>,
+    pub material: Vec<u16>,
+    /// Force the particles exert on each wall in the current evaluation \[N\].
+    pub force: Vec<DVec3>,
+}
+
+impl WallState {
+    pub fn len(&self) -> usize {
+        self.point.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.point.is_empty()
+    }
+}
+
+/// Dense bond arrays in key order (bonds are entities; intact flags are
+/// written back to them when a bond breaks).
+#[derive(Debug, Default, Clone)]
+pub struct BondTable {
+    pub entity: Vec<hecs::Entity>,
+    pub key: Vec<u64>,
+    pub i: Vec<u32>,
+    pub j: Vec<u32>,
+    pub z: Vec<f64>,
+    pub rho0: Vec<f64>,
+    pub youngs: Vec<f64>,
+    pub area: Vec<f64>,
+    pub damping: Vec<f64>,
+    pub limit: Vec<TensileLimit>,
+    pub repulsive: Vec<bool>,
+    pub intact: Vec<bool>,
+    /// Material pair index, k_n and C_n of the pair (the stress rule and the guards need the SSDEM normal force).
+    pub mat: Vec<u32>,
+    pub c_n: Vec<f64>,
+    /// Strain at the last evaluation.
+    pub strain: Vec<f64>,
+    /// Set by `cohesion` when the tensile limit is exceeded.
+    pub tensile_break: Vec<bool>,
+    pub incidence: Incidence,
+}
+
+impl BondTable {
+    pub fn len(&self) -> usize {
+        self.key.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.key.is_empty()
+    }
+    pub fn find(&self, key: u64) -> Option<usize> {
+        self.key.binary_search(&key).ok()
+    }
+}
+
+/// How a bond broke.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum BreakMode {
+    Tensile,
+    Shear,
+}
+
+/// One bond failure, for `bonds_broken.csv`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct BreakEvent {
+    pub time: f64,
+    pub step: u64,
+    pub id_a: u64,
+    pub id_b: u64,
+    pub mode: BreakMode,
+    pub strain: f64,
+    /// Net normal force across the bond (positive = tensile) \[N\].
+    pub normal_force: f64,
+    /// Trial tangential force magnitude \[N\].
+    pub tangential_force: f64,
+    /// Stored energy that vanished with the bond \[J\].
+    pub energy: f64,
+}
+
+/// The energy ledger. Stored energies are recomputed when reported; work
+/// and dissipation accumulate every step by the trapezoid rule over force
+/// evaluations (power P_k at the predicted velocity of evaluation k), which is
+/// the work the kick–drift–kick integrator actually does to second order.
+#[derive(Debug, Default, Clone, Copy, Serialize, Deserialize, PartialEq)]
+pub struct EnergyLedger {
+    pub kinetic_translational: f64,
+    pub kinetic_rotational: f64,
+    pub elastic_normal: f64,
+    pub elastic_tangential: f64,
+    pub elastic_rolling: f64,
+    pub elastic_twisting: f64,
+    pub elastic_bond: f64,
+    pub elastic_other: f64,
+    /// Work done on the particles by moving walls, prescribed particles and gravity.
+    pub work_walls: f64,
+    pub work_prescribed: f64,
+    pub work_gravity: f64,
+    pub dissipated_normal_damping: f64,
+    pub dissipated_tangential_damping: f64,
+    pub dissipated_sliding: f64,
+    pub dissipated_rolling: f64,
+    pub dissipated_twisting: f64,
+    pub dissipated_bond_damping: f64,
+    pub dissipated_other: f64,
+    pub released_at_breaks: f64,
+    /// Total (kinetic + elastic) at t = 0.
+    pub initial_total: f64,
+    /// (total − initial) − work + dissipated: zero for an exact integrator.
+    pub residual: f64,
+    /// residual / scale, scale = max(initial total, max kinetic seen, |work|, dissipated).
+    pub relative_residual: f64,
+    pub scale: f64,
+}
+
+impl EnergyLedger {
+    pub fn total(&self) -> f64 {
+        self.kinetic_translational
+            + self.kinetic_rotational
+            + self.elastic_normal
+            + self.elastic_tangential
+            + self.elastic_rolling
+            + self.elastic_twisting
+            + self.elastic_bond
+            + self.elastic_other
+    }
+    pub fn work(&self) -> f64 {
+        self.work_walls + self.work_prescribed + self.work_gravity
+    }
+    pub fn dissipated(&self) -> f64 {
+        self.dissipated_normal_damping
+            + self.dissipated_tangential_damping
+            + self.dissipated_sliding
+            + self.dissipated_rolling
+            + self.dissipated_twisting
+            + self.dissipated_bond_damping
+            + self.dissipated_other
+            + self.released_at_breaks
+    }
+    /// Column names and values for `energy.csv` / `summary.json`.
+    pub fn columns(&self) -> [(&'static str, f64); 23] {
+        [
+            ("kinetic_translational", self.kinetic_translational),
+            ("kinetic_rotational", self.kinetic_rotational),
+            ("elastic_normal", self.elastic_normal),
+            ("elastic_tangential", self.elastic_tangential),
+            ("elastic_rolling", self.elastic_rolling),
+            ("elastic_twisting", self.elastic_twisting),
+            ("elastic_bond", self.elastic_bond),
+            ("elastic_other", self.elastic_other),
+            ("work_walls", self.work_walls),
+            ("work_prescribed", self.work_prescribed),
+            ("work_gravity", self.work_gravity),
+            ("dissipated_normal_damping", self.dissipated_normal_damping),
+            (
+                "dissipated_tangential_damping",
+                self.dissipated_tangential_damping,
+            ),
+            ("dissipated_sliding", self.dissipated_sliding),
+            ("dissipated_rolling", self.dissipated_rolling),
+            ("dissipated_twisting", self.dissipated_twisting),
+            ("dissipated_bond_damping", self.dissipated_bond_damping),
+            ("dissipated_other", self.dissipated_other),
+            ("released_at_breaks", self.released_at_breaks),
+            ("total", self.total()),
+            ("initial_total", self.initial_total),
+            ("residual", self.residual),
+            ("relative_residual", self.relative_residual),
+        ]
+    }
+}
+
+/// Per-evaluation power sums, combined by the trapezoid rule into the ledger.
+#[derive(Debug, Default, Clone, Copy, Serialize, Deserialize, PartialEq)]
+pub struct PowerSums {
+    pub normal_damping: f64,
+    pub tangential_damping: f64,
+    /// Power of the whole tangential force on the relative sliding (spring + dashpot, capped).
+    pub tangential_total: f64,
+    pub rolling_total: f64,
+    pub rolling_damping: f64,
+    pub twisting_total: f64,
+    pub twisting_damping: f64,
+    pub bond_damping: f64,
+    pub other_total: f64,
+    pub walls: f64,
+    pub prescribed: f64,
+    pub gravity: f64,
+}
+
+impl PowerSums {
+    pub fn add(&mut self, o: &PowerSums) {
+        self.normal_damping += o.normal_damping;
+        self.tangential_damping += o.tangential_damping;
+        self.tangential_total += o.tangential_total;
+        self.rolling_total += o.rolling_total;
+        self.rolling_damping += o.rolling_damping;
+        self.twisting_total += o.twisting_total;
+        self.twisting_damping += o.twisting_damping;
+        self.bond_damping += o.bond_damping;
+        self.other_total += o.other_total;
+        self.walls += o.walls;
+        self.prescribed += o.prescribed;
+        self.gravity += o.gravity;
+    }
+}
+
+/// Stored energies of the current evaluation \[J\].
+#[derive(Debug, Default, Clone, Copy, Serialize, Deserialize, PartialEq)]
+pub struct ElasticSums {
+    pub normal: f64,
+    pub tangential: f64,
+    pub rolling: f64,
+    pub twisting: f64,
+    pub bond: f64,
+    pub other: f64,
+}
+
+impl ElasticSums {
+    pub fn add(&mut self, o: &ElasticSums) {
+        self.normal += o.normal;
+        self.tangential += o.tangential;
+        self.rolling += o.rolling;
+        self.twisting += o.twisting;
+        self.bond += o.bond;
+        self.other += o.other;
+    }
+}
+
+/// Running integrals behind the ledger.
+#[derive(Debug, Default, Clone, Copy, Serialize, Deserialize, PartialEq)]
+pub struct LedgerIntegrals {
+    /// Powers of the previous evaluation (for the trapezoid rule).
+    pub last: PowerSums,
+    /// ∫ P dt of each power.
+    pub int: PowerSums,
+    /// Energy taken out by the post-kick constant-torque impulses (exact per step).
+    pub rolling_impulse: f64,
+    pub twisting_impulse: f64,
+    pub released_at_breaks: f64,
+    /// Stored energy of each history-spring kind removed by breaks.
+    pub removed: crate::energy::Removed,
+    pub initial_total: f64,
+    pub initial_elastic: ElasticSums,
+    pub max_kinetic: f64,
+    pub initialised: bool,
+}
+
+/// Overlap guard counters (PHYSICS.md §4).
+#[derive(Debug, Default, Clone, Copy, Serialize, Deserialize, PartialEq)]
+pub struct GuardCounters {
+    /// Pair-evaluations whose overlap exceeded the warn / severe fraction.
+    pub warn_events: u64,
+    pub severe_events: u64,
+    /// Largest overlap fraction seen (unbonded: x / min radius; bonded: max(0, ρ₀ − ρ) / min radius).
+    pub max_fraction: f64,
+    pub max_at_step: u64,
+    pub max_ids: (u64, u64),
+}
+
+/// Per-system wall time.
+#[derive(Debug, Default, Clone)]
+pub struct Timers {
+    pub names: Vec<&'static str>,
+    pub nanos: Vec<u128>,
+}
+
+/// Engine-wide settings resolved from the scene.
+#[derive(Debug, Clone)]
+pub struct Params {
+    pub dt: f64,
+    pub materials: MaterialTable,
+    pub guards: GuardSpec,
+    /// Verlet skin \[m\].
+    pub skin: f64,
+    /// Extra neighbour range requested by non-contact pair laws \[m\].
+    pub extra_range: f64,
+    pub energy_ledger: bool,
+    pub seed: u64,
+    /// Use the chunked parallel kernels (decided from the scene size alone).
+    pub parallel: bool,
+}
+
+/// Everything systems share.
+#[derive(Debug, Clone)]
+pub struct Resources {
+    pub params: Params,
+    pub time: f64,
+    pub step: u64,
+    pub state: ParticleState,
+    /// Set when particles were added or removed: the next `drift` rebuilds
+    /// the dense arrays and the next `neighbour_search` rebuilds its lists.
+    pub structure_dirty: bool,
+    /// Force a neighbour rebuild at the next `neighbour_search` (structure change, restart, new bonds).
+    pub rebuild_neighbours: bool,
+    pub pairs: PairList,
+    pub wall_pairs: WallPairList,
+    pub walls: WallState,
+    pub bonds: BondTable,
+    pub bonds_dirty: bool,
+    /// Persistent post-break contact radii by pair key: outlives contact history.
+    pub contact_radii: BTreeMap<u64, [f64; 2]>,
+    pub breaks: Vec<BreakEvent>,
+    /// Breaks since the last output flush (for `bonds_broken.csv`).
+    pub breaks_unflushed: usize,
+    pub powers: PowerSums,
+    pub elastic: ElasticSums,
+    pub ledger: LedgerIntegrals,
+    pub guards: GuardCounters,
+    pub neighbour_rebuilds: u64,
+    pub timers: Timers,
+    /// Rolling / twisting constant-torque orders are written by the contact kernels this step.
+    pub friction_orders: bool,
+    /// Step size of the current step \[s\] (0 in the priming pass).
+    pub h: f64,
+    /// True during the priming pass that computes a_0 before the first step.
+    pub priming: bool,
+}

@@ -1,0 +1,780 @@
+//! From a validated scene to plain particle, bond and wall records:
+//! generators, body files, contraction, bonding, projectile aiming.
+//! Everything random is drawn from generators keyed by the scene seed and a
+//! stable key (body index, or the pair's ids), never by call order.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use glam::{DQuat, DVec3};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use super::body_file::BodyFile;
+use super::schema::*;
+use super::{Locator, SceneSource};
+use crate::components::{Motion, TensileLimit};
+use crate::error::{SceneError, SceneIssue};
+use crate::materials::MaterialTable;
+
+/// A particle ready to spawn.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BuiltParticle {
+    pub id: u64,
+    pub position: DVec3,
+    pub velocity: DVec3,
+    pub angular_velocity: DVec3,
+    pub radius: f64,
+    pub mass: f64,
+    pub material: u16,
+    pub motion: Motion,
+    pub projectile: bool,
+    pub body: u32,
+}
+
+/// A bond ready to spawn (ids are scene ids).
+#[derive(Debug, Clone, PartialEq)]
+pub struct BuiltBond {
+    pub a: u64,
+    pub b: u64,
+    pub z: f64,
+    pub rho0: f64,
+    pub youngs: f64,
+    pub area: f64,
+    pub damping: f64,
+    pub limit: TensileLimit,
+    pub repulsive: bool,
+    pub intact: bool,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct BuiltWall {
+    pub name: String,
+    pub point: DVec3,
+    pub normal: DVec3,
+    pub velocity: DVec3,
+    pub material: u16,
+}
+
+/// The scene as plain records.
+#[derive(Debug, Clone)]
+pub struct Built {
+    pub materials: MaterialTable,
+    pub particles: Vec<BuiltParticle>,
+    pub bonds: Vec<BuiltBond>,
+    pub walls: Vec<BuiltWall>,
+    /// Body names by body index.
+    pub body_names: Vec<String>,
+}
+
+/// Bytes of memory a particle costs at run time, with its share of pairs,
+/// for the up-front "will this fit" check (measured on a settled bed).
+pub const BYTES_PER_PARTICLE: u64 = 2_000;
+
+/// SplitMix64: decorrelates (seed, key) combinations into generator seeds.
+pub fn mix(mut x: u64) -> u64 {
+    x = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    x ^ (x >> 31)
+}
+
+/// Generator for a (seed, purpose, key) triple.
+pub fn keyed_rng(seed: u64, purpose: u64, key: u64) -> ChaCha8Rng {
+    ChaCha8Rng::seed_from_u64(mix(mix(seed ^ mix(purpose)) ^ key))
+}
+
+/// A draw from `d` (a truncated Gaussian by rejection; validation has
+/// ensured the interval holds a usable share of the mass).
+pub fn draw(d: &Dist, rng: &mut ChaCha8Rng) -> f64 {
+    match *d {
+        Dist::Fixed(v) => v,
+        Dist::Gaussian {
+            mean,
+            std,
+            min,
+            max,
+        } => {
+            if std == 0.0 {
+                return mean.clamp(min, max);
+            }
+            let normal = rand_distr::Normal::new(mean, std).expect("validated std ≥ 0");
+            for _ in 0..1_000_000 {
+                let x: f64 = rng.sample(normal);
+                if (min..=max).contains(&x) {
+                    return x;
+                }
+            }
+            mean.clamp(min, max)
+        }
+    }
+}
+
+fn available_memory() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = s.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+/// Refuse a scene whose particle count cannot fit, before allocating anything.
+fn check_memory(count: u64, loc: &Locator, path: &str) -> Result<(), SceneError> {
+    let need = count.saturating_mul(BYTES_PER_PARTICLE);
+    let limit = available_memory().unwrap_or(u64::MAX / 2);
+    if count > (u32::MAX as u64) / 2 || need > limit / 10 * 8 {
+        return Err(SceneError::single(loc.issue(
+            path,
+            format!(
+                "{count} particles would need about {:.1} GiB ({} bytes per particle with its pairs); {:.1} GiB is available",
+                need as f64 / (1u64 << 30) as f64,
+                BYTES_PER_PARTICLE,
+                limit as f64 / (1u64 << 30) as f64
+            ),
+        )));
+    }
+    Ok(())
+}
+
+struct Raw {
+    position: DVec3,
+    velocity: DVec3,
+    angular_velocity: DVec3,
+    radius: f64,
+    mass: Option<f64>,
+    material: u16,
+    motion: Motion,
+    /// Local id for body-file bonds.
+    local: Option<u64>,
+}
+
+fn motion_of(m: &MotionSpec) -> Motion {
+    match *m {
+        MotionSpec::Free => Motion::Free,
+        MotionSpec::Fixed { spin_free } => Motion::Fixed { spin_free },
+        MotionSpec::Prescribed { velocity, spin } => Motion::Prescribed { velocity, spin },
+    }
+}
+
+/// Load a body file and its includes (depth-first, cycle-checked).
+fn load_body_file(
+    path: &Path,
+    stack: &mut Vec<PathBuf>,
+    out: &mut Vec<(BodyFile, PathBuf)>,
+) -> Result<(), SceneError> {
+    let canon = std::fs::canonicalize(path).map_err(|e| {
+        SceneError::plain(
+            path,
+            if e.kind() == std::io::ErrorKind::NotFound {
+                "body file not found".to_string()
+            } else {
+                format!("cannot open body file: {e}")
+            },
+        )
+    })?;
+    if stack.contains(&canon) {
+        let chain = stack
+            .iter()
+            .chain(std::iter::once(&canon))
+            .map(|p| p.display().to_string())
+            .collect::<Vec<_>>()
+            .join(" → ");
+        return Err(SceneError::plain(
+            path,
+            format!("body files include each other in a cycle: {chain}"),
+        ));
+    }
+    if stack.len() >= 16 {
+        return Err(SceneError::plain(path, "body files nest more than 16 deep"));
+    }
+    let text = super::read_text(path)?;
+    let body: BodyFile = super::parse(path, &text)?;
+    stack.push(canon);
+    let dir = path.parent().unwrap_or(Path::new("."));
+    for inc in &body.include {
+        load_body_file(&dir.join(inc), stack, out)?;
+    }
+    stack.pop();
+    out.push((body, path.to_path_buf()));
+    Ok(())
+}
+
+pub fn build(s: &Scene, src: &SceneSource, loc: &Locator) -> Result<Built, SceneError> {
+    let mats: Vec<(String, MaterialSpec)> = s
+        .materials
+        .iter()
+        .map(|(k, v)| (k.clone(), v.clone()))
+        .collect();
+    let materials = MaterialTable::resolve(&mats, &s.pairs).map_err(|errs| SceneError {
+        issues: errs.into_iter().map(|(p, m)| loc.issue(&p, m)).collect(),
+    })?;
+    let mat_id = |name: &str| materials.id(name).expect("validated material name");
+    let dir = src.path.parent().unwrap_or(Path::new(".")).to_path_buf();
+
+    let mut particles: Vec<BuiltParticle> = Vec::new();
+    let mut bonds: Vec<BuiltBond> = Vec::new();
+    let mut body_names = Vec::new();
+    let mut issues: Vec<SceneIssue> = Vec::new();
+    let mut next_id = 0u64;
+
+    for (bi, b) in s.bodies.iter().enumerate() {
+        let p = format!("bodies[{bi}]");
+        body_names.push(b.name.clone().unwrap_or_else(|| format!("body{bi}")));
+        let default_mat = b.material.as_deref().map(mat_id);
+        let motion = motion_of(&b.motion);
+        let mut raw: Vec<Raw> = Vec::new();
+        let mut file_bonds: Vec<(u64, u64, super::body_file::BodyBond)> = Vec::new();
+        match &b.source {
+            BodySource::Spheres(list) => {
+                for sph in list {
+                    raw.push(Raw {
+                        position: sph.position,
+                        velocity: sph.velocity,
+                        angular_velocity: sph.angular_velocity,
+                        radius: sph.radius,
+                        mass: sph.mass,
+                        material: sph
+                            .material
+                            .as_deref()
+                            .map(mat_id)
+                            .or(default_mat)
+                            .expect("validated"),
+                        motion: sph.motion.as_ref().map(motion_of).unwrap_or(motion),
+                        local: None,
+                    });
+                }
+            }
+            BodySource::Lattice(l) => {
+                let count = l
+                    .counts
+                    .0
+                    .checked_mul(l.counts.1)
+                    .and_then(|v| v.checked_mul(l.counts.2))
+                    .unwrap_or(u64::MAX);
+                check_memory(count, loc, &format!("{p}.source.counts"))?;
+                let a = l.spacing.unwrap_or(2.0 * l.radius);
+                let mut rng = keyed_rng(s.run.seed, 1, bi as u64);
+                for z in 0..l.counts.2 {
+                    for y in 0..l.counts.1 {
+                        for x in 0..l.counts.0 {
+                            let mut pos = l.origin + DVec3::new(x as f64, y as f64, z as f64) * a;
+                            if l.jitter > 0.0 {
+                                let j = DVec3::new(
+                                    rng.random_range(-1.0..1.0),
+                                    rng.random_range(-1.0..1.0),
+                                    rng.random_range(-1.0..1.0),
+                                );
+                                pos += j * (l.jitter * l.radius);
+                            }
+                            raw.push(Raw {
+                                position: pos,
+                                velocity: DVec3::ZERO,
+                                angular_velocity: DVec3::ZERO,
+                                radius: l.radius,
+                                mass: None,
+                                material: default_mat.expect("validated"),
+                                motion,
+                                local: None,
+                            });
+                        }
+                    }
+                }
+            }
+            BodySource::RandomPacking(pk) => {
+                check_memory(pk.count, loc, &format!("{p}.source.count"))?;
+                match pack(pk, s.run.seed, bi as u64) {
+                    Ok(list) => {
+                        for (pos, r, v) in list {
+                            raw.push(Raw {
+                                position: pos,
+                                velocity: v,
+                                angular_velocity: DVec3::ZERO,
+                                radius: r,
+                                mass: None,
+                                material: default_mat.expect("validated"),
+                                motion,
+                                local: None,
+                            });
+                        }
+                    }
+                    Err(msg) => issues.push(loc.issue(&format!("{p}.source"), msg)),
+                }
+            }
+            BodySource::File(f) => {
+                let path = dir.join(f);
+                let mut files = Vec::new();
+                if let Err(e) = load_body_file(&path, &mut Vec::new(), &mut files) {
+                    issues.push(loc.issue(
+                        &format!("{p}.source"),
+                        e.to_string().trim_start_matches("error: ").to_string(),
+                    ));
+                    continue;
+                }
+                // Local ids are unique per file; include files get an offset so they stay distinct.
+                let mut offset = 0u64;
+                for (bf, bpath) in &files {
+                    let bloc =
+                        Locator::for_text(bpath, &super::read_text(bpath).unwrap_or_default());
+                    if bf.particles.is_empty() && bf.include.is_empty() {
+                        issues.push(bloc.issue("particles", "an empty body: no particles"));
+                    }
+                    let mut seen = BTreeMap::new();
+                    let max_local = bf.particles.iter().map(|q| q.id).max().unwrap_or(0);
+                    for (k, q) in bf.particles.iter().enumerate() {
+                        let qp = format!("particles[{k}]");
+                        if seen.insert(q.id, k).is_some() {
+                            issues.push(bloc.issue(
+                                &format!("{qp}.id"),
+                                format!("particle id {} appears twice", q.id),
+                            ));
+                        }
+                        if !(q.radius.is_finite() && q.radius > 0.0) {
+                            issues.push(bloc.issue(
+                                &format!("{qp}.radius"),
+                                format!("must be > 0 m, got {}", q.radius),
+                            ));
+                        }
+                        if !q.position.is_finite()
+                            || !q.velocity.is_finite()
+                            || !q.angular_velocity.is_finite()
+                        {
+                            issues.push(bloc.issue(
+                                &qp,
+                                "position, velocity and angular_velocity must be finite",
+                            ));
+                        }
+                        if let Some(m) = q.mass
+                            && !(m.is_finite() && m > 0.0) {
+                                issues.push(bloc.issue(
+                                    &format!("{qp}.mass"),
+                                    format!("must be > 0 kg, got {m}"),
+                                ));
+                            }
+                        let mat = match (&q.material, default_mat) {
+                            (Some(name), _) => match materials.id(name) {
+                                Some(m) => m,
+                                None => {
+                                    issues.push(bloc.issue(&format!("{qp}.material"), format!("unknown material \"{name}\"; the scene's materials are: {}", materials.names.join(", "))));
+                                    continue;
+                                }
+                            },
+                            (None, Some(m)) => m,
+                            (None, None) => {
+                                issues.push(bloc.issue(
+                                    &format!("{qp}.material"),
+                                    "no material here and the scene's body gives none",
+                                ));
+                                continue;
+                            }
+                        };
+                        raw.push(Raw {
+                            position: q.position,
+                            velocity: q.velocity,
+                            angular_velocity: q.angular_velocity,
+                            radius: q.radius,
+                            mass: q.mass,
+                            material: mat,
+                            motion,
+                            local: Some(q.id + offset),
+                        });
+                    }
+                    for (k, bb) in bf.bonds.iter().enumerate() {
+                        let qp = format!("bonds[{k}]");
+                        if !seen.contains_key(&bb.a) || !seen.contains_key(&bb.b) || bb.a == bb.b {
+                            issues.push(bloc.issue(
+                                &qp,
+                                format!(
+                                    "bond ({}, {}) must join two different particles of this file",
+                                    bb.a, bb.b
+                                ),
+                            ));
+                            continue;
+                        }
+                        let ok = [bb.z, bb.rho0, bb.youngs, bb.area]
+                            .iter()
+                            .all(|v| v.is_finite() && *v > 0.0)
+                            && bb.damping.is_finite()
+                            && bb.damping >= 0.0;
+                        if !ok {
+                            issues.push(bloc.issue(
+                                &qp,
+                                "z, rho0, youngs, area must be > 0 and damping ≥ 0 (all finite)",
+                            ));
+                            continue;
+                        }
+                        file_bonds.push((bb.a + offset, bb.b + offset, bb.clone()));
+                    }
+                    offset += max_local + 1;
+                }
+            }
+        }
+        if raw.is_empty() && issues.is_empty() {
+            issues.push(loc.issue(&format!("{p}.source"), "an empty body: no particles"));
+        }
+        // Body transform: rotation about the centre, contraction, offset.
+        let masses: Vec<f64> = raw
+            .iter()
+            .map(|r| {
+                r.mass.unwrap_or_else(|| {
+                    sphere_mass(materials.density[r.material as usize], r.radius)
+                })
+            })
+            .collect();
+        let pos: Vec<DVec3> = raw.iter().map(|r| r.position).collect();
+        let centre = crate::geom::centre_of_mass(&pos, &masses);
+        let rot = b
+            .rotate
+            .map(|(axis, angle)| DQuat::from_axis_angle(axis.normalize(), angle));
+        let first_id = next_id;
+        let mut local_to_id = BTreeMap::new();
+        for (k, r) in raw.iter().enumerate() {
+            let mut x = r.position - centre;
+            if let Some(q) = rot {
+                x = q * x;
+            }
+            x *= 1.0 - b.contract;
+            let pos = centre + x + b.offset;
+            let m = masses[k];
+            let mut vel = r.velocity + b.velocity;
+            let mut spin = r.angular_velocity + b.angular_velocity;
+            if let Some(q) = rot {
+                vel = q * r.velocity + b.velocity;
+                spin = q * r.angular_velocity + b.angular_velocity;
+            }
+            let motion = match r.motion {
+                Motion::Fixed { .. } => {
+                    vel = DVec3::ZERO;
+                    r.motion
+                }
+                Motion::Prescribed { velocity, spin: s } => {
+                    vel = velocity;
+                    spin = s;
+                    r.motion
+                }
+                Motion::Free => Motion::Free,
+            };
+            if let Some(l) = r.local {
+                local_to_id.insert(l, next_id);
+            }
+            particles.push(BuiltParticle {
+                id: next_id,
+                position: pos,
+                velocity: vel,
+                angular_velocity: spin,
+                radius: r.radius,
+                mass: m,
+                material: r.material,
+                motion,
+                projectile: false,
+                body: bi as u32,
+            });
+            next_id += 1;
+        }
+        for (a, bb_, fb) in file_bonds {
+            let (ia, ib) = (local_to_id[&a], local_to_id[&bb_]);
+            let (lo, hi) = if ia < ib { (ia, ib) } else { (ib, ia) };
+            bonds.push(BuiltBond {
+                a: lo,
+                b: hi,
+                z: fb.z * (1.0 - b.contract),
+                rho0: fb.rho0 * (1.0 - b.contract),
+                youngs: fb.youngs,
+                area: fb.area,
+                damping: fb.damping,
+                limit: fb.limit,
+                repulsive: fb.repulsive,
+                intact: fb.intact,
+            });
+        }
+        if let Some(spec) = &b.bonds {
+            match make_bonds(
+                spec,
+                &particles[first_id as usize..],
+                &materials,
+                s.run.seed,
+            ) {
+                Ok(mut v) => {
+                    // A bond spec replaces any bonds the body file carried for the same pairs.
+                    let keys: std::collections::BTreeSet<(u64, u64)> =
+                        v.iter().map(|b| (b.a, b.b)).collect();
+                    bonds.retain(|b| !keys.contains(&(b.a, b.b)));
+                    bonds.append(&mut v);
+                }
+                Err(msg) => issues.push(loc.issue(&format!("{p}.bonds"), msg)),
+            }
+        }
+    }
+    bonds.sort_by_key(|b| (b.a, b.b));
+    bonds.dedup_by_key(|b| (b.a, b.b));
+
+    let mut walls = Vec::new();
+    for (i, w) in s.walls.iter().enumerate() {
+        walls.push(BuiltWall {
+            name: w.name.clone().unwrap_or_else(|| format!("wall{i}")),
+            point: w.point,
+            normal: w.normal.normalize(),
+            velocity: w.velocity,
+            material: mat_id(&w.material),
+        });
+    }
+    {
+        let mut names: Vec<&String> = walls.iter().map(|w| &w.name).collect();
+        names.sort();
+        if names.windows(2).any(|w| w[0] == w[1]) {
+            issues.push(loc.issue("walls", "wall names must be unique"));
+        }
+    }
+    // Particles behind a wall (centre on the wrong side) are a set-up error.
+    for (i, w) in walls.iter().enumerate() {
+        if let Some(pt) = particles
+            .iter()
+            .find(|pt| (pt.position - w.point).dot(w.normal) < 0.0)
+        {
+            issues.push(loc.issue(
+                &format!("walls[{i}]"),
+                format!(
+                    "particle {} (body \"{}\") has its centre behind wall \"{}\": walls push particles towards their normal; move the wall or flip its normal",
+                    pt.id, body_names[pt.body as usize], w.name
+                ),
+            ));
+        }
+    }
+
+    for (i, pr) in s.projectiles.iter().enumerate() {
+        let p = format!("projectiles[{i}]");
+        let Some(bi) = body_names.iter().position(|n| *n == pr.target) else {
+            continue;
+        };
+        let members: Vec<&BuiltParticle> = particles
+            .iter()
+            .filter(|q| q.body == bi as u32 && !q.projectile)
+            .collect();
+        if members.is_empty() {
+            continue;
+        }
+        let pos: Vec<DVec3> = members.iter().map(|q| q.position).collect();
+        let ms: Vec<f64> = members.iter().map(|q| q.mass).collect();
+        let centre = crate::geom::centre_of_mass(&pos, &ms);
+        let d = pr.direction.normalize();
+        let mut ex = pr.x_axis - pr.x_axis.dot(d) * d;
+        if ex.length() < 1e-9 {
+            ex = DVec3::Y - DVec3::Y.dot(d) * d;
+        }
+        let ex = ex.normalize();
+        let ey = ex.cross(d);
+        let aim = centre + ex * pr.aim.0 + ey * pr.aim.1;
+        // Entry parameter along the line of flight for each member.
+        let mut first: Option<f64> = None;
+        for q in &members {
+            let rr = q.radius + pr.radius;
+            let a = aim - q.position;
+            let bq = d.dot(a);
+            let cq = a.length_squared() - rr * rr;
+            let disc = bq * bq - cq;
+            if disc >= 0.0 {
+                let s_in = -bq - disc.sqrt();
+                first = Some(first.map_or(s_in, |f: f64| f.min(s_in)));
+            }
+        }
+        let Some(s_in) = first else {
+            issues.push(loc.issue(
+                &format!("{p}.aim"),
+                format!(
+                    "the line of flight through aim ({}, {}) m misses body \"{}\"",
+                    pr.aim.0, pr.aim.1, pr.target
+                ),
+            ));
+            continue;
+        };
+        let gap = pr.gap.unwrap_or(0.05 * pr.radius);
+        let start = aim + d * (s_in - gap);
+        let mat = mat_id(&pr.material);
+        particles.push(BuiltParticle {
+            id: next_id,
+            position: start,
+            velocity: d * pr.speed,
+            angular_velocity: DVec3::ZERO,
+            radius: pr.radius,
+            mass: pr
+                .mass
+                .unwrap_or_else(|| sphere_mass(materials.density[mat as usize], pr.radius)),
+            material: mat,
+            motion: Motion::Free,
+            projectile: true,
+            body: u32::MAX,
+        });
+        next_id += 1;
+    }
+    if !issues.is_empty() {
+        return Err(SceneError { issues });
+    }
+    Ok(Built {
+        materials,
+        particles,
+        bonds,
+        walls,
+        body_names,
+    })
+}
+
+pub fn sphere_mass(density: f64, r: f64) -> f64 {
+    density * 4.0 / 3.0 * std::f64::consts::PI * r * r * r
+}
+
+/// Sequential random placement with rejection on a cell grid. Positions are
+/// generated in cell order afterwards so ids start spatially coherent.
+fn pack(pk: &PackingSpec, seed: u64, body: u64) -> Result<Vec<(DVec3, f64, DVec3)>, String> {
+    let mut rng = keyed_rng(seed, 2, body);
+    let n = pk.count as usize;
+    let (rmin, rmax) = match pk.radius {
+        RadiusDist::Fixed(r) => (r, r),
+        RadiusDist::Uniform(a, b) => (a, b),
+    };
+    let lo = pk.min + DVec3::splat(rmax);
+    let hi = pk.max - DVec3::splat(rmax);
+    if lo.x > hi.x || lo.y > hi.y || lo.z > hi.z {
+        return Err("the box is smaller than one sphere".into());
+    }
+    let vol = (pk.max - pk.min).element_product();
+    let sphere_vol = 4.0 / 3.0 * std::f64::consts::PI * ((rmin + rmax) / 2.0).powi(3) * n as f64;
+    if sphere_vol > 0.5 * vol {
+        return Err(format!(
+            "{} spheres fill {:.0} % of the box; random sequential placement cannot exceed ~35 %: enlarge the box or place fewer",
+            n,
+            100.0 * sphere_vol / vol
+        ));
+    }
+    let cell = 2.0 * rmax;
+    let dims = ((pk.max - pk.min) / cell).ceil().max(DVec3::ONE);
+    let (nx, ny, nz) = (dims.x as usize, dims.y as usize, dims.z as usize);
+    let mut grid: Vec<Vec<u32>> = vec![Vec::new(); nx * ny * nz];
+    let idx = |p: DVec3| -> (usize, usize, usize) {
+        let c = ((p - pk.min) / cell).floor();
+        (
+            (c.x as usize).min(nx - 1),
+            (c.y as usize).min(ny - 1),
+            (c.z as usize).min(nz - 1),
+        )
+    };
+    let mut out: Vec<(DVec3, f64, DVec3)> = Vec::with_capacity(n);
+    let max_tries = 200 * n + 10_000;
+    let mut tries = 0;
+    while out.len() < n {
+        tries += 1;
+        if tries > max_tries {
+            return Err(format!(
+                "placed only {} of {} spheres: the box is too crowded",
+                out.len(),
+                n
+            ));
+        }
+        let r = if rmax > rmin {
+            rng.random_range(rmin..=rmax)
+        } else {
+            rmin
+        };
+        let p = DVec3::new(
+            rng.random_range(pk.min.x + r..=pk.max.x - r),
+            rng.random_range(pk.min.y + r..=pk.max.y - r),
+            rng.random_range(pk.min.z + r..=pk.max.z - r),
+        );
+        let (cx, cy, cz) = idx(p);
+        let mut ok = true;
+        'scan: for z in cz.saturating_sub(1)..(cz + 2).min(nz) {
+            for y in cy.saturating_sub(1)..(cy + 2).min(ny) {
+                for x in cx.saturating_sub(1)..(cx + 2).min(nx) {
+                    for &q in &grid[(z * ny + y) * nx + x] {
+                        let (qp, qr, _) = out[q as usize];
+                        if (qp - p).length_squared() < (qr + r) * (qr + r) {
+                            ok = false;
+                            break 'scan;
+                        }
+                    }
+                }
+            }
+        }
+        if ok {
+            let v = if pk.speed > 0.0 {
+                loop {
+                    let v = DVec3::new(
+                        rng.random_range(-1.0..1.0),
+                        rng.random_range(-1.0..1.0),
+                        rng.random_range(-1.0..1.0),
+                    );
+                    if v.length_squared() <= 1.0 {
+                        break v * pk.speed;
+                    }
+                }
+            } else {
+                DVec3::ZERO
+            };
+            grid[(cz * ny + cy) * nx + cx].push(out.len() as u32);
+            out.push((p, r, v));
+        }
+    }
+    // Cell order (z, y, x, then placement order) gives spatially coherent ids.
+    let mut keyed: Vec<(usize, usize)> = out
+        .iter()
+        .enumerate()
+        .map(|(k, (p, _, _))| {
+            let (x, y, z) = idx(*p);
+            ((z * ny + y) * nx + x, k)
+        })
+        .collect();
+    keyed.sort_unstable();
+    Ok(keyed.into_iter().map(|(_, k)| out[k]).collect())
+}
+
+/// Bond a body's particles by `spec` (PHYSICS.md §5).
+pub fn make_bonds(
+    spec: &BondSpec,
+    members: &[BuiltParticle],
+    materials: &MaterialTable,
+    seed: u64,
+) -> Result<Vec<BuiltBond>, String> {
+    let gap = match spec.rule {
+        BondRule::Overlapping => 0.0,
+        BondRule::WithinGap(g) => g,
+    };
+    let pos: Vec<DVec3> = members.iter().map(|p| p.position).collect();
+    let rad: Vec<f64> = members.iter().map(|p| p.radius).collect();
+    let mut out = Vec::new();
+    for (i, j) in crate::geom::pairs_within(&pos, &rad, gap) {
+        let (a, b) = (&members[i], &members[j]);
+        let key = crate::resources::pair_key(a.id, b.id);
+        let mut rng = keyed_rng(seed, 3, key);
+        let youngs = draw(&spec.youngs, &mut rng);
+        let s_eff = 0.5 * (a.radius + b.radius);
+        let area = std::f64::consts::PI * s_eff * s_eff;
+        let rho0 = (b.position - a.position).length();
+        let sum = a.radius + b.radius;
+        let k_n = materials.params(a.material, b.material).k_n;
+        let z = if rho0 < sum {
+            rho0 * youngs * area / (k_n * (sum - rho0) + youngs * area)
+        } else {
+            rho0
+        };
+        let limit = match &spec.limit {
+            LimitSpec::DefaultStrain => TensileLimit::Strain(sum / z - 1.0),
+            LimitSpec::Strain(d) => TensileLimit::Strain(draw(d, &mut rng)),
+            LimitSpec::Stress(d) => TensileLimit::Stress(draw(d, &mut rng)),
+        };
+        let mu = a.mass * b.mass / (a.mass + b.mass);
+        let damping = match spec.damping {
+            BondDampingSpec::Coefficient(g) => g,
+            BondDampingSpec::CriticalFraction(f) => f * (4.0 * mu * youngs * area / z).sqrt(),
+        };
+        out.push(BuiltBond {
+            a: a.id.min(b.id),
+            b: a.id.max(b.id),
+            z,
+            rho0,
+            youngs,
+            area,
+            damping,
+            limit,
+            repulsive: spec.repulsive,
+            intact: true,
+        });
+    }
+    Ok(out)
+}

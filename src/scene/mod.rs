@@ -1,0 +1,291 @@
+//! Scene loading: read, apply `--set` overrides, deserialise, validate,
+//! build. Every problem comes back as a [`SceneError`] naming the file,
+//! line:column and field, and saying what would be valid; nothing is
+//! written and nothing panics on bad input.
+
+pub mod body_file;
+pub mod build;
+pub mod ron_cst;
+pub mod schema;
+mod validate;
+
+use std::path::{Path, PathBuf};
+
+use serde::de::DeserializeOwned;
+
+use crate::error::{SceneError, SceneIssue};
+pub use build::{Built, BuiltBond, BuiltParticle, BuiltWall};
+use schema::Scene;
+
+/// Largest scene or body file accepted (a guard against reading a disk image by mistake).
+pub const MAX_FILE_BYTES: u64 = 256 << 20;
+
+/// RON options used for every file: `Some(x)` may be written as `x`, and a
+/// variant wrapping a struct may be written `Name(field: ..)`.
+pub fn ron_options() -> ron::Options {
+    ron::Options::default()
+        .with_default_extension(
+            ron::extensions::Extensions::IMPLICIT_SOME
+                | ron::extensions::Extensions::UNWRAP_VARIANT_NEWTYPES,
+        )
+        .with_recursion_limit(128)
+}
+
+/// A scene as loaded: its text (after overrides) and where it came from.
+#[derive(Debug, Clone)]
+pub struct SceneSource {
+    pub path: PathBuf,
+    /// Text after `--set` overrides.
+    pub text: String,
+    pub sets: Vec<String>,
+}
+
+/// A scene ready to spawn.
+#[derive(Debug, Clone)]
+pub struct Loaded {
+    pub source: SceneSource,
+    pub scene: Scene,
+    pub built: Built,
+}
+
+/// Read a text file with clear errors for missing files, directories,
+/// oversized or non-UTF-8 content.
+pub fn read_text(path: &Path) -> Result<String, SceneError> {
+    let meta = std::fs::metadata(path).map_err(|e| {
+        SceneError::plain(
+            path,
+            match e.kind() {
+                std::io::ErrorKind::NotFound => "file not found".to_string(),
+                std::io::ErrorKind::PermissionDenied => "permission denied".to_string(),
+                _ => format!("cannot read: {e}"),
+            },
+        )
+    })?;
+    if meta.is_dir() {
+        return Err(SceneError::plain(
+            path,
+            "is a directory; expected a RON scene file",
+        ));
+    }
+    if meta.len() > MAX_FILE_BYTES {
+        return Err(SceneError::plain(
+            path,
+            format!(
+                "is {} bytes; scene and body files are limited to {} MiB",
+                meta.len(),
+                MAX_FILE_BYTES >> 20
+            ),
+        ));
+    }
+    let bytes =
+        std::fs::read(path).map_err(|e| SceneError::plain(path, format!("cannot read: {e}")))?;
+    String::from_utf8(bytes).map_err(|e| {
+        let text =
+            String::from_utf8_lossy(&e.as_bytes()[..e.utf8_error().valid_up_to()]).into_owned();
+        let lc = ron_cst::line_col(&text, text.len());
+        SceneError::single(SceneIssue {
+            file: path.to_path_buf(),
+            at: Some((lc.line, lc.col)),
+            field: None,
+            message: "not valid UTF-8".into(),
+        })
+    })
+}
+
+/// Deserialise RON text, turning serde/ron errors into located issues.
+pub fn parse<T: DeserializeOwned>(path: &Path, text: &str) -> Result<T, SceneError> {
+    ron_options().from_str::<T>(text).map_err(|e| {
+        let field = ron_cst::parse(text)
+            .ok()
+            .and_then(|root| path_at(&root, text, e.span.start.line, e.span.start.col));
+        SceneError::single(SceneIssue {
+            file: path.to_path_buf(),
+            at: Some((e.span.start.line, e.span.start.col)),
+            field,
+            message: describe_ron_error(&e.code),
+        })
+    })
+}
+
+/// Rephrase the few ron messages whose wording would puzzle a user.
+fn describe_ron_error(code: &ron::Error) -> String {
+    let s = code.to_string();
+    match code {
+        ron::Error::Eof => {
+            "unexpected end of file (is a closing bracket missing, or was the file truncated?)"
+                .into()
+        }
+        _ => s,
+    }
+}
+
+/// Field path of the innermost CST node containing a line:col, for errors
+/// that only come with a position.
+fn path_at(root: &ron_cst::Node, text: &str, line: usize, col: usize) -> Option<String> {
+    let byte = byte_of(text, line, col)?;
+    let mut path = Vec::new();
+    let mut node = root;
+    'descend: loop {
+        match &node.kind {
+            ron_cst::NodeKind::Struct { fields, .. } => {
+                for f in fields {
+                    if f.name_span.start <= byte && byte <= f.value.span.end.max(f.name_span.end) {
+                        path.push(ron_cst::PathSeg::Field(f.name.clone()));
+                        node = &f.value;
+                        continue 'descend;
+                    }
+                }
+            }
+            ron_cst::NodeKind::Tuple { items, .. } | ron_cst::NodeKind::List(items) => {
+                for (i, it) in items.iter().enumerate() {
+                    if it.span.start <= byte && byte <= it.span.end {
+                        if matches!(node.kind, ron_cst::NodeKind::List(_)) || items.len() > 1 {
+                            path.push(ron_cst::PathSeg::Index(i));
+                        }
+                        node = it;
+                        continue 'descend;
+                    }
+                }
+            }
+            ron_cst::NodeKind::Map(entries) => {
+                for (k, v) in entries {
+                    if k.span.start <= byte && byte <= v.span.end {
+                        let key = match &k.kind {
+                            ron_cst::NodeKind::Str(s) | ron_cst::NodeKind::Ident(s) => s.clone(),
+                            _ => break 'descend,
+                        };
+                        path.push(ron_cst::PathSeg::Key(key));
+                        node = v;
+                        continue 'descend;
+                    }
+                }
+            }
+            _ => {}
+        }
+        break;
+    }
+    (!path.is_empty()).then(|| ron_cst::display_path(&path))
+}
+
+fn byte_of(text: &str, line: usize, col: usize) -> Option<usize> {
+    let mut l = 1;
+    let mut c = 1;
+    for (b, ch) in text.char_indices() {
+        if l == line && c == col {
+            return Some(b);
+        }
+        if ch == '\n' {
+            l += 1;
+            c = 1;
+        } else {
+            c += 1;
+        }
+    }
+    (l == line && c == col).then_some(text.len())
+}
+
+/// Apply `--set path=value` overrides to the scene text.
+pub fn apply_sets(path: &Path, text: &str, sets: &[String]) -> Result<String, SceneError> {
+    let mut t = text.to_string();
+    let mut issues = Vec::new();
+    for s in sets {
+        let Some((p, v)) = s.split_once('=') else {
+            issues.push(SceneIssue {
+                file: PathBuf::from("--set"),
+                at: None,
+                field: None,
+                message: format!("`{s}` is not of the form path.to.field=VALUE"),
+            });
+            continue;
+        };
+        let segs = match ron_cst::parse_path(p.trim()) {
+            Ok(s) => s,
+            Err(e) => {
+                issues.push(SceneIssue {
+                    file: PathBuf::from("--set"),
+                    at: None,
+                    field: Some(p.trim().to_string()),
+                    message: e,
+                });
+                continue;
+            }
+        };
+        match ron_cst::set_value(&t, &segs, v.trim()) {
+            Ok(n) => t = n,
+            Err(e) => issues.push(SceneIssue {
+                file: PathBuf::from("--set"),
+                at: None,
+                field: Some(p.trim().to_string()),
+                message: format!("{} (in {})", e.message, path.display()),
+            }),
+        }
+    }
+    if issues.is_empty() {
+        Ok(t)
+    } else {
+        Err(SceneError { issues })
+    }
+}
+
+/// Load, override, validate and build a scene.
+pub fn load(path: &Path, sets: &[String]) -> Result<Loaded, SceneError> {
+    let original = read_text(path)?;
+    let text = apply_sets(path, &original, sets)?;
+    let scene: Scene = parse(path, &text)?;
+    let source = SceneSource {
+        path: path.to_path_buf(),
+        text,
+        sets: sets.to_vec(),
+    };
+    let locate = Locator::new(&source);
+    validate::scene(&scene, &locate)?;
+    let built = build::build(&scene, &source, &locate)?;
+    Ok(Loaded {
+        source,
+        scene,
+        built,
+    })
+}
+
+/// Turns field paths into located issues for one file.
+pub struct Locator {
+    pub file: PathBuf,
+    root: Option<ron_cst::Node>,
+    text: String,
+}
+
+impl Locator {
+    pub fn new(src: &SceneSource) -> Locator {
+        Locator::for_text(&src.path, &src.text)
+    }
+    pub fn for_text(path: &Path, text: &str) -> Locator {
+        Locator {
+            file: path.to_path_buf(),
+            root: ron_cst::parse(text).ok(),
+            text: text.to_string(),
+        }
+    }
+    /// An issue at `path` (dotted, e.g. `bodies[0].source.radius`); the
+    /// position is that of the deepest existing node along the path.
+    pub fn issue(&self, path: &str, message: impl Into<String>) -> SceneIssue {
+        let at = self.position(path);
+        SceneIssue {
+            file: self.file.clone(),
+            at,
+            field: Some(path.to_string()),
+            message: message.into(),
+        }
+    }
+    fn position(&self, path: &str) -> Option<(usize, usize)> {
+        let root = self.root.as_ref()?;
+        let mut segs = ron_cst::parse_path(path).ok()?;
+        while !segs.is_empty() {
+            if let Some(node) = root.find(&segs) {
+                let lc = ron_cst::line_col(&self.text, node.span.start);
+                return Some((lc.line, lc.col));
+            }
+            segs.pop();
+        }
+        None
+    }
+}

@@ -1,0 +1,591 @@
+//! The RON scene schema. Every field documents its unit and default; the
+//! same text is in `docs/scene-format.md`. Unknown fields are rejected
+//! (`deny_unknown_fields`) so a typo is an error with its position, never a
+//! silently ignored setting.
+
+use std::collections::BTreeMap;
+
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+/// A whole scene file.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// Free-text title, copied to `summary.json`.
+    #[serde(default)]
+    pub name: String,
+    /// Run control: duration, time step, output cadence, seed.
+    pub run: RunSpec,
+    /// Named materials. Material ids follow the alphabetical order of the names.
+    pub materials: BTreeMap<String, MaterialSpec>,
+    /// Explicit parameters for unlike (or like) material pairs; a slot given
+    /// here replaces the mixed value.
+    #[serde(default)]
+    pub pairs: Vec<PairOverride>,
+    /// The effects this scene needs; each one becomes a scheduled system and
+    /// nothing else runs (no `Gravity` here means no gravity system).
+    pub effects: Vec<crate::systems::Effect>,
+    /// Neighbour-search settings.
+    #[serde(default)]
+    pub neighbour: NeighbourSpec,
+    /// Overlap guard thresholds.
+    #[serde(default)]
+    pub guards: GuardSpec,
+    /// Groups of particles.
+    #[serde(default)]
+    pub bodies: Vec<BodySpec>,
+    /// Infinite plane walls.
+    #[serde(default)]
+    pub walls: Vec<WallSpec>,
+    /// Projectiles aimed at bodies.
+    #[serde(default)]
+    pub projectiles: Vec<ProjectileSpec>,
+    /// What files to write besides the defaults.
+    #[serde(default)]
+    pub output: OutputSpec,
+}
+
+/// Run control.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunSpec {
+    /// How long to run: `Time(seconds)` or `Steps(n)`.
+    pub duration: Span,
+    /// Time step: `Fixed(seconds)` or `Auto(steps_per_collision: N)`. Default `Auto(steps_per_collision: 50)`.
+    #[serde(default)]
+    pub dt: DtSpec,
+    /// Accept fewer than 5 steps per collision (otherwise an error). Default false.
+    #[serde(default)]
+    pub allow_coarse_dt: bool,
+    /// Snapshot cadence (`particles-NNNNNN.csv`, VTK). Default: none, only the final state.
+    #[serde(default)]
+    pub output_interval: Option<Span>,
+    /// Cadence of the streamed rows in `energy.csv` and `walls.csv`. Default: 1/1000 of the run.
+    #[serde(default)]
+    pub log_interval: Option<Span>,
+    /// Checkpoint cadence. Default: none.
+    #[serde(default)]
+    pub checkpoint_every: Option<Span>,
+    /// Seed for every random draw of the scene (packings, bond strengths). Default 0.
+    #[serde(default)]
+    pub seed: u64,
+    /// Keep the energy ledger (a few % of the step cost). Default true.
+    #[serde(default = "yes")]
+    pub energy_ledger: bool,
+    /// Stop early when a condition holds (checked at log intervals). Default: none.
+    #[serde(default)]
+    pub stop_when: Option<StopRule>,
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// An amount of simulated time or a number of steps.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+pub enum Span {
+    /// Seconds of simulated time.
+    Time(f64),
+    /// Number of steps.
+    Steps(u64),
+}
+
+/// Time-step choice.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+pub enum DtSpec {
+    /// A fixed step \[s\].
+    Fixed(f64),
+    /// The shortest collision time over the pairs that can meet, divided by `steps_per_collision`.
+    Auto { steps_per_collision: f64 },
+}
+
+impl Default for DtSpec {
+    fn default() -> Self {
+        DtSpec::Auto {
+            steps_per_collision: 50.0,
+        }
+    }
+}
+
+/// Early stop conditions.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+pub enum StopRule {
+    /// Stop when no bond has broken for `quiet` seconds, no two target
+    /// fragments are in contact, and at least `min_time` has passed.
+    FragmentsSeparated { quiet: f64, min_time: f64 },
+}
+
+/// A material: one variant per contact-model slot (normal, damping,
+/// tangential, rolling, twisting) plus its density.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialSpec {
+    /// Density \[kg/m³\].
+    pub density: f64,
+    /// Normal elastic law.
+    pub normal: NormalSpec,
+    /// Normal dashpot. Default `Undamped`.
+    #[serde(default)]
+    pub damping: DampingSpec,
+    /// Tangential law. Default `Frictionless`.
+    #[serde(default)]
+    pub tangential: TangentialSpec,
+    /// Rolling resistance. Default `None`.
+    #[serde(default)]
+    pub rolling: RollingSpec,
+    /// Twisting resistance. Default `None`.
+    #[serde(default)]
+    pub twisting: TwistingSpec,
+}
+
+/// Normal elastic slot.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+pub enum NormalSpec {
+    /// F = −k_n x n̂ + C_n u_n, the dashpot may pull at the end of a contact (the closed form assumes it).
+    Linear { k_n: f64 },
+    /// As `Linear` but the total normal force is never attractive (LAMMPS `limit_damping`).
+    LinearClamped { k_n: f64 },
+}
+
+impl NormalSpec {
+    pub fn k_n(&self) -> f64 {
+        match *self {
+            NormalSpec::Linear { k_n } | NormalSpec::LinearClamped { k_n } => k_n,
+        }
+    }
+}
+
+/// Normal damping slot.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize, Default)]
+pub enum DampingSpec {
+    /// No dashpot.
+    #[default]
+    Undamped,
+    /// C_n \[kg/s\] given directly.
+    Coefficient(f64),
+    /// C_n from this coefficient of restitution (0, 1] and each pair's reduced mass.
+    Restitution(f64),
+}
+
+/// Tangential slot.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize, Default)]
+pub enum TangentialSpec {
+    /// No tangential force and no history.
+    #[default]
+    Frictionless,
+    /// History spring k_t S + C_t u_t capped at μ_s |F_N| (Coulomb).
+    Spring {
+        /// μ_s, static friction coefficient.
+        mu_s: f64,
+        /// k_t \[N/m\]. Default (2/7) k_n.
+        #[serde(default)]
+        k_t: Option<f64>,
+        /// C_t \[kg/s\]. Default: the pair's C_n.
+        #[serde(default)]
+        c_t: Option<f64>,
+        /// b ∈ \[0, 1\]: on slip the spring restarts at b μ_s |F_N| / k_t. Default 0 (pkdgrav).
+        #[serde(default)]
+        slip_reset: f64,
+        /// How S is kept in the tangent plane as the normal turns. Default `Rotate`.
+        #[serde(default)]
+        frame: FrameMethod,
+    },
+}
+
+/// How the tangential spring follows a turning contact normal.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default)]
+pub enum FrameMethod {
+    /// Rotate S by the minimal rotation taking the old normal to the new one.
+    #[default]
+    Rotate,
+    /// Remove the normal component of S and rescale to the old length.
+    Project,
+}
+
+/// Rolling slot.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize, Default)]
+pub enum RollingSpec {
+    #[default]
+    None,
+    /// Schwartz et al. 2012: constant torque μ_r min(l_p, l_n) |F_N| against the relative rolling.
+    ConstantTorque { mu_r: f64 },
+    /// Spring–dashpot–slider with shape parameter β (Zhang et al. 2017). `beta` default 0.5.
+    Beta {
+        mu_r: f64,
+        #[serde(default = "half")]
+        beta: f64,
+    },
+}
+
+/// Twisting slot.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize, Default)]
+pub enum TwistingSpec {
+    #[default]
+    None,
+    /// Schwartz et al. 2012: constant torque μ_t r_c |F_N| about the normal.
+    ConstantTorque { mu_t: f64 },
+    /// Spring–dashpot–slider with shape parameter β. `beta` default 0.5.
+    Beta {
+        mu_t: f64,
+        #[serde(default = "half")]
+        beta: f64,
+    },
+}
+
+fn half() -> f64 {
+    0.5
+}
+
+/// Parameters for one material pair; each given slot replaces the mixed one.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PairOverride {
+    /// The two material names (order does not matter).
+    pub materials: (String, String),
+    #[serde(default)]
+    pub normal: Option<NormalSpec>,
+    #[serde(default)]
+    pub damping: Option<DampingSpec>,
+    #[serde(default)]
+    pub tangential: Option<TangentialSpec>,
+    #[serde(default)]
+    pub rolling: Option<RollingSpec>,
+    #[serde(default)]
+    pub twisting: Option<TwistingSpec>,
+}
+
+/// Neighbour search.
+#[derive(Debug, Clone, Copy, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct NeighbourSpec {
+    /// Verlet skin as a fraction of the smallest radius. Default 0.3.
+    #[serde(default = "default_skin")]
+    pub skin: f64,
+}
+
+fn default_skin() -> f64 {
+    0.3
+}
+
+impl Default for NeighbourSpec {
+    fn default() -> Self {
+        NeighbourSpec {
+            skin: default_skin(),
+        }
+    }
+}
+
+/// Overlap guards (PHYSICS.md §4), as fractions of the smaller radius.
+#[derive(Debug, Clone, Copy, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct GuardSpec {
+    /// Count overlaps above this. Default 0.03.
+    #[serde(default = "g_warn")]
+    pub warn: f64,
+    /// Count (and report) overlaps above this. Default 0.15.
+    #[serde(default = "g_severe")]
+    pub severe: f64,
+    /// Stop the run above this. Default 0.5.
+    #[serde(default = "g_stop")]
+    pub stop: f64,
+}
+
+fn g_warn() -> f64 {
+    0.03
+}
+fn g_severe() -> f64 {
+    0.15
+}
+fn g_stop() -> f64 {
+    0.5
+}
+
+impl Default for GuardSpec {
+    fn default() -> Self {
+        GuardSpec {
+            warn: g_warn(),
+            severe: g_severe(),
+            stop: g_stop(),
+        }
+    }
+}
+
+/// A group of particles.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct BodySpec {
+    /// Name used by projectiles and outputs. Default `body<i>`.
+    #[serde(default)]
+    pub name: Option<String>,
+    /// Where the particles come from.
+    pub source: BodySource,
+    /// Material of particles that do not name their own.
+    #[serde(default)]
+    pub material: Option<String>,
+    /// Translation added to every position \[m\]. Default 0.
+    #[serde(default)]
+    pub offset: DVec3,
+    /// Rotation applied about the body's centre before the offset: axis and angle \[rad\]. Default none.
+    #[serde(default)]
+    pub rotate: Option<(DVec3, f64)>,
+    /// Velocity added to every particle \[m/s\]. Default 0.
+    #[serde(default)]
+    pub velocity: DVec3,
+    /// Spin given to every particle \[rad/s\]. Default 0.
+    #[serde(default)]
+    pub angular_velocity: DVec3,
+    /// How the particles move. Default `Free`.
+    #[serde(default)]
+    pub motion: MotionSpec,
+    /// Bond the body's particles together at load. Default none (a body file may carry its own bonds).
+    #[serde(default)]
+    pub bonds: Option<BondSpec>,
+    /// Move every centre this fraction closer to the body's centroid before bonding (the paper uses 0.1). Default 0.
+    #[serde(default)]
+    pub contract: f64,
+}
+
+/// Motion of a body's particles.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize, Default)]
+pub enum MotionSpec {
+    #[default]
+    Free,
+    /// Position held; `spin_free: true` lets torques spin the particles.
+    Fixed {
+        #[serde(default)]
+        spin_free: bool,
+    },
+    /// Constant velocity \[m/s\] and spin \[rad/s\], whatever the forces.
+    Prescribed {
+        velocity: DVec3,
+        #[serde(default)]
+        spin: DVec3,
+    },
+}
+
+/// Particle sources.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+pub enum BodySource {
+    /// Explicit spheres.
+    Spheres(Vec<SphereSpec>),
+    /// A simple-cubic lattice of equal spheres.
+    Lattice(LatticeSpec),
+    /// Seeded random non-overlapping spheres in a box.
+    RandomPacking(PackingSpec),
+    /// A body file (RON, see docs/scene-format.md), path relative to the scene file.
+    File(String),
+}
+
+/// One explicit sphere.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SphereSpec {
+    /// Centre \[m\].
+    pub position: DVec3,
+    /// Radius \[m\].
+    pub radius: f64,
+    /// Velocity \[m/s\]. Default 0.
+    #[serde(default)]
+    pub velocity: DVec3,
+    /// Spin \[rad/s\]. Default 0.
+    #[serde(default)]
+    pub angular_velocity: DVec3,
+    /// Material; default the body's.
+    #[serde(default)]
+    pub material: Option<String>,
+    /// Mass \[kg\]; default density × volume.
+    #[serde(default)]
+    pub mass: Option<f64>,
+    /// Overrides the body's motion for this sphere.
+    #[serde(default)]
+    pub motion: Option<MotionSpec>,
+}
+
+/// Simple-cubic lattice.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct LatticeSpec {
+    /// Sphere radius \[m\].
+    pub radius: f64,
+    /// Centre of the first sphere \[m\].
+    pub origin: DVec3,
+    /// Spheres along x, y, z.
+    pub counts: (u64, u64, u64),
+    /// Centre spacing \[m\]. Default 2 × radius (touching).
+    #[serde(default)]
+    pub spacing: Option<f64>,
+    /// Random displacement of each centre, as a fraction of the radius (seeded). Default 0.
+    #[serde(default)]
+    pub jitter: f64,
+}
+
+/// Random packing by sequential placement with rejection.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PackingSpec {
+    /// Number of spheres.
+    pub count: u64,
+    /// Radius \[m\]: `Fixed(r)` or `Uniform(min, max)`.
+    pub radius: RadiusDist,
+    /// Box corners \[m\]; spheres lie entirely inside.
+    pub min: DVec3,
+    pub max: DVec3,
+    /// Velocity drawn uniformly in a ball of this speed \[m/s\]. Default 0.
+    #[serde(default)]
+    pub speed: f64,
+}
+
+/// A radius distribution.
+#[derive(Debug, Clone, Copy, Deserialize, Serialize)]
+pub enum RadiusDist {
+    Fixed(f64),
+    Uniform(f64, f64),
+}
+
+/// How to bond a body at load.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct BondSpec {
+    /// Which pairs get a bond. Default `Overlapping`.
+    #[serde(default)]
+    pub rule: BondRule,
+    /// Young's modulus Y \[Pa\].
+    pub youngs: Dist,
+    /// Tensile failure. Default `DefaultStrain` (ε_max = 2 s_eff/z − 1: breaks when the spheres stop touching).
+    #[serde(default)]
+    pub limit: LimitSpec,
+    /// Bond damping. Default `Coefficient(0.0)`.
+    #[serde(default)]
+    pub damping: BondDampingSpec,
+    /// Also push when compressed below z. Default false.
+    #[serde(default)]
+    pub repulsive: bool,
+}
+
+/// Which pairs are bonded.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize, Default)]
+pub enum BondRule {
+    /// Every overlapping pair, with z from the equilibrium rule (the body starts at rest).
+    #[default]
+    Overlapping,
+    /// Every pair whose surfaces are closer than this gap \[m\]; non-overlapping
+    /// pairs get z = ρ₀ and need an explicit `limit`.
+    WithinGap(f64),
+}
+
+/// A value, or a truncated Gaussian drawn per bond from a generator keyed by
+/// (pair ids, scene seed).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+pub enum Dist {
+    Fixed(f64),
+    Gaussian {
+        mean: f64,
+        std: f64,
+        min: f64,
+        max: f64,
+    },
+}
+
+/// Tensile limit choice.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize, Default)]
+pub enum LimitSpec {
+    /// ε_max = 2 s_eff / z − 1 (the paper's default).
+    #[default]
+    DefaultStrain,
+    /// ε_max drawn per bond.
+    Strain(Dist),
+    /// Stress limit \[Pa\] on the net tensile force over A_eff, drawn per bond.
+    Stress(Dist),
+}
+
+/// Bond damping γ.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+pub enum BondDampingSpec {
+    /// γ \[kg/s\].
+    Coefficient(f64),
+    /// γ as a fraction of γ_crit = sqrt(4 μ Y A_eff / z).
+    CriticalFraction(f64),
+}
+
+impl Default for BondDampingSpec {
+    fn default() -> Self {
+        BondDampingSpec::Coefficient(0.0)
+    }
+}
+
+/// An infinite plane wall.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct WallSpec {
+    /// Name in `walls.csv`. Default `wall<i>`.
+    #[serde(default)]
+    pub name: Option<String>,
+    /// A point on the plane \[m\].
+    pub point: DVec3,
+    /// Normal pointing towards the particles (normalised at load).
+    pub normal: DVec3,
+    /// Prescribed velocity \[m/s\]. Default 0.
+    #[serde(default)]
+    pub velocity: DVec3,
+    /// Surface material.
+    pub material: String,
+    /// Peak force this wall is expected to carry \[N\] (a loading plate), for
+    /// `sinter check`'s predicted overlap F/k_n. Default: the weight estimate.
+    #[serde(default)]
+    pub load: Option<f64>,
+}
+
+/// A projectile fired at a body.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProjectileSpec {
+    /// Name. Default `projectile<i>`.
+    #[serde(default)]
+    pub name: Option<String>,
+    pub material: String,
+    /// Radius \[m\].
+    pub radius: f64,
+    /// Mass \[kg\]; default density × volume.
+    #[serde(default)]
+    pub mass: Option<f64>,
+    /// Speed \[m/s\].
+    pub speed: f64,
+    /// Direction of flight (normalised at load). Default (0, 0, −1).
+    #[serde(default = "down")]
+    pub direction: DVec3,
+    /// Name of the body aimed at.
+    pub target: String,
+    /// Aim point as (X, Y) offsets \[m\] from the body's centre of mass, in the
+    /// plane normal to `direction`: X along `x_axis` projected on that plane, Y = X × direction.
+    #[serde(default)]
+    pub aim: (f64, f64),
+    /// Reference for the X offset. Default (1, 0, 0) (for a downward shot X = +x, Y = +y).
+    #[serde(default = "x_axis")]
+    pub x_axis: DVec3,
+    /// Surface gap to the first particle on the line of flight at t = 0 \[m\]. Default 0.05 × radius.
+    #[serde(default)]
+    pub gap: Option<f64>,
+}
+
+fn down() -> DVec3 {
+    DVec3::new(0.0, 0.0, -1.0)
+}
+fn x_axis() -> DVec3 {
+    DVec3::X
+}
+
+/// Optional outputs.
+#[derive(Debug, Clone, Deserialize, Serialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSpec {
+    /// Write VTK PolyData snapshots (`vtk/particles-NNNNNN.vtp`, a `.pvd` index) at output intervals. Default false.
+    #[serde(default)]
+    pub vtk: bool,
+    /// Write the bonded body (positions, bonds) at the end as a body file with this name. Default none.
+    #[serde(default)]
+    pub body_file: Option<String>,
+    /// Experimental fragment list to score the final state against (fidelity A), relative to the scene file.
+    #[serde(default)]
+    pub experiment: Option<String>,
+}

@@ -1,0 +1,487 @@
+//! Value checks that serde cannot express: ranges, finiteness, names that
+//! must exist, effects that must go together. Each failure names the field
+//! and the valid range; all are reported at once.
+
+use super::Locator;
+use super::schema::*;
+use crate::error::{SceneError, SceneIssue};
+
+/// Collects problems as (path, message).
+#[derive(Default)]
+pub struct Checks {
+    pub found: Vec<(String, String)>,
+}
+
+impl Checks {
+    pub fn fail(&mut self, path: impl Into<String>, msg: impl Into<String>) {
+        self.found.push((path.into(), msg.into()));
+    }
+    pub fn finite(&mut self, path: &str, v: f64) -> bool {
+        if v.is_finite() {
+            true
+        } else {
+            self.fail(path, format!("must be a finite number, got {v}"));
+            false
+        }
+    }
+    pub fn positive(&mut self, path: &str, v: f64, unit: &str) {
+        if self.finite(path, v) && v <= 0.0 {
+            self.fail(path, format!("must be > 0 {unit}, got {v}"));
+        }
+    }
+    pub fn non_negative(&mut self, path: &str, v: f64, unit: &str) {
+        if self.finite(path, v) && v < 0.0 {
+            self.fail(path, format!("must be ≥ 0 {unit}, got {v}"));
+        }
+    }
+    pub fn in_range(&mut self, path: &str, v: f64, lo: f64, hi: f64, lo_open: bool) {
+        if !self.finite(path, v) {
+            return;
+        }
+        let ok = if lo_open { v > lo } else { v >= lo } && v <= hi;
+        if !ok {
+            let l = if lo_open { "(" } else { "[" };
+            self.fail(path, format!("must be in {l}{lo}, {hi}], got {v}"));
+        }
+    }
+    pub fn vec(&mut self, path: &str, v: glam::DVec3) -> bool {
+        if v.is_finite() {
+            true
+        } else {
+            self.fail(
+                path,
+                format!("must be finite, got ({}, {}, {})", v.x, v.y, v.z),
+            );
+            false
+        }
+    }
+    pub fn nonzero_vec(&mut self, path: &str, v: glam::DVec3) {
+        if self.vec(path, v) && v.length() == 0.0 {
+            self.fail(path, "must be a non-zero vector");
+        }
+    }
+    pub fn into_error(self, loc: &Locator) -> Result<(), SceneError> {
+        if self.found.is_empty() {
+            return Ok(());
+        }
+        Err(SceneError {
+            issues: self
+                .found
+                .into_iter()
+                .map(|(p, m)| loc.issue(&p, m))
+                .collect::<Vec<SceneIssue>>(),
+        })
+    }
+}
+
+fn span(c: &mut Checks, path: &str, s: &Span) {
+    match *s {
+        Span::Time(t) => c.positive(path, t, "s"),
+        Span::Steps(n) => {
+            if n == 0 {
+                c.fail(path, "must be at least 1 step");
+            }
+        }
+    }
+}
+
+fn normal(c: &mut Checks, path: &str, n: &NormalSpec) {
+    c.positive(&format!("{path}.k_n"), n.k_n(), "N/m");
+}
+
+fn damping(c: &mut Checks, path: &str, d: &DampingSpec) {
+    match *d {
+        DampingSpec::Undamped => {}
+        DampingSpec::Coefficient(v) => c.non_negative(path, v, "kg/s"),
+        DampingSpec::Restitution(e) => c.in_range(path, e, 0.0, 1.0, true),
+    }
+}
+
+fn tangential(c: &mut Checks, path: &str, t: &TangentialSpec) {
+    if let TangentialSpec::Spring {
+        mu_s,
+        k_t,
+        c_t,
+        slip_reset,
+        ..
+    } = *t
+    {
+        c.non_negative(&format!("{path}.mu_s"), mu_s, "");
+        if let Some(k) = k_t {
+            c.positive(&format!("{path}.k_t"), k, "N/m");
+        }
+        if let Some(v) = c_t {
+            c.non_negative(&format!("{path}.c_t"), v, "kg/s");
+        }
+        c.in_range(&format!("{path}.slip_reset"), slip_reset, 0.0, 1.0, false);
+    }
+}
+
+fn rolling(c: &mut Checks, path: &str, r: &RollingSpec) {
+    match *r {
+        RollingSpec::None => {}
+        RollingSpec::ConstantTorque { mu_r } => c.non_negative(&format!("{path}.mu_r"), mu_r, ""),
+        RollingSpec::Beta { mu_r, beta } => {
+            c.non_negative(&format!("{path}.mu_r"), mu_r, "");
+            c.in_range(&format!("{path}.beta"), beta, 0.0, 1.0, true);
+        }
+    }
+}
+
+fn twisting(c: &mut Checks, path: &str, t: &TwistingSpec) {
+    match *t {
+        TwistingSpec::None => {}
+        TwistingSpec::ConstantTorque { mu_t } => c.non_negative(&format!("{path}.mu_t"), mu_t, ""),
+        TwistingSpec::Beta { mu_t, beta } => {
+            c.non_negative(&format!("{path}.mu_t"), mu_t, "");
+            c.in_range(&format!("{path}.beta"), beta, 0.0, 1.0, true);
+        }
+    }
+}
+
+pub fn dist(c: &mut Checks, path: &str, d: &Dist, positive: bool) {
+    match *d {
+        Dist::Fixed(v) => {
+            if positive {
+                c.positive(path, v, "")
+            } else {
+                c.finite(path, v);
+            }
+        }
+        Dist::Gaussian {
+            mean,
+            std,
+            min,
+            max,
+        } => {
+            c.finite(&format!("{path}.mean"), mean);
+            c.non_negative(&format!("{path}.std"), std, "");
+            c.finite(&format!("{path}.min"), min);
+            c.finite(&format!("{path}.max"), max);
+            if min > max {
+                c.fail(path, format!("`min` ({min}) must not exceed `max` ({max})"));
+            } else if std > 0.0 && (min > mean + 5.0 * std || max < mean - 5.0 * std) {
+                c.fail(
+                    path,
+                    "the truncation interval lies more than 5 σ from the mean: almost no draw would land in it",
+                );
+            } else if std == 0.0 && (mean < min || mean > max) {
+                c.fail(path, "with std 0 the mean must lie within [min, max]");
+            }
+            if positive && min <= 0.0 {
+                c.fail(
+                    format!("{path}.min"),
+                    format!("must be > 0 (this quantity is positive), got {min}"),
+                );
+            }
+        }
+    }
+}
+
+pub fn scene(s: &Scene, loc: &Locator) -> Result<(), SceneError> {
+    let mut c = Checks::default();
+    span(&mut c, "run.duration", &s.run.duration);
+    match s.run.dt {
+        DtSpec::Fixed(h) => c.positive("run.dt", h, "s"),
+        DtSpec::Auto {
+            steps_per_collision,
+        } => c.in_range(
+            "run.dt.steps_per_collision",
+            steps_per_collision,
+            1.0,
+            1e9,
+            false,
+        ),
+    }
+    for (name, v) in [
+        ("run.output_interval", &s.run.output_interval),
+        ("run.log_interval", &s.run.log_interval),
+        ("run.checkpoint_every", &s.run.checkpoint_every),
+    ] {
+        if let Some(v) = v {
+            span(&mut c, name, v);
+        }
+    }
+    if let Some(StopRule::FragmentsSeparated { quiet, min_time }) = s.run.stop_when {
+        c.positive("run.stop_when.quiet", quiet, "s");
+        c.non_negative("run.stop_when.min_time", min_time, "s");
+    }
+    if s.materials.is_empty() {
+        c.fail("materials", "at least one material is needed");
+    }
+    for (name, m) in &s.materials {
+        let p = format!("materials.{name}");
+        c.positive(&format!("{p}.density"), m.density, "kg/m³");
+        normal(&mut c, &format!("{p}.normal"), &m.normal);
+        damping(&mut c, &format!("{p}.damping"), &m.damping);
+        tangential(&mut c, &format!("{p}.tangential"), &m.tangential);
+        rolling(&mut c, &format!("{p}.rolling"), &m.rolling);
+        twisting(&mut c, &format!("{p}.twisting"), &m.twisting);
+    }
+    for (i, o) in s.pairs.iter().enumerate() {
+        let p = format!("pairs[{i}]");
+        if let Some(n) = &o.normal {
+            normal(&mut c, &format!("{p}.normal"), n);
+        }
+        if let Some(d) = &o.damping {
+            damping(&mut c, &format!("{p}.damping"), d);
+        }
+        if let Some(t) = &o.tangential {
+            tangential(&mut c, &format!("{p}.tangential"), t);
+        }
+        if let Some(r) = &o.rolling {
+            rolling(&mut c, &format!("{p}.rolling"), r);
+        }
+        if let Some(t) = &o.twisting {
+            twisting(&mut c, &format!("{p}.twisting"), t);
+        }
+        for (j, o2) in s.pairs.iter().enumerate().take(i) {
+            let same = (o.materials.0 == o2.materials.0 && o.materials.1 == o2.materials.1)
+                || (o.materials.0 == o2.materials.1 && o.materials.1 == o2.materials.0);
+            if same {
+                c.fail(
+                    format!("{p}.materials"),
+                    format!("this material pair is already given by pairs[{j}]"),
+                );
+            }
+        }
+    }
+    c.in_range("neighbour.skin", s.neighbour.skin, 0.0, 10.0, true);
+    let g = &s.guards;
+    c.in_range("guards.warn", g.warn, 0.0, 10.0, true);
+    c.in_range("guards.severe", g.severe, 0.0, 10.0, true);
+    c.in_range("guards.stop", g.stop, 0.0, 10.0, true);
+    if g.warn > g.severe || g.severe > g.stop {
+        c.fail(
+            "guards",
+            format!(
+                "need warn ≤ severe ≤ stop, got {} / {} / {}",
+                g.warn, g.severe, g.stop
+            ),
+        );
+    }
+    // Effects: each at most once; dependent data needs its effect.
+    let mut seen: Vec<usize> = Vec::new();
+    for (i, e) in s.effects.iter().enumerate() {
+        let o = e.order();
+        if seen.contains(&o) {
+            c.fail(format!("effects[{i}]"), "this effect is already listed");
+        }
+        seen.push(o);
+    }
+    let has = |name: &str| {
+        s.effects.iter().any(|e| {
+            crate::systems::Effect::all_names()
+                .get(e.order())
+                .is_some_and(|n| *n == name)
+        })
+    };
+    if !s.walls.is_empty() && !has("WallContact") {
+        c.fail(
+            "effects",
+            "the scene defines walls but does not name `WallContact`: add it to `effects` (walls would have no effect)",
+        );
+    }
+    let materials: Vec<&String> = s.materials.keys().collect();
+    let known = |m: &str| s.materials.contains_key(m);
+    let list = materials
+        .iter()
+        .map(|m| m.as_str())
+        .collect::<Vec<_>>()
+        .join(", ");
+    let mut names: Vec<String> = Vec::new();
+    for (i, b) in s.bodies.iter().enumerate() {
+        let p = format!("bodies[{i}]");
+        let name = b.name.clone().unwrap_or_else(|| format!("body{i}"));
+        if names.contains(&name) {
+            c.fail(
+                format!("{p}.name"),
+                format!("body name \"{name}\" is used twice"),
+            );
+        }
+        names.push(name);
+        if let Some(m) = &b.material
+            && !known(m) {
+                c.fail(
+                    format!("{p}.material"),
+                    format!("unknown material \"{m}\"; materials are: {list}"),
+                );
+            }
+        c.vec(&format!("{p}.offset"), b.offset);
+        c.vec(&format!("{p}.velocity"), b.velocity);
+        c.vec(&format!("{p}.angular_velocity"), b.angular_velocity);
+        if let Some((axis, angle)) = b.rotate {
+            c.nonzero_vec(&format!("{p}.rotate"), axis);
+            c.finite(&format!("{p}.rotate"), angle);
+        }
+        c.in_range(&format!("{p}.contract"), b.contract, 0.0, 0.5, false);
+        match b.motion {
+            MotionSpec::Prescribed { velocity, spin } => {
+                c.vec(&format!("{p}.motion.velocity"), velocity);
+                c.vec(&format!("{p}.motion.spin"), spin);
+            }
+            MotionSpec::Free | MotionSpec::Fixed { .. } => {}
+        }
+        let sp = format!("{p}.source");
+        match &b.source {
+            BodySource::Spheres(list_s) => {
+                if list_s.is_empty() {
+                    c.fail(&sp, "an empty body: give at least one sphere");
+                }
+                for (k, sph) in list_s.iter().enumerate() {
+                    let q = format!("{sp}[{k}]");
+                    c.vec(&format!("{q}.position"), sph.position);
+                    c.positive(&format!("{q}.radius"), sph.radius, "m");
+                    c.vec(&format!("{q}.velocity"), sph.velocity);
+                    c.vec(&format!("{q}.angular_velocity"), sph.angular_velocity);
+                    if let Some(m) = sph.mass {
+                        c.positive(&format!("{q}.mass"), m, "kg");
+                    }
+                    match (&sph.material, &b.material) {
+                        (Some(m), _) if !known(m) => c.fail(
+                            format!("{q}.material"),
+                            format!("unknown material \"{m}\"; materials are: {list}"),
+                        ),
+                        (None, None) => c.fail(
+                            format!("{q}.material"),
+                            "no material: give one here or on the body",
+                        ),
+                        _ => {}
+                    }
+                }
+            }
+            BodySource::Lattice(l) => {
+                c.positive(&format!("{sp}.radius"), l.radius, "m");
+                c.vec(&format!("{sp}.origin"), l.origin);
+                if l.counts.0 == 0 || l.counts.1 == 0 || l.counts.2 == 0 {
+                    c.fail(
+                        format!("{sp}.counts"),
+                        "every count must be at least 1 (an empty body)",
+                    );
+                }
+                if let Some(sv) = l.spacing {
+                    c.positive(&format!("{sp}.spacing"), sv, "m");
+                }
+                c.in_range(&format!("{sp}.jitter"), l.jitter, 0.0, 1.0, false);
+                if b.material.is_none() {
+                    c.fail(
+                        format!("{p}.material"),
+                        "a lattice needs the body's `material`",
+                    );
+                }
+            }
+            BodySource::RandomPacking(pk) => {
+                if pk.count == 0 {
+                    c.fail(format!("{sp}.count"), "must be at least 1 (an empty body)");
+                }
+                match pk.radius {
+                    RadiusDist::Fixed(r) => c.positive(&format!("{sp}.radius"), r, "m"),
+                    RadiusDist::Uniform(a, bb) => {
+                        c.positive(&format!("{sp}.radius"), a, "m");
+                        c.positive(&format!("{sp}.radius"), bb, "m");
+                        if a > bb {
+                            c.fail(format!("{sp}.radius"), "Uniform(min, max) needs min ≤ max");
+                        }
+                    }
+                }
+                if c.vec(&format!("{sp}.min"), pk.min) && c.vec(&format!("{sp}.max"), pk.max) {
+                    let d = pk.max - pk.min;
+                    if d.x <= 0.0 || d.y <= 0.0 || d.z <= 0.0 {
+                        c.fail(
+                            format!("{sp}.max"),
+                            "every component of `max` must exceed `min`",
+                        );
+                    }
+                }
+                c.non_negative(&format!("{sp}.speed"), pk.speed, "m/s");
+                if b.material.is_none() {
+                    c.fail(
+                        format!("{p}.material"),
+                        "a packing needs the body's `material`",
+                    );
+                }
+            }
+            BodySource::File(f) => {
+                if f.trim().is_empty() {
+                    c.fail(&sp, "empty body file path");
+                }
+            }
+        }
+        if let Some(bs) = &b.bonds {
+            let q = format!("{p}.bonds");
+            if let BondRule::WithinGap(gv) = bs.rule {
+                c.non_negative(&format!("{q}.rule"), gv, "m");
+                if matches!(bs.limit, LimitSpec::DefaultStrain) && gv > 0.0 {
+                    c.fail(
+                        format!("{q}.limit"),
+                        "bonds made across a gap start beyond the default strain limit (they would break at once): give an explicit `limit`",
+                    );
+                }
+            }
+            dist(&mut c, &format!("{q}.youngs"), &bs.youngs, true);
+            match &bs.limit {
+                LimitSpec::DefaultStrain => {}
+                LimitSpec::Strain(d) => dist(&mut c, &format!("{q}.limit"), d, true),
+                LimitSpec::Stress(d) => dist(&mut c, &format!("{q}.limit"), d, true),
+            }
+            match bs.damping {
+                BondDampingSpec::Coefficient(g) => {
+                    c.non_negative(&format!("{q}.damping"), g, "kg/s")
+                }
+                BondDampingSpec::CriticalFraction(f) => {
+                    c.non_negative(&format!("{q}.damping"), f, "")
+                }
+            }
+            if !has("Cohesion") {
+                c.fail(&q, "bonds need the `Cohesion` effect: add it to `effects`");
+            }
+        }
+    }
+    for (i, w) in s.walls.iter().enumerate() {
+        let p = format!("walls[{i}]");
+        c.vec(&format!("{p}.point"), w.point);
+        c.nonzero_vec(&format!("{p}.normal"), w.normal);
+        c.vec(&format!("{p}.velocity"), w.velocity);
+        if !known(&w.material) {
+            c.fail(
+                format!("{p}.material"),
+                format!("unknown material \"{}\"; materials are: {list}", w.material),
+            );
+        }
+    }
+    for (i, pr) in s.projectiles.iter().enumerate() {
+        let p = format!("projectiles[{i}]");
+        if !known(&pr.material) {
+            c.fail(
+                format!("{p}.material"),
+                format!(
+                    "unknown material \"{}\"; materials are: {list}",
+                    pr.material
+                ),
+            );
+        }
+        c.positive(&format!("{p}.radius"), pr.radius, "m");
+        if let Some(m) = pr.mass {
+            c.positive(&format!("{p}.mass"), m, "kg");
+        }
+        c.non_negative(&format!("{p}.speed"), pr.speed, "m/s");
+        c.nonzero_vec(&format!("{p}.direction"), pr.direction);
+        c.nonzero_vec(&format!("{p}.x_axis"), pr.x_axis);
+        c.finite(&format!("{p}.aim"), pr.aim.0);
+        c.finite(&format!("{p}.aim"), pr.aim.1);
+        if let Some(g) = pr.gap {
+            c.non_negative(&format!("{p}.gap"), g, "m");
+        }
+        if !names.contains(&pr.target) {
+            c.fail(
+                format!("{p}.target"),
+                format!(
+                    "no body named \"{}\"; bodies are: {}",
+                    pr.target,
+                    names.join(", ")
+                ),
+            );
+        }
+    }
+    c.into_error(loc)
+}

@@ -1,0 +1,290 @@
+//! A simulation: the world, the shared resources and the schedule built
+//! from a loaded scene, and the step loop.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use glam::DVec3;
+
+use crate::components::*;
+use crate::error::{SceneError, SimError};
+use crate::resources::*;
+use crate::scene::Loaded;
+use crate::scene::schema::Span;
+use crate::schedule::{Schedule, System};
+use crate::systems::{self, BuildCtx};
+use crate::timestep::DtAnalysis;
+
+/// How a run writes and reports.
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    /// Output directory; None writes nothing (tests, benchmarks).
+    pub out_dir: Option<PathBuf>,
+}
+
+pub struct Simulation {
+    pub world: hecs::World,
+    pub res: Resources,
+    pub schedule: Schedule,
+    pub loaded: Loaded,
+    pub dt: DtAnalysis,
+    /// Last step to run.
+    pub end_step: u64,
+    pub primed: bool,
+    pub wall_seconds: f64,
+}
+
+/// Steps in a span at step size dt (at least 1).
+pub fn span_steps(s: &Span, dt: f64) -> u64 {
+    match *s {
+        Span::Steps(n) => n.max(1),
+        Span::Time(t) => ((t / dt).round() as u64).max(1),
+    }
+}
+
+impl Simulation {
+    /// Spawn the scene and build its schedule.
+    pub fn new(loaded: Loaded, opts: &RunOptions) -> Result<Simulation, SceneError> {
+        let dt = crate::timestep::analyse(&loaded.scene, &loaded.built);
+        if !dt.errors.is_empty() {
+            return Err(SceneError {
+                issues: dt
+                    .errors
+                    .iter()
+                    .map(|e| crate::scene::Locator::new(&loaded.source).issue("run.dt", e.clone()))
+                    .collect(),
+            });
+        }
+        let scene = &loaded.scene;
+        let built = &loaded.built;
+        let mut world = hecs::World::new();
+        let mut entity_of = BTreeMap::new();
+        for p in &built.particles {
+            let inertia = 0.4 * p.mass * p.radius * p.radius;
+            let e = world.spawn((
+                ParticleId(p.id),
+                Position(p.position),
+                Velocity(p.velocity),
+                AngularVelocity(p.angular_velocity),
+                Force::default(),
+                Torque::default(),
+                Radius(p.radius),
+                Mass(p.mass),
+                Inertia(inertia),
+                MaterialId(p.material),
+                p.motion,
+            ));
+            if p.body != u32::MAX {
+                world.insert_one(e, BodyId(p.body)).expect("spawned");
+            }
+            if p.projectile {
+                world.insert_one(e, Projectile).expect("spawned");
+            }
+            entity_of.insert(p.id, e);
+        }
+        for b in &built.bonds {
+            world.spawn((Bond {
+                a: entity_of[&b.a],
+                b: entity_of[&b.b],
+                id_a: ParticleId(b.a),
+                id_b: ParticleId(b.b),
+                z: b.z,
+                rho0: b.rho0,
+                youngs: b.youngs,
+                area: b.area,
+                damping: b.damping,
+                limit: b.limit,
+                repulsive: b.repulsive,
+                intact: b.intact,
+            },));
+        }
+        for w in &built.walls {
+            world.spawn((
+                Wall {
+                    name: w.name.clone(),
+                    point: w.point,
+                    normal: w.normal,
+                    velocity: w.velocity,
+                    material: MaterialId(w.material),
+                },
+                WallForce::default(),
+            ));
+        }
+        let r_min = built
+            .particles
+            .iter()
+            .map(|p| p.radius)
+            .fold(f64::INFINITY, f64::min);
+        let materials = built.materials.clone();
+        let friction_orders = materials.any(|p| {
+            matches!(p.rolling, crate::materials::Rolling::ConstantTorque { .. })
+                || matches!(
+                    p.twisting,
+                    crate::materials::Twisting::ConstantTorque { .. }
+                )
+        });
+        let mut res = Resources {
+            params: Params {
+                dt: dt.dt,
+                materials,
+                guards: scene.guards,
+                skin: scene.neighbour.skin * if r_min.is_finite() { r_min } else { 1.0 },
+                extra_range: 0.0,
+                energy_ledger: scene.run.energy_ledger,
+                seed: scene.run.seed,
+                parallel: built.particles.len() >= crate::par::PARALLEL_MIN_PARTICLES,
+            },
+            time: 0.0,
+            step: 0,
+            state: ParticleState::default(),
+            structure_dirty: true,
+            rebuild_neighbours: true,
+            pairs: PairList::default(),
+            wall_pairs: WallPairList::default(),
+            walls: WallState::default(),
+            bonds: BondTable::default(),
+            bonds_dirty: true,
+            contact_radii: BTreeMap::new(),
+            breaks: Vec::new(),
+            breaks_unflushed: 0,
+            powers: PowerSums::default(),
+            elastic: ElasticSums::default(),
+            ledger: LedgerIntegrals::default(),
+            guards: GuardCounters::default(),
+            neighbour_rebuilds: 0,
+            timers: Timers::default(),
+            friction_orders,
+            h: dt.dt,
+            priming: false,
+        };
+        // Effects become systems; their needs decide the engine systems.
+        let mut effects: Vec<&systems::Effect> = scene.effects.iter().collect();
+        effects.sort_by_key(|e| e.order());
+        let mut list: Vec<Box<dyn System>> = Vec::new();
+        let mut issues = Vec::new();
+        for e in effects {
+            let ctx = BuildCtx { scene, res: &res };
+            match e.build(&ctx) {
+                Ok(s) => list.push(s),
+                Err(msg) => {
+                    let i = scene
+                        .effects
+                        .iter()
+                        .position(|x| std::ptr::eq(x, e))
+                        .unwrap_or(0);
+                    issues.push(
+                        crate::scene::Locator::new(&loaded.source)
+                            .issue(&format!("effects[{i}]"), msg),
+                    );
+                }
+            }
+        }
+        if !issues.is_empty() {
+            return Err(SceneError { issues });
+        }
+        let pairs = list.iter().any(|s| s.name() == "contact")
+            || list.iter().any(|s| s.neighbour_range().is_some());
+        let walls = list.iter().any(|s| s.name() == "wall_contact");
+        res.params.extra_range = list
+            .iter()
+            .filter_map(|s| s.neighbour_range())
+            .fold(0.0, f64::max);
+        list.push(Box::new(systems::drift::Drift));
+        if pairs || walls {
+            list.push(Box::new(systems::neighbour_search::NeighbourSearch::new(
+                pairs, walls,
+            )));
+        }
+        list.push(Box::new(systems::kick::Kick));
+        let log_every = match &scene.run.log_interval {
+            Some(s) => span_steps(s, dt.dt),
+            None => (span_steps(&scene.run.duration, dt.dt) / 1000).max(1),
+        };
+        let output_every = scene
+            .run
+            .output_interval
+            .as_ref()
+            .map(|s| span_steps(s, dt.dt));
+        list.push(Box::new(systems::output::Output::new(
+            opts.out_dir.clone(),
+            output_every,
+            log_every,
+        )));
+        let schedule =
+            Schedule::new(list).map_err(|m| SceneError::plain(&loaded.source.path, m))?;
+        let end_step = span_steps(&scene.run.duration, dt.dt);
+        Ok(Simulation {
+            world,
+            res,
+            schedule,
+            loaded,
+            dt,
+            end_step,
+            primed: false,
+            wall_seconds: 0.0,
+        })
+    }
+
+    /// The priming pass: a_0 at t = 0, the ledger's initial state, step-0 outputs.
+    pub fn prime(&mut self) -> Result<(), SimError> {
+        self.schedule.init(&mut self.world, &mut self.res)?;
+        self.res.priming = true;
+        self.res.h = 0.0;
+        let r = self.schedule.step(&mut self.world, &mut self.res);
+        self.res.priming = false;
+        self.res.h = self.res.params.dt;
+        r?;
+        self.primed = true;
+        Ok(())
+    }
+
+    /// One step.
+    pub fn step(&mut self) -> Result<(), SimError> {
+        if !self.primed {
+            self.prime()?;
+        }
+        self.res.h = self.res.params.dt;
+        self.schedule.step(&mut self.world, &mut self.res)
+    }
+
+    /// Run to the end (or the stop rule), calling `progress` every so often.
+    pub fn run(&mut self, mut progress: impl FnMut(&Simulation)) -> Result<(), SimError> {
+        let t0 = Instant::now();
+        if !self.primed {
+            self.prime()?;
+        }
+        let mut result = Ok(());
+        while self.res.step < self.end_step {
+            if let Err(e) = self.step() {
+                result = Err(e);
+                break;
+            }
+            if self.res.step.is_multiple_of(256) {
+                progress(self);
+            }
+            if crate::signals::stop_requested() {
+                result = Err(SimError::Interrupted {
+                    step: self.res.step,
+                });
+                break;
+            }
+        }
+        self.wall_seconds += t0.elapsed().as_secs_f64();
+        // Final outputs describe the last good state even after an error.
+        let f = self.schedule.finish(&mut self.world, &mut self.res);
+        result.and(f)
+    }
+
+    /// Particle ids and positions straight from the entities (tests).
+    pub fn positions(&self) -> Vec<(u64, DVec3)> {
+        let mut v: Vec<(u64, DVec3)> = self
+            .world
+            .query::<(&ParticleId, &Position)>()
+            .iter()
+            .map(|(id, p)| (id.0, p.0))
+            .collect();
+        v.sort_by_key(|r| r.0);
+        v
+    }
+}

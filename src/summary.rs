@@ -1,0 +1,72 @@
+//! `summary.json`: provenance, what ran, how long each system took, the
+//! energy ledger, the guards, and how the run ended.
+
+use serde_json::{Value, json};
+use sha2::{Digest, Sha256};
+
+use crate::sim::Simulation;
+
+/// The git commit sinter was built from (set by build.rs; "unknown" outside a checkout).
+pub const GIT_COMMIT: &str = env!("SINTER_GIT_COMMIT");
+
+pub fn content_hash(text: &str) -> String {
+    let d = Sha256::digest(text.as_bytes());
+    d.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// Build the summary document.
+pub fn summary(sim: &mut Simulation, status: &str, threads: usize) -> Value {
+    let res = &mut sim.res;
+    let ledger = if res.params.energy_ledger {
+        crate::energy::report(res)
+    } else {
+        Default::default()
+    };
+    let mut systems = Vec::new();
+    for (k, name) in res.timers.names.iter().enumerate() {
+        systems.push(json!({"name": name, "seconds": res.timers.nanos[k] as f64 * 1e-9}));
+    }
+    let mut energy = serde_json::Map::new();
+    for (n, v) in ledger.columns() {
+        energy.insert(n.to_string(), json!(v));
+    }
+    energy.insert("scale".into(), json!(ledger.scale));
+    let src = &sim.loaded.source;
+    let projectiles = res.state.projectile.iter().filter(|p| **p).count();
+    let intact = res.bonds.intact.iter().filter(|b| **b).count();
+    json!({
+        "status": status,
+        "provenance": {
+            "scene": src.path.display().to_string(),
+            "scene_sha256": content_hash(&src.text),
+            "overrides": src.sets,
+            "sinter_version": env!("CARGO_PKG_VERSION"),
+            "git_commit": GIT_COMMIT,
+            "seed": sim.loaded.scene.run.seed,
+            "threads": threads,
+            "dt": res.params.dt,
+        },
+        "name": sim.loaded.scene.name,
+        "steps": res.step,
+        "simulated_time": res.time,
+        "wall_seconds": sim.wall_seconds,
+        "steps_per_second": if sim.wall_seconds > 0.0 { res.step as f64 / sim.wall_seconds } else { 0.0 },
+        "particles": res.state.len(),
+        "projectiles": projectiles,
+        "bonds": {"total": res.bonds.len(), "intact": intact, "broken": res.breaks.len()},
+        "neighbour_rebuilds": res.neighbour_rebuilds,
+        "systems": systems,
+        "energy": Value::Object(energy),
+        "guards": {
+            "warn_fraction": res.params.guards.warn,
+            "severe_fraction": res.params.guards.severe,
+            "stop_fraction": res.params.guards.stop,
+            "warn_events": res.guards.warn_events,
+            "severe_events": res.guards.severe_events,
+            "max_overlap_fraction": res.guards.max_fraction,
+            "max_overlap_step": res.guards.max_at_step,
+            "max_overlap_pair": [res.guards.max_ids.0, res.guards.max_ids.1],
+        },
+        "time_step": serde_json::to_value(&sim.dt).unwrap_or(Value::Null),
+    })
+}

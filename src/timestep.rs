@@ -1,0 +1,244 @@
+//! Time-step analysis: for every material pair that can meet (and every
+//! bond), the collision time, the steps per collision at the chosen step and
+//! the predicted maximum overlap against the guards (PHYSICS.md §4).
+
+use serde::Serialize;
+
+use crate::scene::Built;
+use crate::scene::schema::{DtSpec, Scene};
+
+/// One row of the analysis.
+#[derive(Debug, Clone, Serialize)]
+pub struct PairReport {
+    /// e.g. "glass–glass", "glass–wall floor", "bonds".
+    pub pair: String,
+    /// Stiffness used for τ \[N/m\] (k_eff for bonds).
+    pub k: f64,
+    /// Smallest reduced mass of the pair \[kg\].
+    pub mu: f64,
+    /// Collision time \[s\].
+    pub tau: f64,
+    pub steps_per_collision: f64,
+    /// Largest approach speed the scene sets up for this pair \[m/s\].
+    pub approach_speed: f64,
+    /// v sqrt(μ/k) \[m\].
+    pub overlap_kinetic: f64,
+    /// Static load estimate \[N\] (weight of the tallest column, or a wall's declared load) and F/k \[m\].
+    pub load: f64,
+    pub overlap_load: f64,
+    /// max(overlap) / smaller radius.
+    pub overlap_fraction: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct DtAnalysis {
+    pub dt: f64,
+    pub rows: Vec<PairReport>,
+    pub warnings: Vec<String>,
+    pub errors: Vec<String>,
+}
+
+/// Analyse the scene and resolve its time step.
+pub fn analyse(scene: &Scene, built: &Built) -> DtAnalysis {
+    let m = &built.materials;
+    let nm = m.len();
+    let effects: Vec<&str> = scene
+        .effects
+        .iter()
+        .map(|e| crate::systems::Effect::all_names()[e.order()])
+        .collect();
+    let contact = effects.contains(&"Contact");
+    let walls = effects.contains(&"WallContact");
+    let g = scene
+        .effects
+        .iter()
+        .find_map(|e| match e {
+            crate::systems::Effect::Gravity(s) => Some(s.g.length()),
+            _ => None,
+        })
+        .unwrap_or(0.0);
+    // Per material: smallest mass and radius, fastest particle, and the height span for free fall.
+    let mut min_mass = vec![f64::INFINITY; nm];
+    let mut min_r = vec![f64::INFINITY; nm];
+    let mut max_v = vec![0.0f64; nm];
+    let mut present = vec![false; nm];
+    let (mut zlo, mut zhi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for p in &built.particles {
+        let k = p.material as usize;
+        present[k] = true;
+        min_mass[k] = min_mass[k].min(p.mass);
+        min_r[k] = min_r[k].min(p.radius);
+        let v = match p.motion {
+            crate::components::Motion::Prescribed { velocity, .. } => velocity.length(),
+            _ => p.velocity.length(),
+        };
+        max_v[k] = max_v[k].max(v);
+        zlo = zlo.min(p.position.z - p.radius);
+        zhi = zhi.max(p.position.z + p.radius);
+    }
+    let fall = if g > 0.0 && zhi > zlo {
+        (2.0 * g * (zhi - zlo)).sqrt()
+    } else {
+        0.0
+    };
+    let layers = if zhi > zlo {
+        let rmin = min_r.iter().copied().fold(f64::INFINITY, f64::min);
+        ((zhi - zlo) / (2.0 * rmin)).ceil().max(1.0)
+    } else {
+        1.0
+    };
+    let max_mass = built.particles.iter().map(|p| p.mass).fold(0.0, f64::max);
+    let mut rows = Vec::new();
+    if contact {
+        for a in 0..nm {
+            for b in a..nm {
+                if !present[a] || !present[b] {
+                    continue;
+                }
+                let p = m.params(a as u16, b as u16);
+                let mu = min_mass[a] * min_mass[b] / (min_mass[a] + min_mass[b]);
+                let v = max_v[a] + max_v[b] + fall;
+                let load = max_mass * g * layers;
+                rows.push(row(
+                    format!("{}–{}", m.names[a], m.names[b]),
+                    p.k_n,
+                    mu,
+                    p.collision_time(mu),
+                    v,
+                    load,
+                    min_r[a].min(min_r[b]),
+                ));
+            }
+        }
+    }
+    if walls {
+        for (wi, w) in built.walls.iter().enumerate() {
+            let ws = scene.walls.get(wi);
+            for a in 0..nm {
+                if !present[a] {
+                    continue;
+                }
+                let p = m.params(a as u16, w.material);
+                let mu = min_mass[a];
+                let v = max_v[a] + w.velocity.length() + fall;
+                let load = ws.and_then(|s| s.load).unwrap_or(max_mass * g * layers);
+                rows.push(row(
+                    format!("{}–wall {}", m.names[a], w.name),
+                    p.k_n,
+                    mu,
+                    p.collision_time(mu),
+                    v,
+                    load,
+                    min_r[a],
+                ));
+            }
+        }
+    }
+    if !built.bonds.is_empty() {
+        let mass: std::collections::BTreeMap<u64, (f64, u16, f64)> = built
+            .particles
+            .iter()
+            .map(|p| (p.id, (p.mass, p.material, p.radius)))
+            .collect();
+        let mut worst: Option<(f64, f64, f64, f64)> = None;
+        for b in &built.bonds {
+            let (ma, mata, ra) = mass[&b.a];
+            let (mb, matb, rb) = mass[&b.b];
+            let k_eff = m.params(mata, matb).k_n + b.youngs * b.area / b.z;
+            let mu = ma * mb / (ma + mb);
+            let tau = std::f64::consts::PI * (mu / k_eff).sqrt();
+            if worst.is_none_or(|w| tau < w.2) {
+                worst = Some((k_eff, mu, tau, ra.min(rb)));
+            }
+        }
+        if let Some((k, mu, tau, r)) = worst {
+            rows.push(row("bonds (k_eff)".into(), k, mu, tau, 0.0, 0.0, r));
+        }
+    }
+    let tau_min = rows.iter().map(|r| r.tau).fold(f64::INFINITY, f64::min);
+    let dt = match scene.run.dt {
+        DtSpec::Fixed(h) => h,
+        DtSpec::Auto {
+            steps_per_collision,
+        } => {
+            if tau_min.is_finite() {
+                tau_min / steps_per_collision
+            } else {
+                // Nothing can collide: any step resolves the motion; take one
+                // thousandth of the run so outputs still have resolution.
+                match scene.run.duration {
+                    crate::scene::schema::Span::Time(t) => t / 1000.0,
+                    crate::scene::schema::Span::Steps(_) => 1e-6,
+                }
+            }
+        }
+    };
+    let mut warnings = Vec::new();
+    let mut errors = Vec::new();
+    for r in &mut rows {
+        r.steps_per_collision = r.tau / dt;
+        if r.steps_per_collision < 5.0 {
+            let msg = format!(
+                "{}: {:.2} steps per collision (τ = {:.3e} s, dt = {:.3e} s); at least 5 are needed, 50 recommended{}",
+                r.pair,
+                r.steps_per_collision,
+                r.tau,
+                dt,
+                if r.steps_per_collision < std::f64::consts::FRAC_PI_2 {
+                    " — above the leapfrog stability limit ω h = 2"
+                } else {
+                    ""
+                }
+            );
+            if scene.run.allow_coarse_dt {
+                warnings.push(msg + " (allowed by `run.allow_coarse_dt`)");
+            } else {
+                errors.push(msg + "; set `run.allow_coarse_dt: true` to run anyway");
+            }
+        } else if r.steps_per_collision < 20.0 {
+            warnings.push(format!(
+                "{}: only {:.1} steps per collision; 20 is the bare minimum for accuracy, 50 recommended",
+                r.pair, r.steps_per_collision
+            ));
+        }
+        let gd = &scene.guards;
+        if r.overlap_fraction > gd.stop {
+            warnings.push(format!(
+                "{}: predicted overlap {:.0} % of the smaller radius exceeds the stop guard ({:.0} %): stiffen this pair",
+                r.pair,
+                100.0 * r.overlap_fraction,
+                100.0 * gd.stop
+            ));
+        } else if r.overlap_fraction > gd.severe {
+            warnings.push(format!(
+                "{}: predicted overlap {:.1} % of the smaller radius exceeds {:.0} %",
+                r.pair,
+                100.0 * r.overlap_fraction,
+                100.0 * gd.severe
+            ));
+        }
+    }
+    DtAnalysis {
+        dt,
+        rows,
+        warnings,
+        errors,
+    }
+}
+
+fn row(pair: String, k: f64, mu: f64, tau: f64, v: f64, load: f64, rmin: f64) -> PairReport {
+    let ok = v * (mu / k).sqrt();
+    let ol = load / k;
+    PairReport {
+        pair,
+        k,
+        mu,
+        tau,
+        steps_per_collision: 0.0,
+        approach_speed: v,
+        overlap_kinetic: ok,
+        load,
+        overlap_load: ol,
+        overlap_fraction: ok.max(ol) / rmin,
+    }
+}

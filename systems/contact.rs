@@ -1,0 +1,294 @@
+//! `contact`: SSDEM particle–particle contacts over the neighbour list.
+//!
+//! Each listed pair is evaluated from the lower-id side exactly once. The
+//! serial kernel scatters each pair's force to both particles in pair-key
+//! order; the parallel kernel (large scenes) writes each pair's force into its
+//! own slot and then sums per particle over the CSR incidence, which lists a
+//! particle's pairs in the same key order — so both add the same numbers in
+//! the same order and the result never depends on the thread count.
+//!
+//! Bonded pairs get the full contact force with an uncapped tangential
+//! spring; when its trial force exceeds μ_s k_n x the pair is flagged for
+//! `bond_break` (the check needs the trial force, so it lives here).
+
+use glam::DVec3;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use super::BuildCtx;
+use crate::contact_model::{Coeffs, Geom, Kin, Tally, evaluate};
+use crate::error::SimError;
+use crate::par::CHUNK;
+use crate::resources::{ContactHistory, Dyn, FrictionOrder, NO_BOND, PairOut, Resources};
+use crate::schedule::{Stage, System};
+
+/// `Contact` takes no parameters: the laws come from the material pairs.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct Spec;
+
+pub fn build(_: &Spec, ctx: &BuildCtx) -> Result<Box<dyn System>, String> {
+    let rt = ctx
+        .res
+        .params
+        .materials
+        .any(|p| p.has_rolling() || p.has_twisting());
+    Ok(Box::new(Contact { rt }))
+}
+
+pub struct Contact {
+    /// Some pair uses rolling or twisting: only then is that code in the kernel.
+    rt: bool,
+}
+
+impl System for Contact {
+    fn name(&self) -> &'static str {
+        "contact"
+    }
+    fn stage(&self) -> Stage {
+        Stage::Force
+    }
+    fn requires(&self) -> &'static [&'static str] {
+        &["neighbour_search"]
+    }
+    fn neighbour_range(&self) -> Option<f64> {
+        Some(0.0)
+    }
+    fn run(&mut self, _world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
+        let tally = match (self.rt, res.params.parallel) {
+            (false, false) => serial::<false>(res),
+            (true, false) => serial::<true>(res),
+            (false, true) => parallel::<false>(res),
+            (true, true) => parallel::<true>(res),
+        };
+        tally.commit(res, "contact")
+    }
+}
+
+/// Read-only inputs of a pair evaluation (everything but the particle dynamics).
+struct Ctx<'a> {
+    i: &'a [u32],
+    j: &'a [u32],
+    radii: &'a [[f64; 2]],
+    mat: &'a [u32],
+    c_n: &'a [f64],
+    c_t: &'a [f64],
+    tau: &'a [f64],
+    bond: &'a [u32],
+    rho0: &'a [f64],
+    radius: &'a [f64],
+    id: &'a [u64],
+    materials: &'a crate::materials::MaterialTable,
+    guards: &'a crate::scene::schema::GuardSpec,
+    h: f64,
+}
+
+/// Result of one overlapping pair.
+struct Hit {
+    out: PairOut,
+    shear: bool,
+    order: FrictionOrder,
+}
+
+impl Ctx<'_> {
+    /// Evaluate pair k. Returns None when it does not overlap.
+    #[inline(always)]
+    fn eval<const RT: bool>(
+        &self,
+        k: usize,
+        di: &Dyn,
+        dj: &Dyn,
+        hist: &mut ContactHistory,
+        tally: &mut Tally,
+    ) -> Option<Hit> {
+        let [ri, rj] = self.radii[k];
+        let Some(g) = Geom::spheres(dj.pos - di.pos, ri, rj) else {
+            if hist.active {
+                *hist = ContactHistory::default();
+            }
+            return None;
+        };
+        let kin = Kin::spheres(
+            &g,
+            di.vel_pred,
+            dj.vel_pred,
+            di.omega_pred,
+            dj.omega_pred,
+            di.vel,
+            dj.vel,
+            di.omega,
+            dj.omega,
+        );
+        let p = self.materials.by_index(self.mat[k] as usize);
+        let b = self.bond[k];
+        let bonded = b != NO_BOND;
+        let e = evaluate::<RT>(
+            p,
+            &Coeffs {
+                c_n: self.c_n[k],
+                c_t: self.c_t[k],
+                tau: self.tau[k],
+            },
+            &g,
+            &kin,
+            hist,
+            bonded,
+            self.h,
+        );
+        tally.add_eval(&e);
+        let (i, j) = (self.i[k] as usize, self.j[k] as usize);
+        let rmin = self.radius[i].min(self.radius[j]);
+        let frac = if bonded {
+            (self.rho0[b as usize] - g.dist).max(0.0) / rmin
+        } else {
+            g.x / rmin
+        };
+        tally.guard(frac, (self.id[i], self.id[j]), self.guards);
+        let shear = bonded
+            && p
+                .tangential
+                .is_some_and(|t| e.trial_t > t.mu_s * p.k_n * g.x);
+        Some(Hit {
+            out: PairOut {
+                f: e.f,
+                m_i: e.m_i,
+                m_j: e.m_j,
+            },
+            shear,
+            order: FrictionOrder {
+                n: g.n,
+                roll_cap: e.roll_cap,
+                twist_cap: e.twist_cap,
+            },
+        })
+    }
+}
+
+macro_rules! split_ctx {
+    ($res:ident) => {{
+        let pl = &mut $res.pairs;
+        (
+            Ctx {
+                i: &pl.i,
+                j: &pl.j,
+                radii: &pl.radii,
+                mat: &pl.mat,
+                c_n: &pl.c_n,
+                c_t: &pl.c_t,
+                tau: &pl.tau,
+                bond: &pl.bond,
+                rho0: &$res.bonds.rho0,
+                radius: &$res.state.radius,
+                id: &$res.state.id,
+                materials: &$res.params.materials,
+                guards: &$res.params.guards,
+                h: $res.h,
+            },
+            &mut pl.hist,
+            &mut pl.out,
+            &mut pl.shear_break,
+            &mut pl.friction,
+            &mut $res.state.dy,
+            $res.friction_orders,
+        )
+    }};
+}
+
+fn serial<const RT: bool>(res: &mut Resources) -> Tally {
+    let mut tally = Tally::default();
+    let (ctx, hist, _out, shear, friction, dy, want_orders) = split_ctx!(res);
+    for k in 0..hist.len() {
+        let (i, j) = (ctx.i[k] as usize, ctx.j[k] as usize);
+        let (di, dj) = (dy[i], dy[j]);
+        match ctx.eval::<RT>(k, &di, &dj, &mut hist[k], &mut tally) {
+            Some(hit) => {
+                shear[k] = hit.shear;
+                if want_orders {
+                    friction[k] = hit.order;
+                }
+                // Scatter in pair order: each particle receives its pairs in ascending key order.
+                let o = hit.out;
+                dy[i].force += o.f;
+                dy[i].torque += o.m_i;
+                dy[j].force -= o.f;
+                dy[j].torque += o.m_j;
+            }
+            None => {
+                shear[k] = false;
+                if want_orders {
+                    friction[k] = FrictionOrder::default();
+                }
+            }
+        }
+    }
+    tally
+}
+
+fn parallel<const RT: bool>(res: &mut Resources) -> Tally {
+    let tallies: Vec<Tally> = {
+        let (ctx, hist, out, shear, friction, dy, want_orders) = split_ctx!(res);
+        let dy: &[Dyn] = dy;
+        let mut fr_chunks = if want_orders {
+            friction.chunks_mut(CHUNK).map(Some).collect::<Vec<_>>()
+        } else {
+            Vec::new()
+        };
+        fr_chunks.resize_with(hist.len().div_ceil(CHUNK), || None);
+        hist.par_chunks_mut(CHUNK)
+            .zip(out.par_chunks_mut(CHUNK))
+            .zip(shear.par_chunks_mut(CHUNK))
+            .zip(fr_chunks.into_par_iter())
+            .enumerate()
+            .map(|(c, (((h, o), s), mut fr))| {
+                let mut t = Tally::default();
+                for q in 0..h.len() {
+                    let k = c * CHUNK + q;
+                    let (i, j) = (ctx.i[k] as usize, ctx.j[k] as usize);
+                    let hit = ctx.eval::<RT>(k, &dy[i], &dy[j], &mut h[q], &mut t);
+                    let (po, sb, order) = match hit {
+                        Some(hit) => (hit.out, hit.shear, hit.order),
+                        None => (PairOut::default(), false, FrictionOrder::default()),
+                    };
+                    o[q] = po;
+                    s[q] = sb;
+                    if let Some(f) = fr.as_deref_mut() {
+                        f[q] = order;
+                    }
+                }
+                t
+            })
+            .collect()
+    };
+    gather(res);
+    tallies.into_iter().fold(Tally::default(), Tally::merge)
+}
+
+/// Per-particle sum over the incidence list, continuing from whatever the
+/// particle already holds so the additions match the serial scatter.
+fn gather(res: &mut Resources) {
+    let inc = &res.pairs.incidence;
+    let outs = &res.pairs.out;
+    res.state
+        .dy
+        .par_chunks_mut(CHUNK)
+        .enumerate()
+        .for_each(|(c, dys)| {
+            for (q, d) in dys.iter_mut().enumerate() {
+                let p = c * CHUNK + q;
+                let (a, b) = (inc.start[p] as usize, inc.start[p + 1] as usize);
+                let mut f: DVec3 = d.force;
+                let mut m: DVec3 = d.torque;
+                for &e in &inc.entries[a..b] {
+                    let o = &outs[(e >> 1) as usize];
+                    if e & 1 == 0 {
+                        f += o.f;
+                        m += o.m_i;
+                    } else {
+                        f -= o.f;
+                        m += o.m_j;
+                    }
+                }
+                d.force = f;
+                d.torque = m;
+            }
+        });
+}

@@ -1,0 +1,90 @@
+//! `gravity`: a uniform field acting on freely translating particles,
+//! optionally turning about an axis over time (a tilt ramp, for incline tests).
+
+use glam::{DQuat, DVec3};
+use serde::{Deserialize, Serialize};
+
+use super::BuildCtx;
+use crate::error::SimError;
+use crate::resources::Resources;
+use crate::schedule::{Stage, System};
+
+/// `Gravity(g: (0.0, 0.0, -9.81))`, optionally `tilt: (axis: (0, 1, 0), angle: 0.3, duration: 0.01)`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Spec {
+    /// Acceleration \[m/s²\].
+    pub g: DVec3,
+    /// Rotate `g` about `axis` by `angle` \[rad\], linearly in time over `duration` \[s\], then hold.
+    #[serde(default)]
+    pub tilt: Option<Tilt>,
+}
+
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Tilt {
+    pub axis: DVec3,
+    pub angle: f64,
+    pub duration: f64,
+}
+
+impl Spec {
+    /// The field at time t.
+    pub fn at(&self, t: f64) -> DVec3 {
+        match self.tilt {
+            None => self.g,
+            Some(tl) => {
+                let frac = if tl.duration > 0.0 {
+                    (t / tl.duration).clamp(0.0, 1.0)
+                } else {
+                    1.0
+                };
+                DQuat::from_axis_angle(tl.axis.normalize(), tl.angle * frac) * self.g
+            }
+        }
+    }
+}
+
+pub fn build(spec: &Spec, _: &BuildCtx) -> Result<Box<dyn System>, String> {
+    if !spec.g.is_finite() {
+        return Err("`g` must be finite".into());
+    }
+    if let Some(t) = spec.tilt {
+        if !(t.axis.is_finite() && t.axis.length() > 0.0) {
+            return Err("`tilt.axis` must be a non-zero finite vector".into());
+        }
+        if !(t.angle.is_finite() && t.duration.is_finite() && t.duration >= 0.0) {
+            return Err("`tilt.angle` must be finite and `tilt.duration` ≥ 0".into());
+        }
+    }
+    Ok(Box::new(Gravity { spec: spec.clone() }))
+}
+
+pub struct Gravity {
+    pub spec: Spec,
+}
+
+impl System for Gravity {
+    fn name(&self) -> &'static str {
+        "gravity"
+    }
+    fn stage(&self) -> Stage {
+        Stage::Force
+    }
+    fn run(&mut self, _world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
+        let g = self.spec.at(res.time);
+        let st = &mut res.state;
+        let mut power = 0.0;
+        for k in 0..st.len() {
+            // Driven particles absorb any force; gravity on them would only
+            // pollute the work they do on the others.
+            if st.inv_mass[k] > 0.0 {
+                let f = g * st.mass[k];
+                st.dy[k].force += f;
+                power += f.dot(st.dy[k].vel_pred);
+            }
+        }
+        res.powers.gravity += power;
+        Ok(())
+    }
+}

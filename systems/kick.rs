@@ -1,0 +1,233 @@
+//! `kick`: the second half-kick v_{n+1} = v_{n+½} + (h/2) a_{n+1}, then the
+//! velocity-level constant-torque rolling/twisting impulses (the clamp after
+//! the kick, PHYSICS.md §3), the non-finite guard, the energy-ledger update,
+//! and the write-back of the new state to the entities.
+//!
+//! The guard runs before anything is written back, so when it fires the
+//! entities still hold the last good state.
+
+use glam::DVec3;
+use rayon::prelude::*;
+
+use crate::components::*;
+use crate::contact_model::rolling::apply_impulse;
+use crate::error::SimError;
+use crate::par::CHUNK;
+use crate::resources::{Dyn, Resources};
+use crate::schedule::{Stage, System};
+
+#[derive(Default)]
+pub struct Kick;
+
+impl System for Kick {
+    fn name(&self) -> &'static str {
+        "kick"
+    }
+    fn stage(&self) -> Stage {
+        Stage::Kick
+    }
+    fn run(&mut self, world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
+        let h = res.h;
+        check_finite(res)?;
+        prescribed_power(res);
+        if !res.priming {
+            let half = 0.5 * h;
+            let st = &mut res.state;
+            let step = |d: &mut Dyn, im: f64, ii: f64| {
+                d.vel += d.force * (half * im);
+                d.omega += d.torque * (half * ii);
+            };
+            if res.params.parallel {
+                st.dy
+                    .par_chunks_mut(CHUNK)
+                    .zip(st.inv_mass.par_chunks(CHUNK))
+                    .zip(st.inv_inertia.par_chunks(CHUNK))
+                    .for_each(|((d, im), ii)| {
+                        for k in 0..d.len() {
+                            step(&mut d[k], im[k], ii[k]);
+                        }
+                    });
+            } else {
+                for k in 0..st.dy.len() {
+                    step(&mut st.dy[k], st.inv_mass[k], st.inv_inertia[k]);
+                }
+            }
+            if res.friction_orders {
+                friction_impulses(res, h);
+            }
+        }
+        update_ledger(res, h);
+        write_back(world, res);
+        if !res.priming {
+            res.step += 1;
+        }
+        Ok(())
+    }
+}
+
+/// Stop on any non-finite position, velocity, force or torque, naming the
+/// first particle (in id order) and what went wrong.
+fn check_finite(res: &Resources) -> Result<(), SimError> {
+    let st = &res.state;
+    let bad = st.dy.iter().position(|d| {
+        !(d.pos.is_finite()
+            && d.vel.is_finite()
+            && d.force.is_finite()
+            && d.torque.is_finite()
+            && d.omega.is_finite())
+    });
+    let Some(k) = bad else { return Ok(()) };
+    let d = &st.dy[k];
+    let what = if !d.force.is_finite() {
+        "non-finite force"
+    } else if !d.torque.is_finite() {
+        "non-finite torque"
+    } else if !d.vel.is_finite() {
+        "non-finite velocity"
+    } else if !d.pos.is_finite() {
+        "non-finite position"
+    } else {
+        "non-finite spin"
+    };
+    let tau_min = res
+        .pairs
+        .tau
+        .iter()
+        .chain(&res.wall_pairs.tau)
+        .copied()
+        .fold(f64::INFINITY, f64::min);
+    let hint = if tau_min.is_finite() {
+        format!(
+            "The step h = {:.3e} s is {:.2} steps per shortest collision time ({:.3e} s); below ~3 the leapfrog is unstable (ω h > 2). Use `dt: Auto(steps_per_collision: 50)` or check the stiffnesses.",
+            res.h,
+            tau_min / res.h.max(1e-300),
+            tau_min
+        )
+    } else {
+        "Check the scene's stiffnesses, masses and time step.".to_string()
+    };
+    Err(SimError::Numerical {
+        step: res.step + 1,
+        time: res.time,
+        last_good_step: res.step,
+        particles: vec![st.id[k]],
+        cause: format!("{what} on particle {}", st.id[k]),
+        hint,
+    })
+}
+
+/// Power the driven (fixed or prescribed) particles put into the rest: the
+/// reaction to the force they receive, times their own velocity.
+fn prescribed_power(res: &mut Resources) {
+    let st = &res.state;
+    let mut p = 0.0;
+    for k in 0..st.len() {
+        if st.inv_mass[k] == 0.0 {
+            p -= st.dy[k].force.dot(st.dy[k].vel_pred);
+        }
+        if st.inv_inertia[k] == 0.0 {
+            p -= st.dy[k].torque.dot(st.dy[k].omega_pred);
+        }
+    }
+    res.powers.prescribed += p;
+}
+
+/// Constant-torque rolling/twisting: serial, in pair-key order then wall
+/// order, so each impulse sees the spins its predecessors left (one
+/// Gauss–Seidel sweep) and the result is independent of threads.
+fn friction_impulses(res: &mut Resources, h: f64) {
+    let mut removed = (0.0, 0.0);
+    let st = &mut res.state;
+    let pl = &res.pairs;
+    for k in 0..pl.friction.len() {
+        let o = &pl.friction[k];
+        if o.roll_cap == 0.0 && o.twist_cap == 0.0 {
+            continue;
+        }
+        let (i, j) = (pl.i[k] as usize, pl.j[k] as usize);
+        let (ii, ij) = (st.inv_inertia[i], st.inv_inertia[j]);
+        let mut wi = st.dy[i].omega;
+        let mut wj = st.dy[j].omega;
+        let r = apply_impulse(o, &mut wi, Some(&mut wj), ii, ij, h);
+        st.dy[i].omega = wi;
+        st.dy[j].omega = wj;
+        removed.0 += r.0;
+        removed.1 += r.1;
+    }
+    let wl = &res.wall_pairs;
+    for k in 0..wl.friction.len() {
+        let o = &wl.friction[k];
+        if o.roll_cap == 0.0 && o.twist_cap == 0.0 {
+            continue;
+        }
+        let s = wl.slot[k] as usize;
+        let r = apply_impulse(o, &mut st.dy[s].omega, None, st.inv_inertia[s], 0.0, h);
+        removed.0 += r.0;
+        removed.1 += r.1;
+    }
+    res.ledger.rolling_impulse += removed.0;
+    res.ledger.twisting_impulse += removed.1;
+}
+
+/// Trapezoid rule over force evaluations: ∫P dt += h/2 (P_n + P_{n+1}).
+fn update_ledger(res: &mut Resources, h: f64) {
+    if !res.params.energy_ledger {
+        return;
+    }
+    let l = &mut res.ledger;
+    let now = res.powers;
+    if res.priming || !l.initialised {
+        l.last = now;
+        l.initialised = true;
+        crate::energy::initialise(res);
+        return;
+    }
+    let half = 0.5 * h;
+    let mut step = l.last;
+    step.add(&now);
+    macro_rules! acc {
+        ($($f:ident),*) => { $( l.int.$f += half * step.$f; )* };
+    }
+    acc!(
+        normal_damping,
+        tangential_damping,
+        tangential_total,
+        rolling_total,
+        rolling_damping,
+        twisting_total,
+        twisting_damping,
+        bond_damping,
+        other_total,
+        walls,
+        prescribed,
+        gravity
+    );
+    l.last = now;
+}
+
+fn write_back(world: &mut hecs::World, res: &Resources) {
+    let st = &res.state;
+    for (slot, x, v, w, f, t) in world.query_mut::<(
+        &Slot,
+        &mut Position,
+        &mut Velocity,
+        &mut AngularVelocity,
+        &mut Force,
+        &mut Torque,
+    )>() {
+        let d = &st.dy[slot.0 as usize];
+        x.0 = d.pos;
+        v.0 = d.vel;
+        w.0 = d.omega;
+        f.0 = d.force;
+        t.0 = d.torque;
+    }
+    for k in 0..res.walls.len() {
+        let e = res.walls.entity[k];
+        if let Ok(mut wall) = world.get::<&mut Wall>(e) {
+            wall.point = res.walls.point[k];
+        }
+        let _ = world.insert_one(e, WallForce(res.walls.force[k]));
+    }
+    let _ = DVec3::ZERO;
+}

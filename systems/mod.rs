@@ -1,0 +1,84 @@
+//! Scheduled systems, one file each; file stem == schedule name == timer label.
+//!
+//! The step, in order (see the crate docs for the why of each position):
+//! 1. `drift` — gather entities into the dense arrays, first half-kick, drift, move walls;
+//! 2. `neighbour_search` — cell grid + Verlet skin, rebuilt only when needed;
+//! 3. force stage, in registry order below: `contact`, `wall_contact`,
+//!    `cohesion`, `van_der_waals`, …, `gravity`;
+//! 4. `bond_break` — apply the breaks the force stage decided;
+//! 5. `kick` — second half-kick, constant-torque rolling/twisting impulses,
+//!    numerical guards, write back to the entities;
+//! 6. `fragment_label` (when asked for), then `output`.
+//!
+//! **Adding a force law** = one file here with `pub struct Spec` (its RON
+//! parameters) and `pub fn build(&Spec, &BuildCtx) -> Result<Box<dyn System>, String>`,
+//! plus one line in `registry!` below. Nothing else is edited: the RON
+//! variant, the schedule slot and the timer label all come from that line.
+
+// Engine systems, scheduled by the engine itself.
+pub mod drift;
+pub mod kick;
+pub mod neighbour_search;
+pub mod output;
+
+use crate::schedule::System;
+
+/// What a system builder may look at.
+pub struct BuildCtx<'a> {
+    pub scene: &'a crate::scene::schema::Scene,
+    pub res: &'a crate::resources::Resources,
+}
+
+macro_rules! registry {
+    ( $( $variant:ident $( ( $spec:ty ) )? => $module:ident ),* $(,)? ) => {
+        $( pub mod $module; )*
+
+        /// The effects a scene can name (RON enum variants). Their order here
+        /// is their order inside a stage.
+        #[derive(Debug, Clone, serde::Deserialize, serde::Serialize)]
+        pub enum Effect {
+            $( $variant $( ($spec) )? ),*
+        }
+
+        impl Effect {
+            /// Build the system for this effect.
+            pub fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn System>, String> {
+                let e = self;
+                $( registry!(@try e, ctx, $variant, $module $(, $spec)?); )*
+                unreachable!("every effect variant is registered")
+            }
+
+            /// Registry index (defines order within a stage).
+            pub fn order(&self) -> usize {
+                let e = self;
+                let mut k = 0usize;
+                $( if registry!(@is e, $variant $(, $spec)?) { return k; } k += 1; )*
+                let _ = k;
+                unreachable!("every effect variant is registered")
+            }
+
+            /// The RON name of every registered effect.
+            pub fn all_names() -> &'static [&'static str] {
+                &[ $( stringify!($variant) ),* ]
+            }
+        }
+    };
+    (@try $e:ident, $ctx:ident, $variant:ident, $module:ident, $spec:ty) => {
+        if let Effect::$variant(p) = $e {
+            return $module::build(p, $ctx);
+        }
+    };
+    (@try $e:ident, $ctx:ident, $variant:ident, $module:ident) => {
+        if let Effect::$variant = $e {
+            return $module::build(&Default::default(), $ctx);
+        }
+    };
+    (@is $e:ident, $variant:ident, $spec:ty) => { matches!($e, Effect::$variant(_)) };
+    (@is $e:ident, $variant:ident) => { matches!($e, Effect::$variant) };
+}
+
+registry! {
+    Contact => contact,
+    WallContact => wall_contact,
+    Gravity(gravity::Spec) => gravity,
+}

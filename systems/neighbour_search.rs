@@ -1,0 +1,414 @@
+//! `neighbour_search`: Verlet pair lists on a cell grid.
+//!
+//! Pairs whose centres are closer than s_i + s_j + skin (+ the extra range
+//! that non-contact laws ask for) are listed; the lists are rebuilt only when
+//! some particle has moved more than half the skin since the last rebuild
+//! (two particles closing on each other then still cannot meet unlisted), when
+//! a wall has moved half the skin along its normal, or when the particle set
+//! changed. On a rebuild the contact history of surviving pairs is carried
+//! over by a linear merge on pair keys, so a rebuild never changes results.
+//!
+//! The grid is dense over the particles' bounding box with cells at least one
+//! cutoff wide; if that box would need more than 8 cells per particle (a
+//! fragment flown far away) the cells grow, which keeps memory bounded at the
+//! price of more candidates.
+
+use glam::DVec3;
+use rayon::prelude::*;
+
+use crate::components::Motion;
+use crate::error::SimError;
+use crate::par::CHUNK;
+use crate::resources::{
+    ContactHistory, FrictionOrder, Incidence, NO_BOND, PairList, PairOut, Resources, WallPairList,
+    pair_key,
+};
+use crate::schedule::{Stage, System};
+
+pub struct NeighbourSearch {
+    /// Positions and wall points at the last rebuild.
+    ref_pos: Vec<DVec3>,
+    ref_wall: Vec<DVec3>,
+    /// Whether wall candidates are needed (wall contact scheduled).
+    walls: bool,
+    /// Whether particle pairs are needed.
+    pairs: bool,
+    // Reused scratch (no allocation per step; rebuilds reuse capacity).
+    cell_of: Vec<u32>,
+    cell_start: Vec<u32>,
+    order: Vec<u32>,
+}
+
+impl NeighbourSearch {
+    pub fn new(pairs: bool, walls: bool) -> NeighbourSearch {
+        NeighbourSearch {
+            ref_pos: Vec::new(),
+            ref_wall: Vec::new(),
+            walls,
+            pairs,
+            cell_of: Vec::new(),
+            cell_start: Vec::new(),
+            order: Vec::new(),
+        }
+    }
+}
+
+impl System for NeighbourSearch {
+    fn name(&self) -> &'static str {
+        "neighbour_search"
+    }
+    fn stage(&self) -> Stage {
+        Stage::Neighbours
+    }
+    fn run(&mut self, _world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
+        if res.rebuild_neighbours || self.needs_rebuild(res) {
+            self.rebuild(res);
+            res.rebuild_neighbours = false;
+            res.neighbour_rebuilds += 1;
+        }
+        Ok(())
+    }
+}
+
+impl NeighbourSearch {
+    fn needs_rebuild(&self, res: &Resources) -> bool {
+        let st = &res.state;
+        if self.ref_pos.len() != st.len() || self.ref_wall.len() != res.walls.len() {
+            return true;
+        }
+        let limit = 0.25 * res.params.skin * res.params.skin;
+        // max of non-negative floats is exact and order-free, so a parallel
+        // reduction here cannot change the rebuild schedule.
+        let moved = if res.params.parallel {
+            st.dy
+                .par_iter()
+                .zip(self.ref_pos.par_iter())
+                .map(|(d, r)| (d.pos - *r).length_squared())
+                .reduce(|| 0.0, f64::max)
+        } else {
+            st.dy
+                .iter()
+                .zip(&self.ref_pos)
+                .map(|(d, r)| (d.pos - *r).length_squared())
+                .fold(0.0, f64::max)
+        };
+        // A NaN displacement also forces a rebuild; the kick's guard then reports it.
+        if moved > limit || moved.is_nan() {
+            return true;
+        }
+        let half_skin = 0.5 * res.params.skin;
+        (0..res.walls.len()).any(|k| {
+            ((res.walls.point[k] - self.ref_wall[k]).dot(res.walls.normal[k])).abs() > half_skin
+        })
+    }
+
+    fn rebuild(&mut self, res: &mut Resources) {
+        let st = &res.state;
+        let n = st.len();
+        let skin = res.params.skin;
+        if self.pairs {
+            let new = self.build_pairs(res);
+            let old = std::mem::take(&mut res.pairs);
+            res.pairs = merge_pairs(new, old, res);
+        }
+        if self.walls {
+            let new = build_wall_pairs(res, skin);
+            let old = std::mem::take(&mut res.wall_pairs);
+            res.wall_pairs = merge_wall_pairs(new, old, res);
+        }
+        self.ref_pos.clear();
+        self.ref_pos.extend(res.state.dy.iter().map(|d| d.pos));
+        self.ref_wall.clear();
+        self.ref_wall.extend_from_slice(&res.walls.point);
+        debug_assert_eq!(self.ref_pos.len(), n);
+    }
+
+    /// Candidate (i, j) slot pairs with i < j, sorted by (i, j) — which is
+    /// pair-key order because slots follow ParticleId order.
+    fn build_pairs(&mut self, res: &Resources) -> Vec<(u32, u32)> {
+        let st = &res.state;
+        let n = st.len();
+        if n < 2 {
+            return Vec::new();
+        }
+        let r_max = st.radius.iter().copied().fold(0.0, f64::max);
+        let reach = res.params.skin + res.params.extra_range;
+        let mut lo = DVec3::splat(f64::INFINITY);
+        let mut hi = DVec3::splat(f64::NEG_INFINITY);
+        for d in &st.dy {
+            lo = lo.min(d.pos);
+            hi = hi.max(d.pos);
+        }
+        let extent = (hi - lo).max(DVec3::splat(1e-300));
+        let mut cell = (2.0 * r_max + reach).max(1e-300);
+        let max_cells = (8 * n).max(64) as f64;
+        let mut dims = (extent / cell).floor() + DVec3::ONE;
+        while dims.x * dims.y * dims.z > max_cells {
+            cell *= 1.5;
+            dims = (extent / cell).floor() + DVec3::ONE;
+        }
+        let (nx, ny, nz) = (dims.x as usize, dims.y as usize, dims.z as usize);
+        let ncell = nx * ny * nz;
+        let inv = 1.0 / cell;
+        let coord = |p: DVec3| -> (usize, usize, usize) {
+            let c = ((p - lo) * inv).floor();
+            (
+                (c.x as usize).min(nx - 1),
+                (c.y as usize).min(ny - 1),
+                (c.z as usize).min(nz - 1),
+            )
+        };
+        // Counting sort of slots by cell; ascending slots within a cell.
+        self.cell_of.clear();
+        self.cell_of.extend(st.dy.iter().map(|d| {
+            let (x, y, z) = coord(d.pos);
+            ((z * ny + y) * nx + x) as u32
+        }));
+        self.cell_start.clear();
+        self.cell_start.resize(ncell + 1, 0);
+        for &c in &self.cell_of {
+            self.cell_start[c as usize + 1] += 1;
+        }
+        for c in 0..ncell {
+            self.cell_start[c + 1] += self.cell_start[c];
+        }
+        self.order.clear();
+        self.order.resize(n, 0);
+        {
+            let mut fill = self.cell_start.clone();
+            for (s, &c) in self.cell_of.iter().enumerate() {
+                self.order[fill[c as usize] as usize] = s as u32;
+                fill[c as usize] += 1;
+            }
+        }
+        let cell_of = &self.cell_of;
+        let cell_start = &self.cell_start;
+        let order = &self.order;
+        let radius = &st.radius;
+        let dy = &st.dy;
+        let motion = &st.motion;
+        let candidates = |i: usize, out: &mut Vec<(u32, u32)>| {
+            let c = cell_of[i] as usize;
+            let (cx, cy, cz) = (c % nx, (c / nx) % ny, c / (nx * ny));
+            let xi = dy[i].pos;
+            let ri = radius[i];
+            let start = out.len();
+            for z in cz.saturating_sub(1)..(cz + 2).min(nz) {
+                for y in cy.saturating_sub(1)..(cy + 2).min(ny) {
+                    let row = (z * ny + y) * nx;
+                    let a = cell_start[row + cx.saturating_sub(1)] as usize;
+                    let b = cell_start[row + (cx + 2).min(nx)] as usize;
+                    for &j in &order[a..b] {
+                        let j = j as usize;
+                        if j <= i {
+                            continue;
+                        }
+                        // Two particles that can never move relative to each other need no pair.
+                        if static_pair(&motion[i], &motion[j]) {
+                            continue;
+                        }
+                        let cut = ri + radius[j] + reach;
+                        if (dy[j].pos - xi).length_squared() < cut * cut {
+                            out.push((i as u32, j as u32));
+                        }
+                    }
+                }
+            }
+            out[start..].sort_unstable();
+        };
+        if res.params.parallel {
+            let parts: Vec<Vec<(u32, u32)>> = (0..n.div_ceil(CHUNK))
+                .into_par_iter()
+                .map(|c| {
+                    let mut v = Vec::new();
+                    for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                        candidates(i, &mut v);
+                    }
+                    v
+                })
+                .collect();
+            parts.concat()
+        } else {
+            let mut v = Vec::new();
+            for i in 0..n {
+                candidates(i, &mut v);
+            }
+            v
+        }
+    }
+}
+
+/// True if neither particle of the pair is ever moved by forces and their
+/// relative position is constant (both fixed, or prescribed with equal velocity).
+fn static_pair(a: &Motion, b: &Motion) -> bool {
+    let va = match a {
+        Motion::Fixed { .. } => DVec3::ZERO,
+        Motion::Prescribed { velocity, .. } => *velocity,
+        Motion::Free => return false,
+    };
+    let vb = match b {
+        Motion::Fixed { .. } => DVec3::ZERO,
+        Motion::Prescribed { velocity, .. } => *velocity,
+        Motion::Free => return false,
+    };
+    va == vb && a.rotates_freely() == b.rotates_freely() && !a.rotates_freely()
+}
+
+/// Build the new pair list and carry state over from `old` by key.
+fn merge_pairs(new: Vec<(u32, u32)>, old: PairList, res: &Resources) -> PairList {
+    let st = &res.state;
+    let m = &res.params.materials;
+    let p = new.len();
+    let mut out = PairList {
+        key: Vec::with_capacity(p),
+        i: Vec::with_capacity(p),
+        j: Vec::with_capacity(p),
+        mat: Vec::with_capacity(p),
+        mu: Vec::with_capacity(p),
+        c_n: Vec::with_capacity(p),
+        c_t: Vec::with_capacity(p),
+        tau: Vec::with_capacity(p),
+        radii: Vec::with_capacity(p),
+        bond: Vec::with_capacity(p),
+        hist: Vec::with_capacity(p),
+        out: vec![PairOut::default(); p],
+        shear_break: vec![false; p],
+        friction: if res.friction_orders {
+            vec![FrictionOrder::default(); p]
+        } else {
+            Vec::new()
+        },
+        incidence: Incidence::default(),
+        generation: old.generation + 1,
+    };
+    let mut o = 0usize;
+    let mut b = 0usize;
+    let bonds = &res.bonds;
+    let mut radii_iter = res.contact_radii.iter().peekable();
+    for &(i, j) in &new {
+        let (iu, ju) = (i as usize, j as usize);
+        let key = pair_key(st.id[iu], st.id[ju]);
+        let mi = st.mass[iu];
+        let mj = st.mass[ju];
+        let mu = mi * mj / (mi + mj);
+        let mat = m.pair_index(st.material[iu], st.material[ju]);
+        let pp = m.by_index(mat);
+        out.key.push(key);
+        out.i.push(i);
+        out.j.push(j);
+        out.mat.push(mat as u32);
+        out.mu.push(mu);
+        out.c_n.push(pp.c_n(mu));
+        out.c_t.push(pp.c_t(mu));
+        out.tau.push(pp.collision_time(mu));
+        while o < old.key.len() && old.key[o] < key {
+            o += 1;
+        }
+        out.hist.push(if o < old.key.len() && old.key[o] == key {
+            old.hist[o]
+        } else {
+            ContactHistory::default()
+        });
+        while b < bonds.key.len() && bonds.key[b] < key {
+            b += 1;
+        }
+        out.bond.push(
+            if b < bonds.key.len() && bonds.key[b] == key && bonds.intact[b] {
+                b as u32
+            } else {
+                NO_BOND
+            },
+        );
+        while radii_iter.peek().is_some_and(|(k, _)| **k < key) {
+            radii_iter.next();
+        }
+        out.radii.push(match radii_iter.peek() {
+            Some((k, r)) if **k == key => **r,
+            _ => [st.radius[iu], st.radius[ju]],
+        });
+    }
+    if res.params.parallel {
+        out.incidence = Incidence::build(st.len(), &out.i, &out.j);
+    }
+    out
+}
+
+fn build_wall_pairs(res: &Resources, skin: f64) -> Vec<(u32, u16)> {
+    let st = &res.state;
+    let ws = &res.walls;
+    let mut v = Vec::new();
+    for s in 0..st.len() {
+        let x = st.dy[s].pos;
+        let r = st.radius[s];
+        let held = match st.motion[s] {
+            Motion::Free | Motion::Fixed { spin_free: true } => None,
+            Motion::Fixed { spin_free: false } => Some(DVec3::ZERO),
+            Motion::Prescribed { velocity, .. } => Some(velocity),
+        };
+        for w in 0..ws.len() {
+            // A driven particle moving with the wall never changes its contact.
+            if held == Some(ws.velocity[w]) {
+                continue;
+            }
+            let d = (x - ws.point[w]).dot(ws.normal[w]);
+            if d - r < skin && d > -r {
+                v.push((s as u32, w as u16));
+            }
+        }
+    }
+    v
+}
+
+fn merge_wall_pairs(new: Vec<(u32, u16)>, old: WallPairList, res: &Resources) -> WallPairList {
+    let st = &res.state;
+    let m = &res.params.materials;
+    let p = new.len();
+    let mut out = WallPairList {
+        slot: Vec::with_capacity(p),
+        id: Vec::with_capacity(p),
+        wall: Vec::with_capacity(p),
+        mat: Vec::with_capacity(p),
+        c_n: Vec::with_capacity(p),
+        c_t: Vec::with_capacity(p),
+        tau: Vec::with_capacity(p),
+        hist: Vec::with_capacity(p),
+        out: vec![PairOut::default(); p],
+        friction: if res.friction_orders {
+            vec![FrictionOrder::default(); p]
+        } else {
+            Vec::new()
+        },
+    };
+    // Old entries are matched by (particle id, wall), never by slot: slots
+    // change when the particle set changes.
+    let old_keys: Vec<(u64, u16)> = old
+        .id
+        .iter()
+        .copied()
+        .zip(old.wall.iter().copied())
+        .collect();
+    let mut o = 0usize;
+    for &(s, w) in &new {
+        let su = s as usize;
+        let key = (st.id[su], w);
+        let mu = st.mass[su];
+        let mat = m.pair_index(st.material[su], res.walls.material[w as usize]);
+        let pp = m.by_index(mat);
+        out.slot.push(s);
+        out.id.push(st.id[su]);
+        out.wall.push(w);
+        out.mat.push(mat as u32);
+        out.c_n.push(pp.c_n(mu));
+        out.c_t.push(pp.c_t(mu));
+        out.tau.push(pp.collision_time(mu));
+        while o < old_keys.len() && old_keys[o] < key {
+            o += 1;
+        }
+        out.hist.push(if o < old_keys.len() && old_keys[o] == key {
+            old.hist[o]
+        } else {
+            ContactHistory::default()
+        });
+    }
+    out
+}

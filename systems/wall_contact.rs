@@ -1,0 +1,170 @@
+//! `wall_contact`: the same SSDEM laws between particles and plane walls.
+//!
+//! A wall has infinite mass (μ = m_p), its velocity enters the relative
+//! velocity, and the geometry is PHYSICS.md §1's: l_p = s_p − x, l_n = 0.
+//! Each wall's received force (the opposite of what it exerts) is summed in
+//! (particle id, wall) order — the Brazilian test reads it from `walls.csv`.
+
+use glam::DVec3;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use super::BuildCtx;
+use crate::contact_model::{Coeffs, Geom, Kin, Tally, evaluate};
+use crate::error::SimError;
+use crate::par::CHUNK;
+use crate::resources::{ContactHistory, FrictionOrder, PairOut, Resources};
+use crate::schedule::{Stage, System};
+
+/// `WallContact` takes no parameters: the laws come from the material pairs.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct Spec;
+
+pub fn build(_: &Spec, ctx: &BuildCtx) -> Result<Box<dyn System>, String> {
+    let rt = ctx
+        .res
+        .params
+        .materials
+        .any(|p| p.has_rolling() || p.has_twisting());
+    Ok(Box::new(WallContact { rt }))
+}
+
+pub struct WallContact {
+    rt: bool,
+}
+
+impl System for WallContact {
+    fn name(&self) -> &'static str {
+        "wall_contact"
+    }
+    fn stage(&self) -> Stage {
+        Stage::Force
+    }
+    fn requires(&self) -> &'static [&'static str] {
+        &["neighbour_search"]
+    }
+    fn run(&mut self, _world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
+        let tally = if self.rt { run::<true>(res) } else { run::<false>(res) };
+        tally.commit(res, "wall")
+    }
+}
+
+fn run<const RT: bool>(res: &mut Resources) -> Tally {
+    let h = res.h;
+    let mut hist = std::mem::take(&mut res.wall_pairs.hist);
+    let mut out = std::mem::take(&mut res.wall_pairs.out);
+    let mut friction = std::mem::take(&mut res.wall_pairs.friction);
+    let wl = &res.wall_pairs;
+    let st = &res.state;
+    let ws = &res.walls;
+    let materials = &res.params.materials;
+    let guards = &res.params.guards;
+    let want_orders = res.friction_orders;
+    let eval = |k: usize, hist: &mut ContactHistory, t: &mut Tally| -> Option<(PairOut, FrictionOrder)> {
+        let s = wl.slot[k] as usize;
+        let w = wl.wall[k] as usize;
+        let d = &st.dy[s];
+        let r = st.radius[s];
+        let nrm = ws.normal[w];
+        let dist = (d.pos - ws.point[w]).dot(nrm);
+        let Some(g) = Geom::wall(dist, r, nrm) else {
+            if hist.active {
+                *hist = ContactHistory::default();
+            }
+            return None;
+        };
+        let vw = ws.velocity[w];
+        let kin = Kin::spheres(
+            &g,
+            d.vel_pred,
+            vw,
+            d.omega_pred,
+            DVec3::ZERO,
+            d.vel,
+            vw,
+            d.omega,
+            DVec3::ZERO,
+        );
+        let e = evaluate::<RT>(
+            materials.by_index(wl.mat[k] as usize),
+            &Coeffs {
+                c_n: wl.c_n[k],
+                c_t: wl.c_t[k],
+                tau: wl.tau[k],
+            },
+            &g,
+            &kin,
+            hist,
+            false,
+            h,
+        );
+        t.add_eval(&e);
+        t.powers.walls += e.f.dot(vw);
+        t.guard(g.x / r, (st.id[s], u64::MAX - w as u64), guards);
+        Some((
+            PairOut {
+                f: e.f,
+                m_i: e.m_i,
+                m_j: DVec3::ZERO,
+            },
+            FrictionOrder {
+                n: g.n,
+                roll_cap: e.roll_cap,
+                twist_cap: e.twist_cap,
+            },
+        ))
+    };
+    let n = hist.len();
+    let tally = if res.params.parallel && n > CHUNK {
+        let mut fr: Vec<Option<&mut [FrictionOrder]>> = if want_orders {
+            friction.chunks_mut(CHUNK).map(Some).collect()
+        } else {
+            Vec::new()
+        };
+        fr.resize_with(n.div_ceil(CHUNK), || None);
+        let parts: Vec<Tally> = hist
+            .par_chunks_mut(CHUNK)
+            .zip(out.par_chunks_mut(CHUNK))
+            .zip(fr.into_par_iter())
+            .enumerate()
+            .map(|(c, ((h, o), mut f))| {
+                let mut t = Tally::default();
+                for q in 0..h.len() {
+                    let (po, order) = eval(c * CHUNK + q, &mut h[q], &mut t).unwrap_or_default();
+                    o[q] = po;
+                    if let Some(f) = f.as_deref_mut() {
+                        f[q] = order;
+                    }
+                }
+                t
+            })
+            .collect();
+        parts.into_iter().fold(Tally::default(), Tally::merge)
+    } else {
+        let mut t = Tally::default();
+        for k in 0..n {
+            let (po, order) = eval(k, &mut hist[k], &mut t).unwrap_or_default();
+            out[k] = po;
+            if want_orders {
+                friction[k] = order;
+            }
+        }
+        t
+    };
+    // Apply in (particle, wall) order on one thread: wall pairs are few, and
+    // the wall sums then have one fixed order whatever the kernel path.
+    let slots = std::mem::take(&mut res.wall_pairs.slot);
+    for k in 0..n {
+        let o = out[k];
+        let s = slots[k] as usize;
+        res.state.dy[s].force += o.f;
+        res.state.dy[s].torque += o.m_i;
+        res.walls.force[res.wall_pairs.wall[k] as usize] -= o.f;
+    }
+    let wl = &mut res.wall_pairs;
+    wl.slot = slots;
+    wl.hist = hist;
+    wl.out = out;
+    wl.friction = friction;
+    tally
+}
