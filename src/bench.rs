@@ -51,16 +51,9 @@ pub fn bed_scene(n: u64, rolling: bool) -> String {
     )
 }
 
-/// Load scene text as if from a file in the current directory.
+/// Load generated scene text (no file involved).
 pub fn load_text(text: &str) -> Result<crate::scene::Loaded, crate::error::SceneError> {
-    let dir = std::env::temp_dir().join(format!("sinter-bench-{}", std::process::id()));
-    let _ = std::fs::create_dir_all(&dir);
-    let path = dir.join("scene.ron");
-    std::fs::write(&path, text)
-        .map_err(|e| crate::error::SceneError::plain(&path, e.to_string()))?;
-    let r = crate::scene::load(&path, &[]);
-    let _ = std::fs::remove_dir_all(&dir);
-    r
+    crate::scene::load_str(Path::new("<generated>.ron"), text, &[])
 }
 
 /// Time `steps` steps after `warmup` steps; returns (seconds, per-system seconds).

@@ -230,7 +230,13 @@ pub fn apply_sets(path: &Path, text: &str, sets: &[String]) -> Result<String, Sc
 /// Load, override, validate and build a scene.
 pub fn load(path: &Path, sets: &[String]) -> Result<Loaded, SceneError> {
     let original = read_text(path)?;
-    let text = apply_sets(path, &original, sets)?;
+    load_str(path, &original, sets)
+}
+
+/// Load scene text as if it had been read from `path` (body files resolve
+/// relative to `path`'s directory). Tests and generated scenes use this.
+pub fn load_str(path: &Path, original: &str, sets: &[String]) -> Result<Loaded, SceneError> {
+    let text = apply_sets(path, original, sets)?;
     let scene: Scene = parse(path, &text)?;
     let source = SceneSource {
         path: path.to_path_buf(),
