@@ -105,11 +105,12 @@ impl System for Output {
             self.log(res)?;
         }
         if let Some(every) = self.output_every
-            && (res.priming || step.is_multiple_of(every)) {
-                let name = format!("particles-{:06}.csv", self.index);
-                self.snapshot(res, &name)?;
-                self.index += 1;
-            }
+            && (res.priming || step.is_multiple_of(every))
+        {
+            let name = format!("particles-{:06}.csv", self.index);
+            self.snapshot(res, &name)?;
+            self.index += 1;
+        }
         Ok(())
     }
     fn finish(&mut self, _world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {

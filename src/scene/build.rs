@@ -343,12 +343,15 @@ pub fn build(s: &Scene, src: &SceneSource, loc: &Locator) -> Result<Built, Scene
                             ));
                         }
                         if let Some(m) = q.mass
-                            && !(m.is_finite() && m > 0.0) {
-                                issues.push(bloc.issue(
+                            && !(m.is_finite() && m > 0.0)
+                        {
+                            issues.push(
+                                bloc.issue(
                                     &format!("{qp}.mass"),
                                     format!("must be > 0 kg, got {m}"),
-                                ));
-                            }
+                                ),
+                            );
+                        }
                         let mat = match (&q.material, default_mat) {
                             (Some(name), _) => match materials.id(name) {
                                 Some(m) => m,

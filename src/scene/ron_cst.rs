@@ -454,10 +454,11 @@ fn resolve<'n>(root: &'n Node, path: &[PathSeg]) -> Resolved<'n> {
         // An index on a wrapper around a list addresses the list's items:
         // `source[2]` in `source: Spheres([a, b, c])` is `c`.
         if let (PathSeg::Index(_), Some(inner)) = (seg, node.newtype_inner())
-            && matches!(inner.kind, NodeKind::List(_)) {
-                node = inner;
-                continue;
-            }
+            && matches!(inner.kind, NodeKind::List(_))
+        {
+            node = inner;
+            continue;
+        }
         if let Some(child) = node.child(seg) {
             node = child;
             matched += 1;

@@ -301,12 +301,13 @@ pub fn scene(s: &Scene, loc: &Locator) -> Result<(), SceneError> {
         }
         names.push(name);
         if let Some(m) = &b.material
-            && !known(m) {
-                c.fail(
-                    format!("{p}.material"),
-                    format!("unknown material \"{m}\"; materials are: {list}"),
-                );
-            }
+            && !known(m)
+        {
+            c.fail(
+                format!("{p}.material"),
+                format!("unknown material \"{m}\"; materials are: {list}"),
+            );
+        }
         c.vec(&format!("{p}.offset"), b.offset);
         c.vec(&format!("{p}.velocity"), b.velocity);
         c.vec(&format!("{p}.angular_velocity"), b.angular_velocity);

@@ -1,0 +1,49 @@
+//! The determinism promise: same scene and seed ⇒ bit-identical results for
+//! any thread count, on a scene big enough to run the chunked parallel
+//! kernels (≥ 10⁴ particles, many chunks).
+
+mod common;
+use sinter::output::{ParticleExtras, particles_csv};
+
+fn run_bed(n: u64, threads: usize, steps: u64, force_parallel: Option<bool>) -> String {
+    sinter::cli::with_threads(Some(threads), || {
+        let mut s = common::sim_with(
+            &sinter::bench::bed_scene(n, false),
+            &["bodies[0].source.speed=2.0"],
+        );
+        if let Some(p) = force_parallel {
+            s.res.params.parallel = p;
+        }
+        s.prime().unwrap();
+        for _ in 0..steps {
+            s.step().unwrap();
+        }
+        assert!(
+            s.res.neighbour_rebuilds >= 2,
+            "the run must rebuild its lists"
+        );
+        let active = s.res.pairs.hist.iter().filter(|h| h.active).count();
+        assert!(
+            active > n as usize / 50,
+            "contacts must exist, got {active}"
+        );
+        particles_csv(&s.res, &ParticleExtras::default())
+    })
+    .unwrap()
+}
+
+#[test]
+fn one_and_two_threads_give_identical_particles_on_1e4_particles() {
+    let a = run_bed(10_000, 1, 400, None);
+    let b = run_bed(10_000, 2, 400, None);
+    assert!(a.lines().count() > 10_000);
+    assert!(a == b, "particles.csv differs between 1 and 2 threads");
+}
+
+#[test]
+fn serial_scatter_and_parallel_gather_agree_bit_for_bit() {
+    // The two kernel paths add the same numbers in the same order.
+    let a = run_bed(3_000, 2, 300, Some(false));
+    let b = run_bed(3_000, 2, 300, Some(true));
+    assert!(a == b, "serial and parallel kernels differ");
+}
