@@ -55,7 +55,12 @@ pub struct Dyn {
 pub struct ParticleState {
     pub entity: Vec<hecs::Entity>,
     pub id: Vec<u64>,
+    /// The current state. Between steps it is the state after the last step.
     pub dy: Vec<Dyn>,
+    /// The state before the current step: `drift` swaps the buffers and
+    /// computes `dy` from it, so when a step fails this still holds the last
+    /// good state (nothing is copied to get that guarantee).
+    pub dy_prev: Vec<Dyn>,
     pub radius: Vec<f64>,
     pub mass: Vec<f64>,
     /// 1/m for free particles, 0 for fixed or prescribed ones (so kicks leave them alone).
@@ -528,6 +533,9 @@ pub struct Resources {
     /// Set when particles were added or removed: the next `drift` rebuilds
     /// the dense arrays and the next `neighbour_search` rebuilds its lists.
     pub structure_dirty: bool,
+    /// Set when particle or wall components in the world were edited from
+    /// outside the step (`Simulation::world_mut`): the next `drift` re-reads them.
+    pub world_dirty: bool,
     /// Force a neighbour rebuild at the next `neighbour_search` (structure change, restart, new bonds).
     pub rebuild_neighbours: bool,
     pub pairs: PairList,

@@ -24,7 +24,10 @@ pub struct RunOptions {
 }
 
 pub struct Simulation {
-    pub world: hecs::World,
+    /// The entities. Read it through [`Simulation::world`] (which first writes
+    /// the dense state back) and edit it through [`Simulation::world_mut`]
+    /// (which also makes the next step re-read it).
+    world: hecs::World,
     pub res: Resources,
     pub schedule: Schedule,
     pub loaded: Loaded,
@@ -139,6 +142,7 @@ impl Simulation {
             step: 0,
             state: ParticleState::default(),
             structure_dirty: true,
+            world_dirty: true,
             rebuild_neighbours: true,
             pairs: PairList::default(),
             wall_pairs: WallPairList::default(),
@@ -239,13 +243,36 @@ impl Simulation {
         Ok(())
     }
 
-    /// One step.
+    /// One step. On error the dense state and the entities are left at the
+    /// last good step.
     pub fn step(&mut self) -> Result<(), SimError> {
         if !self.primed {
             self.prime()?;
         }
         self.res.h = self.res.params.dt;
-        self.schedule.step(&mut self.world, &mut self.res)
+        let t = self.res.time;
+        let r = self.schedule.step(&mut self.world, &mut self.res);
+        if r.is_err() {
+            // `drift` swapped the buffers: the previous one is the last good state.
+            let st = &mut self.res.state;
+            std::mem::swap(&mut st.dy, &mut st.dy_prev);
+            self.res.time = t;
+            systems::drift::write_back(&mut self.world, &self.res);
+        }
+        r
+    }
+
+    /// The entities, brought up to date with the dense state.
+    pub fn world(&mut self) -> &hecs::World {
+        systems::drift::write_back(&mut self.world, &self.res);
+        &self.world
+    }
+
+    /// The entities for editing; the next step re-reads particles and walls from them.
+    pub fn world_mut(&mut self) -> &mut hecs::World {
+        systems::drift::write_back(&mut self.world, &self.res);
+        self.res.world_dirty = true;
+        &mut self.world
     }
 
     /// Run to the end (or the stop rule), calling `progress` every so often.
@@ -272,14 +299,15 @@ impl Simulation {
         }
         self.wall_seconds += t0.elapsed().as_secs_f64();
         // Final outputs describe the last good state even after an error.
+        systems::drift::write_back(&mut self.world, &self.res);
         let f = self.schedule.finish(&mut self.world, &mut self.res);
         result.and(f)
     }
 
     /// Particle ids and positions straight from the entities (tests).
-    pub fn positions(&self) -> Vec<(u64, DVec3)> {
+    pub fn positions(&mut self) -> Vec<(u64, DVec3)> {
         let mut v: Vec<(u64, DVec3)> = self
-            .world
+            .world()
             .query::<(&ParticleId, &Position)>()
             .iter()
             .map(|(id, p)| (id.0, p.0))

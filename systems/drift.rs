@@ -1,12 +1,18 @@
 //! `drift`: the first half of the kick–drift–kick leapfrog.
 //!
-//! Gathers the particle entities into the dense arrays (rebuilding the
-//! static fields when the particle set changed), then for each particle
-//! v_{n+½} = v_n + (h/2) a_n, x_{n+1} = x_n + h v_{n+½}, and the predicted
-//! velocity v_{n+1}^pred = v_{n+½} + (h/2) a_n that every velocity-dependent
-//! force of this step uses (PHYSICS.md §4: predicting with h instead of h/2
-//! biases ε_n by ~+0.5 %). Walls move by h × velocity. Forces are zeroed
-//! for the force stage.
+//! For each particle v_{n+½} = v_n + (h/2) a_n, x_{n+1} = x_n + h v_{n+½},
+//! and the predicted velocity v_{n+1}^pred = v_{n+½} + (h/2) a_n that every
+//! velocity-dependent force of this step uses (PHYSICS.md §4: predicting with
+//! h instead of h/2 biases ε_n by ~+0.5 %). Walls move by h × velocity.
+//! Forces are zeroed for the force stage.
+//!
+//! The dense arrays are double-buffered: the buffers are swapped and the new
+//! state is computed from the old one, which therefore survives untouched as
+//! the last good state if anything later in the step fails. Entities are
+//! re-read only when the particle set or their components changed from
+//! outside the step (`Resources::structure_dirty` / `world_dirty`); the
+//! engine writes the dense state back to them whenever the world is observed
+//! (`Simulation::world`, outputs that need it, checkpoints, the end of a run).
 //!
 //! In the priming pass (before the first step) nothing moves and h = 0, so
 //! the force stage computes a_0 without accumulating any history.
@@ -34,39 +40,48 @@ impl System for Drift {
         if res.structure_dirty {
             rebuild_state(world, &mut res.state);
             res.structure_dirty = false;
+            res.world_dirty = true;
             res.bonds_dirty = true;
             res.rebuild_neighbours = true;
-        } else {
-            gather(world, &mut res.state);
         }
-        gather_walls(world, res);
+        if res.world_dirty {
+            gather(world, &mut res.state);
+            gather_walls(world, res);
+            res.world_dirty = false;
+        }
         res.powers = Default::default();
         res.elastic = Default::default();
         let h = res.h;
         let half = 0.5 * h;
         let st = &mut res.state;
-        let step = |d: &mut Dyn, im: f64, ii: f64| {
-            d.vel += d.force * (half * im);
-            d.pos += d.vel * h;
-            d.vel_pred = d.vel + d.force * (half * im);
-            d.omega += d.torque * (half * ii);
-            d.omega_pred = d.omega + d.torque * (half * ii);
-            d.force = DVec3::ZERO;
-            d.torque = DVec3::ZERO;
+        std::mem::swap(&mut st.dy, &mut st.dy_prev);
+        let step = |d: &mut Dyn, old: &Dyn, im: f64, ii: f64| {
+            let vel = old.vel + old.force * (half * im);
+            let omega = old.omega + old.torque * (half * ii);
+            *d = Dyn {
+                pos: old.pos + vel * h,
+                vel,
+                vel_pred: vel + old.force * (half * im),
+                omega,
+                omega_pred: omega + old.torque * (half * ii),
+                force: DVec3::ZERO,
+                torque: DVec3::ZERO,
+            };
         };
         if res.params.parallel {
             st.dy
                 .par_chunks_mut(CHUNK)
+                .zip(st.dy_prev.par_chunks(CHUNK))
                 .zip(st.inv_mass.par_chunks(CHUNK))
                 .zip(st.inv_inertia.par_chunks(CHUNK))
-                .for_each(|((d, im), ii)| {
+                .for_each(|(((d, old), im), ii)| {
                     for k in 0..d.len() {
-                        step(&mut d[k], im[k], ii[k]);
+                        step(&mut d[k], &old[k], im[k], ii[k]);
                     }
                 });
         } else {
             for k in 0..st.dy.len() {
-                step(&mut st.dy[k], st.inv_mass[k], st.inv_inertia[k]);
+                step(&mut st.dy[k], &st.dy_prev[k], st.inv_mass[k], st.inv_inertia[k]);
             }
         }
         for k in 0..res.walls.len() {
@@ -79,16 +94,12 @@ impl System for Drift {
     }
 }
 
-/// Dynamic fields, entity → slot.
+/// Dynamic fields, entity → slot (into the current buffer, which becomes
+/// the "previous" state when the step swaps).
 fn gather(world: &mut hecs::World, st: &mut ParticleState) {
-    for (slot, x, v, w, f, t) in world.query_mut::<(
-        &Slot,
-        &Position,
-        &Velocity,
-        &AngularVelocity,
-        &Force,
-        &Torque,
-    )>() {
+    for (slot, x, v, w, f, t) in
+        world.query_mut::<(&Slot, &Position, &Velocity, &AngularVelocity, &Force, &Torque)>()
+    {
         let d = &mut st.dy[slot.0 as usize];
         d.pos = x.0;
         d.vel = v.0;
@@ -98,33 +109,53 @@ fn gather(world: &mut hecs::World, st: &mut ParticleState) {
     }
 }
 
-/// Walls are few: copy them every step so edits between steps are seen.
-/// Indices follow the wall names, never spawn history.
+/// Walls, indexed by name order (never spawn history).
 fn gather_walls(world: &mut hecs::World, res: &mut Resources) {
+    let mut walls: Vec<(hecs::Entity, Wall)> = world
+        .query::<(hecs::Entity, &Wall)>()
+        .iter()
+        .map(|(e, w)| (e, w.clone()))
+        .collect();
+    walls.sort_by(|a, b| a.1.name.cmp(&b.1.name));
     let ws = &mut res.walls;
-    let count = world.query::<&Wall>().iter().count();
-    if count != ws.entity.len() {
-        let mut walls: Vec<(hecs::Entity, String)> = world
-            .query::<(hecs::Entity, &Wall)>()
-            .iter()
-            .map(|(e, w)| (e, w.name.clone()))
-            .collect();
-        walls.sort_by(|a, b| a.1.cmp(&b.1));
-        ws.entity = walls.iter().map(|w| w.0).collect();
-        ws.name = walls.into_iter().map(|w| w.1).collect();
-        let n = ws.entity.len();
-        ws.point = vec![DVec3::ZERO; n];
-        ws.normal = vec![DVec3::Z; n];
-        ws.velocity = vec![DVec3::ZERO; n];
-        ws.material = vec![0; n];
+    let n = walls.len();
+    ws.entity = walls.iter().map(|w| w.0).collect();
+    ws.name = walls.iter().map(|w| w.1.name.clone()).collect();
+    ws.point = walls.iter().map(|w| w.1.point).collect();
+    ws.normal = walls.iter().map(|w| w.1.normal.normalize()).collect();
+    ws.velocity = walls.iter().map(|w| w.1.velocity).collect();
+    ws.material = walls.iter().map(|w| w.1.material.0).collect();
+    if ws.force.len() != n {
         ws.force = vec![DVec3::ZERO; n];
     }
-    for k in 0..ws.entity.len() {
-        let w = world.get::<&Wall>(ws.entity[k]).expect("wall entity");
-        ws.point[k] = w.point;
-        ws.normal[k] = w.normal;
-        ws.velocity[k] = w.velocity;
-        ws.material[k] = w.material.0;
+}
+
+/// Write the dense state (current buffer) back to the entities.
+pub fn write_back(world: &mut hecs::World, res: &Resources) {
+    let st = &res.state;
+    for (slot, x, v, w, f, t) in world.query_mut::<(
+        &Slot,
+        &mut Position,
+        &mut Velocity,
+        &mut AngularVelocity,
+        &mut Force,
+        &mut Torque,
+    )>() {
+        let d = &st.dy[slot.0 as usize];
+        x.0 = d.pos;
+        v.0 = d.vel;
+        w.0 = d.omega;
+        f.0 = d.force;
+        t.0 = d.torque;
+    }
+    for k in 0..res.walls.len() {
+        let e = res.walls.entity[k];
+        if let Ok(mut wall) = world.get::<&mut Wall>(e) {
+            wall.point = res.walls.point[k];
+        }
+        if let Ok(mut f) = world.get::<&mut WallForce>(e) {
+            f.0 = res.walls.force[k];
+        }
     }
 }
 
@@ -182,6 +213,7 @@ pub fn rebuild_state(world: &mut hecs::World, st: &mut ParticleState) {
         st.body
             .push(ent.get::<&BodyId>().map(|b| b.0).unwrap_or(u32::MAX));
     }
+    st.dy_prev = st.dy.clone();
     for (s, &(_, e)) in rows.iter().enumerate() {
         world.insert_one(e, Slot(s as u32)).expect("entity exists");
     }

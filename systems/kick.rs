@@ -6,10 +6,8 @@
 //! The guard runs before anything is written back, so when it fires the
 //! entities still hold the last good state.
 
-use glam::DVec3;
 use rayon::prelude::*;
 
-use crate::components::*;
 use crate::contact_model::rolling::apply_impulse;
 use crate::error::SimError;
 use crate::par::CHUNK;
@@ -26,38 +24,64 @@ impl System for Kick {
     fn stage(&self) -> Stage {
         Stage::Kick
     }
-    fn run(&mut self, world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
+    fn run(&mut self, _world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
         let h = res.h;
-        check_finite(res)?;
-        prescribed_power(res);
-        if !res.priming {
-            let half = 0.5 * h;
-            let st = &mut res.state;
-            let step = |d: &mut Dyn, im: f64, ii: f64| {
-                d.vel += d.force * (half * im);
-                d.omega += d.torque * (half * ii);
-            };
-            if res.params.parallel {
-                st.dy
-                    .par_chunks_mut(CHUNK)
-                    .zip(st.inv_mass.par_chunks(CHUNK))
-                    .zip(st.inv_inertia.par_chunks(CHUNK))
-                    .for_each(|((d, im), ii)| {
-                        for k in 0..d.len() {
-                            step(&mut d[k], im[k], ii[k]);
-                        }
-                    });
-            } else {
-                for k in 0..st.dy.len() {
-                    step(&mut st.dy[k], st.inv_mass[k], st.inv_inertia[k]);
+        // One pass: the kick, the non-finite guard and the power the driven
+        // particles deliver (computed from the evaluated forces before the kick).
+        let kick = !res.priming;
+        let half = 0.5 * h;
+        let st = &mut res.state;
+        let chunk = |d: &mut [Dyn], im: &[f64], ii: &[f64], first: usize| -> (Option<usize>, f64) {
+            let mut bad = None;
+            let mut p = 0.0;
+            for k in 0..d.len() {
+                let x = &mut d[k];
+                if bad.is_none()
+                    && !(x.pos.is_finite()
+                        && x.vel.is_finite()
+                        && x.force.is_finite()
+                        && x.torque.is_finite()
+                        && x.omega.is_finite())
+                {
+                    bad = Some(first + k);
+                }
+                if im[k] == 0.0 {
+                    p -= x.force.dot(x.vel_pred);
+                }
+                if ii[k] == 0.0 {
+                    p -= x.torque.dot(x.omega_pred);
+                }
+                if kick {
+                    x.vel += x.force * (half * im[k]);
+                    x.omega += x.torque * (half * ii[k]);
                 }
             }
-            if res.friction_orders {
-                friction_impulses(res, h);
-            }
+            (bad, p)
+        };
+        let (bad, p) = if res.params.parallel {
+            let parts: Vec<(Option<usize>, f64)> = st
+                .dy
+                .par_chunks_mut(CHUNK)
+                .zip(st.inv_mass.par_chunks(CHUNK))
+                .zip(st.inv_inertia.par_chunks(CHUNK))
+                .enumerate()
+                .map(|(c, ((d, im), ii))| chunk(d, im, ii, c * CHUNK))
+                .collect();
+            parts
+                .into_iter()
+                .fold((None, 0.0), |(b, p), (b2, p2)| (b.or(b2), p + p2))
+        } else {
+            let n = st.dy.len();
+            chunk(&mut st.dy[..n], &st.inv_mass, &st.inv_inertia, 0)
+        };
+        if let Some(k) = bad {
+            return Err(non_finite(res, k));
+        }
+        res.powers.prescribed += p;
+        if kick && res.friction_orders {
+            friction_impulses(res, h);
         }
         update_ledger(res, h);
-        write_back(world, res);
         if !res.priming {
             res.step += 1;
         }
@@ -65,18 +89,9 @@ impl System for Kick {
     }
 }
 
-/// Stop on any non-finite position, velocity, force or torque, naming the
-/// first particle (in id order) and what went wrong.
-fn check_finite(res: &Resources) -> Result<(), SimError> {
+/// The numerical-instability error for particle slot `k`.
+fn non_finite(res: &Resources, k: usize) -> SimError {
     let st = &res.state;
-    let bad = st.dy.iter().position(|d| {
-        !(d.pos.is_finite()
-            && d.vel.is_finite()
-            && d.force.is_finite()
-            && d.torque.is_finite()
-            && d.omega.is_finite())
-    });
-    let Some(k) = bad else { return Ok(()) };
     let d = &st.dy[k];
     let what = if !d.force.is_finite() {
         "non-finite force"
@@ -106,30 +121,14 @@ fn check_finite(res: &Resources) -> Result<(), SimError> {
     } else {
         "Check the scene's stiffnesses, masses and time step.".to_string()
     };
-    Err(SimError::Numerical {
+    SimError::Numerical {
         step: res.step + 1,
         time: res.time,
         last_good_step: res.step,
         particles: vec![st.id[k]],
         cause: format!("{what} on particle {}", st.id[k]),
         hint,
-    })
-}
-
-/// Power the driven (fixed or prescribed) particles put into the rest: the
-/// reaction to the force they receive, times their own velocity.
-fn prescribed_power(res: &mut Resources) {
-    let st = &res.state;
-    let mut p = 0.0;
-    for k in 0..st.len() {
-        if st.inv_mass[k] == 0.0 {
-            p -= st.dy[k].force.dot(st.dy[k].vel_pred);
-        }
-        if st.inv_inertia[k] == 0.0 {
-            p -= st.dy[k].torque.dot(st.dy[k].omega_pred);
-        }
     }
-    res.powers.prescribed += p;
 }
 
 /// Constant-torque rolling/twisting: serial, in pair-key order then wall
@@ -205,29 +204,3 @@ fn update_ledger(res: &mut Resources, h: f64) {
     l.last = now;
 }
 
-fn write_back(world: &mut hecs::World, res: &Resources) {
-    let st = &res.state;
-    for (slot, x, v, w, f, t) in world.query_mut::<(
-        &Slot,
-        &mut Position,
-        &mut Velocity,
-        &mut AngularVelocity,
-        &mut Force,
-        &mut Torque,
-    )>() {
-        let d = &st.dy[slot.0 as usize];
-        x.0 = d.pos;
-        v.0 = d.vel;
-        w.0 = d.omega;
-        f.0 = d.force;
-        t.0 = d.torque;
-    }
-    for k in 0..res.walls.len() {
-        let e = res.walls.entity[k];
-        if let Ok(mut wall) = world.get::<&mut Wall>(e) {
-            wall.point = res.walls.point[k];
-        }
-        let _ = world.insert_one(e, WallForce(res.walls.force[k]));
-    }
-    let _ = DVec3::ZERO;
-}
