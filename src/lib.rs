@@ -45,6 +45,7 @@ pub mod schedule;
 pub mod signals;
 pub mod sim;
 pub mod summary;
+pub mod testkit;
 pub mod timestep;
 pub mod vtk;
 

@@ -561,3 +561,35 @@ pub struct Resources {
     /// True during the priming pass that computes a_0 before the first step.
     pub priming: bool,
 }
+
+impl Resources {
+    /// Empty resources for `params`; the first `drift` fills them from the world.
+    pub fn new(params: Params) -> Resources {
+        Resources {
+            h: params.dt,
+            params,
+            time: 0.0,
+            step: 0,
+            state: ParticleState::default(),
+            structure_dirty: true,
+            world_dirty: true,
+            rebuild_neighbours: true,
+            pairs: PairList::default(),
+            wall_pairs: WallPairList::default(),
+            walls: WallState::default(),
+            bonds: BondTable::default(),
+            bonds_dirty: true,
+            contact_radii: BTreeMap::new(),
+            breaks: Vec::new(),
+            breaks_unflushed: 0,
+            powers: PowerSums::default(),
+            elastic: ElasticSums::default(),
+            ledger: LedgerIntegrals::default(),
+            guards: GuardCounters::default(),
+            neighbour_rebuilds: 0,
+            timers: Timers::default(),
+            friction_orders: false,
+            priming: false,
+        }
+    }
+}

@@ -38,6 +38,31 @@ pub struct Simulation {
     pub wall_seconds: f64,
 }
 
+/// Spawn one particle entity with every component the engine expects.
+pub fn spawn_particle(world: &mut hecs::World, p: &crate::scene::BuiltParticle) -> hecs::Entity {
+    let inertia = 0.4 * p.mass * p.radius * p.radius;
+    let e = world.spawn((
+        ParticleId(p.id),
+        Position(p.position),
+        Velocity(p.velocity),
+        AngularVelocity(p.angular_velocity),
+        Force::default(),
+        Torque::default(),
+        Radius(p.radius),
+        Mass(p.mass),
+        Inertia(inertia),
+        MaterialId(p.material),
+        p.motion,
+    ));
+    if p.body != u32::MAX {
+        world.insert_one(e, BodyId(p.body)).expect("spawned");
+    }
+    if p.projectile {
+        world.insert_one(e, Projectile).expect("spawned");
+    }
+    e
+}
+
 /// Steps in a span at step size dt (at least 1).
 pub fn span_steps(s: &Span, dt: f64) -> u64 {
     match *s {
@@ -64,26 +89,7 @@ impl Simulation {
         let mut world = hecs::World::new();
         let mut entity_of = BTreeMap::new();
         for p in &built.particles {
-            let inertia = 0.4 * p.mass * p.radius * p.radius;
-            let e = world.spawn((
-                ParticleId(p.id),
-                Position(p.position),
-                Velocity(p.velocity),
-                AngularVelocity(p.angular_velocity),
-                Force::default(),
-                Torque::default(),
-                Radius(p.radius),
-                Mass(p.mass),
-                Inertia(inertia),
-                MaterialId(p.material),
-                p.motion,
-            ));
-            if p.body != u32::MAX {
-                world.insert_one(e, BodyId(p.body)).expect("spawned");
-            }
-            if p.projectile {
-                world.insert_one(e, Projectile).expect("spawned");
-            }
+            let e = spawn_particle(&mut world, p);
             entity_of.insert(p.id, e);
         }
         for b in &built.bonds {
@@ -127,41 +133,17 @@ impl Simulation {
                     crate::materials::Twisting::ConstantTorque { .. }
                 )
         });
-        let mut res = Resources {
-            params: Params {
-                dt: dt.dt,
-                materials,
-                guards: scene.guards,
-                skin: scene.neighbour.skin * if r_min.is_finite() { r_min } else { 1.0 },
-                extra_range: 0.0,
-                energy_ledger: scene.run.energy_ledger,
-                seed: scene.run.seed,
-                parallel: built.particles.len() >= crate::par::PARALLEL_MIN_PARTICLES,
-            },
-            time: 0.0,
-            step: 0,
-            state: ParticleState::default(),
-            structure_dirty: true,
-            world_dirty: true,
-            rebuild_neighbours: true,
-            pairs: PairList::default(),
-            wall_pairs: WallPairList::default(),
-            walls: WallState::default(),
-            bonds: BondTable::default(),
-            bonds_dirty: true,
-            contact_radii: BTreeMap::new(),
-            breaks: Vec::new(),
-            breaks_unflushed: 0,
-            powers: PowerSums::default(),
-            elastic: ElasticSums::default(),
-            ledger: LedgerIntegrals::default(),
-            guards: GuardCounters::default(),
-            neighbour_rebuilds: 0,
-            timers: Timers::default(),
-            friction_orders,
-            h: dt.dt,
-            priming: false,
-        };
+        let mut res = Resources::new(Params {
+            dt: dt.dt,
+            materials,
+            guards: scene.guards,
+            skin: scene.neighbour.skin * if r_min.is_finite() { r_min } else { 1.0 },
+            extra_range: 0.0,
+            energy_ledger: scene.run.energy_ledger,
+            seed: scene.run.seed,
+            parallel: built.particles.len() >= crate::par::PARALLEL_MIN_PARTICLES,
+        });
+        res.friction_orders = friction_orders;
         // Effects become systems; their needs decide the engine systems.
         let mut effects: Vec<&systems::Effect> = scene.effects.iter().collect();
         effects.sort_by_key(|e| e.order());

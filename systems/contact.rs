@@ -292,3 +292,56 @@ fn gather(res: &mut Resources) {
             }
         });
 }
+
+#[cfg(test)]
+mod tests {
+    use glam::DVec3;
+
+    use super::*;
+    use crate::systems::{drift::Drift, neighbour_search::NeighbourSearch};
+    use crate::testkit;
+
+    #[test]
+    fn two_overlapping_beads_repel_with_k_n_x_and_nothing_else() {
+        let x = 1e-5;
+        let d = 2.4e-3 - 0.5 * x;
+        let mut world = testkit::world(&[
+            testkit::bead(0, DVec3::new(-d, 0.0, 0.0), DVec3::ZERO),
+            testkit::bead(1, DVec3::new(d, 0.0, 0.0), DVec3::ZERO),
+        ]);
+        let mut res = testkit::resources(testkit::glass(None), 1e-6);
+        res.h = 0.0; // evaluate forces at the current state
+        Drift.run(&mut world, &mut res).unwrap();
+        NeighbourSearch::new(true, false).run(&mut world, &mut res).unwrap();
+        Contact { rt: false }.run(&mut world, &mut res).unwrap();
+        let f0 = res.state.dy[0].force;
+        let f1 = res.state.dy[1].force;
+        let k_x = 5.91e4 * x;
+        assert!((f0.x + k_x).abs() < 1e-12 * k_x, "{f0:?}");
+        assert_eq!(f0.y, 0.0);
+        assert_eq!(f0 + f1, DVec3::ZERO, "Newton's third law, exactly");
+        assert_eq!(res.state.dy[0].torque, DVec3::ZERO);
+        let e = 0.5 * 5.91e4 * x * x;
+        assert!((res.elastic.normal - e).abs() < 1e-9 * e, "{} vs {e}", res.elastic.normal);
+    }
+
+    #[test]
+    fn bonded_pair_with_large_trial_force_is_flagged_for_shear_failure() {
+        let mut world = testkit::world(&[
+            testkit::bead(0, DVec3::new(-2.3e-3, 0.0, 0.0), DVec3::new(0.0, -5.0, 0.0)),
+            testkit::bead(1, DVec3::new(2.3e-3, 0.0, 0.0), DVec3::new(0.0, 5.0, 0.0)),
+        ]);
+        let mut res = testkit::resources(testkit::glass(Some(0.1)), 1e-6);
+        res.h = 0.0;
+        Drift.run(&mut world, &mut res).unwrap();
+        NeighbourSearch::new(true, false).run(&mut world, &mut res).unwrap();
+        // Mark the pair bonded: C_t u_t = 1.3 × 10 N ≫ μ_s k_n x = 0.1 × 5.91e4 × 2e-4 N.
+        res.bonds.rho0 = vec![4.6e-3];
+        res.pairs.bond[0] = 0;
+        Contact { rt: false }.run(&mut world, &mut res).unwrap();
+        assert!(res.pairs.shear_break[0]);
+        // Bonded: the tangential force is not capped at μ_s |F_N|.
+        let ft = res.state.dy[0].force.y.abs();
+        assert!(ft > 10.0, "{ft}");
+    }
+}

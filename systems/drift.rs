@@ -81,7 +81,12 @@ impl System for Drift {
                 });
         } else {
             for k in 0..st.dy.len() {
-                step(&mut st.dy[k], &st.dy_prev[k], st.inv_mass[k], st.inv_inertia[k]);
+                step(
+                    &mut st.dy[k],
+                    &st.dy_prev[k],
+                    st.inv_mass[k],
+                    st.inv_inertia[k],
+                );
             }
         }
         for k in 0..res.walls.len() {
@@ -97,9 +102,14 @@ impl System for Drift {
 /// Dynamic fields, entity → slot (into the current buffer, which becomes
 /// the "previous" state when the step swaps).
 fn gather(world: &mut hecs::World, st: &mut ParticleState) {
-    for (slot, x, v, w, f, t) in
-        world.query_mut::<(&Slot, &Position, &Velocity, &AngularVelocity, &Force, &Torque)>()
-    {
+    for (slot, x, v, w, f, t) in world.query_mut::<(
+        &Slot,
+        &Position,
+        &Velocity,
+        &AngularVelocity,
+        &Force,
+        &Torque,
+    )>() {
         let d = &mut st.dy[slot.0 as usize];
         d.pos = x.0;
         d.vel = v.0;

@@ -204,3 +204,58 @@ fn update_ledger(res: &mut Resources, h: f64) {
     l.last = now;
 }
 
+#[cfg(test)]
+mod tests {
+    use glam::DVec3;
+
+    use super::*;
+    use crate::systems::{drift::Drift, gravity};
+    use crate::testkit;
+
+    #[test]
+    fn free_fall_is_exact_for_the_leapfrog() {
+        // Constant acceleration: kick–drift–kick reproduces x = v t + g t²/2 to round-off.
+        let mut world = testkit::world(&[testkit::bead(0, DVec3::ZERO, DVec3::new(1.0, 0.0, 0.0))]);
+        let h = 1e-4;
+        let mut res = testkit::resources(testkit::glass(None), h);
+        let g = DVec3::new(0.0, 0.0, -9.81);
+        let mut grav = gravity::Gravity {
+            spec: gravity::Spec { g, tilt: None },
+        };
+        res.priming = true;
+        res.h = 0.0;
+        Drift.run(&mut world, &mut res).unwrap();
+        grav.run(&mut world, &mut res).unwrap();
+        Kick.run(&mut world, &mut res).unwrap();
+        res.priming = false;
+        res.h = h;
+        for _ in 0..1000 {
+            Drift.run(&mut world, &mut res).unwrap();
+            grav.run(&mut world, &mut res).unwrap();
+            Kick.run(&mut world, &mut res).unwrap();
+        }
+        let t = 1000.0 * h;
+        let d = res.state.dy[0];
+        let want = DVec3::new(t, 0.0, 0.5 * g.z * t * t);
+        assert!((d.pos - want).length() < 1e-12, "{:?} vs {want:?}", d.pos);
+        assert!((d.vel - DVec3::new(1.0, 0.0, g.z * t)).length() < 1e-12);
+        assert_eq!(res.step, 1000);
+        // The ledger books gravity's work as the kinetic energy gained.
+        let l = crate::energy::report(&mut res);
+        assert!(
+            (l.work_gravity - (l.kinetic_translational - l.initial_total)).abs()
+                < 1e-12 * l.work_gravity
+        );
+    }
+
+    #[test]
+    fn a_non_finite_force_stops_the_step_and_names_the_particle() {
+        let mut world = testkit::world(&[testkit::bead(7, DVec3::ZERO, DVec3::ZERO)]);
+        let mut res = testkit::resources(testkit::glass(None), 1e-6);
+        Drift.run(&mut world, &mut res).unwrap();
+        res.state.dy[0].force = DVec3::new(f64::NAN, 0.0, 0.0);
+        let e = Kick.run(&mut world, &mut res).unwrap_err().to_string();
+        assert!(e.contains("non-finite force on particle 7"), "{e}");
+        assert_eq!(res.step, 0, "the failed step is not counted");
+    }
+}

@@ -412,3 +412,79 @@ fn merge_wall_pairs(new: Vec<(u32, u16)>, old: WallPairList, res: &Resources) ->
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use glam::DVec3;
+
+    use super::*;
+    use crate::systems::drift::Drift;
+    use crate::testkit;
+
+    fn cloud(n: u64) -> Vec<crate::scene::BuiltParticle> {
+        // A deterministic jumble (no RNG needed): a Lissajous-like curve.
+        (0..n)
+            .map(|i| {
+                let t = i as f64;
+                let p = DVec3::new((t * 0.37).sin(), (t * 0.53).cos(), (t * 0.11).sin()) * 0.02;
+                testkit::bead(i, p, DVec3::ZERO)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn lists_exactly_the_pairs_within_the_cutoff_in_key_order() {
+        let ps = cloud(400);
+        let mut world = testkit::world(&ps);
+        let mut res = testkit::resources(testkit::glass(None), 1e-6);
+        res.h = 0.0;
+        Drift.run(&mut world, &mut res).unwrap();
+        NeighbourSearch::new(true, false)
+            .run(&mut world, &mut res)
+            .unwrap();
+        let cut = 2.0 * 2.4e-3 + res.params.skin;
+        let mut want = Vec::new();
+        for i in 0..ps.len() {
+            for j in i + 1..ps.len() {
+                if (ps[i].position - ps[j].position).length() < cut {
+                    want.push(crate::resources::pair_key(i as u64, j as u64));
+                }
+            }
+        }
+        assert!(!want.is_empty());
+        assert_eq!(res.pairs.key, want);
+    }
+
+    #[test]
+    fn rebuild_carries_contact_history_over_by_key() {
+        let ps = cloud(200);
+        let mut world = testkit::world(&ps);
+        let mut res = testkit::resources(testkit::glass(None), 1e-6);
+        res.h = 0.0;
+        Drift.run(&mut world, &mut res).unwrap();
+        let mut ns = NeighbourSearch::new(true, false);
+        ns.run(&mut world, &mut res).unwrap();
+        for (k, h) in res.pairs.hist.iter_mut().enumerate() {
+            h.age = k as f64;
+            h.active = true;
+        }
+        let before: Vec<(u64, f64)> = res
+            .pairs
+            .key
+            .iter()
+            .zip(&res.pairs.hist)
+            .map(|(k, h)| (*k, h.age))
+            .collect();
+        res.rebuild_neighbours = true;
+        ns.run(&mut world, &mut res).unwrap();
+        let after: Vec<(u64, f64)> = res
+            .pairs
+            .key
+            .iter()
+            .zip(&res.pairs.hist)
+            .map(|(k, h)| (*k, h.age))
+            .collect();
+        assert_eq!(before, after);
+        assert_eq!(res.neighbour_rebuilds, 2);
+    }
+}
