@@ -194,12 +194,22 @@ pub fn evaluate<const RT: bool>(
     let kx = p.k_n * g.x;
 
     // A fresh contact starts with an empty history.
+    // A fresh contact starts with an empty history, and its first step only
+    // counts the part of the step since the surfaces met: x / (approach
+    // speed) ago, at most h. Counting the whole step would put the tangential
+    // spring a fraction of a step ahead of the normal one, an O(h) phase error
+    // that shows as spring energy left over at release.
+    let mut dt_spring = h;
     if !hist.active {
         *hist = ContactHistory {
             n_prev: n,
             active: true,
             ..Default::default()
         };
+        let approach = -k.u_half.dot(n);
+        if approach > 0.0 {
+            dt_spring = (g.x / approach).min(h);
+        }
     }
 
     let mut f_t = DVec3::ZERO;
@@ -209,7 +219,7 @@ pub fn evaluate<const RT: bool>(
         hist.s = frame::follow(hist.s, hist.n_prev, n, t.frame);
         let u_t = k.u - un * n;
         let uh_t = k.u_half - k.u_half.dot(n) * n;
-        hist.s += uh_t * h;
+        hist.s += uh_t * dt_spring;
         let trial = t.k_t * hist.s + c.c_t * u_t;
         let trial_mag = trial.length();
         e.trial_t = trial_mag;
