@@ -195,3 +195,144 @@ fn diag_energy_vs_dt() {
         }
     }
 }
+
+/// Tangential restitution of a no-slip two-sphere collision: the relative
+/// tangential velocity of the contact points obeys m_t S̈ = −k_t S − C_t Ṡ,
+/// 1/m_t = 1/m_i + 1/m_j + l_i²/I_i + l_j²/I_j, over the normal contact time τ.
+/// With α_t = C_t/(2 m_t), ω_t = sqrt(k_t/m_t − α_t²):
+/// ε_t = −e^{−α_t τ} (cos ω_t τ − (α_t/ω_t) sin ω_t τ)   (the regime of the 2012 paper's Eq. 35).
+#[test]
+fn tangential_restitution_matches_the_damped_oscillator_closed_form() {
+    let m = bead_mass();
+    let mu = m / 2.0;
+    let c_t = 0.2; // underdamped: α_t/ω_0t ≈ 0.17
+    let k_t = 2.0 / 7.0 * KN;
+    let m_t = 1.0 / (2.0 / m + 2.0 * R * R / (0.4 * m * R * R));
+    let (alpha_t, w0t) = (c_t / (2.0 * m_t), (k_t / m_t).sqrt());
+    assert!(alpha_t < w0t);
+    let wt = (w0t * w0t - alpha_t * alpha_t).sqrt();
+    let (_, tau) = closed_form(KN, CN, mu);
+    let eps_t = -(-alpha_t * tau).exp() * ((wt * tau).cos() - alpha_t / wt * (wt * tau).sin());
+    let h = tau / 50.3;
+    let (vn, vt) = (0.1, 0.05);
+    let mut errs = Vec::new();
+    for k in 0..24 {
+        let gap = vn * h * (2.0 + (k as f64 + 0.5) / 24.0);
+        let text = format!(
+            r#"(
+            run: (duration: Steps(100000), dt: Fixed({h})),
+            materials: {{ "glass": (density: {RHO}, normal: Linear(k_n: {KN}), damping: Coefficient({CN}),
+                          tangential: Spring(mu_s: 1e6, c_t: {c_t})) }},
+            effects: [Contact],
+            bodies: [(material: "glass", source: Spheres([
+                (position: (0.0, 0.0, 0.0), radius: {R}),
+                (position: ({}, 0.0, 0.0), radius: {R}, velocity: (-{vn}, {vt}, 0.0)),
+            ]))],
+        )"#,
+            2.0 * R + gap
+        );
+        let mut s = sim(&text);
+        s.prime().unwrap();
+        let mut touched = false;
+        loop {
+            s.step().unwrap();
+            let active = s.res.pairs.hist.iter().any(|h| h.active);
+            touched |= active;
+            if touched && !active {
+                break;
+            }
+        }
+        // Contact-point velocities at separation (lever arms = radii).
+        let (a, b) = (s.res.state.dy[0], s.res.state.dy[1]);
+        let n = (b.pos - a.pos).normalize();
+        let u = b.vel - a.vel + R * n.cross(b.omega) + R * n.cross(a.omega);
+        let ut = u - u.dot(n) * n;
+        let measured = -ut.y / vt;
+        errs.push(measured / eps_t - 1.0);
+    }
+    let m_err = mean(&errs);
+    let worst = errs.iter().fold(0.0f64, |w, e| w.max(e.abs()));
+    eprintln!("ε_t closed form {eps_t:.5}: mean error {m_err:+.2e}, worst {worst:.2e}");
+    assert!(m_err.abs() < 5e-3, "mean ε_t error {m_err}");
+    assert!(worst < 3e-2, "worst ε_t error {worst}");
+}
+
+/// Angular momentum of an isolated frictional cluster with every friction
+/// law on: the torque couples of rolling and twisting and the post-kick
+/// impulses are equal and opposite, so L is conserved to round-off.
+#[test]
+fn cluster_with_rolling_and_twisting_conserves_angular_momentum() {
+    for (roll, twist) in [
+        ("ConstantTorque(mu_r: 0.1)", "ConstantTorque(mu_t: 0.05)"),
+        ("Beta(mu_r: 0.1)", "Beta(mu_t: 0.05)"),
+    ] {
+        // A touching 3×3×3 block squeezed inwards, with random spins: the
+        // contacts last many collision times, so rolling and twisting engage.
+        let mut spheres = String::new();
+        for k in 0..27u32 {
+            let p = DVec3::new(
+                (k % 3) as f64 - 1.0,
+                ((k / 3) % 3) as f64 - 1.0,
+                (k / 9) as f64 - 1.0,
+            );
+            let f = |a: u32| (a.wrapping_mul(2654435761u32) % 1000) as f64 / 1000.0 - 0.5;
+            let x = p * 2.0 * R;
+            let v = -0.05 * p + 0.02 * DVec3::new(f(k), f(k + 100), f(k + 200));
+            let w = 300.0 * DVec3::new(f(k + 300), f(k + 400), f(k + 500));
+            spheres.push_str(&format!(
+                "(position: ({}, {}, {}), radius: {R}, velocity: ({}, {}, {}), angular_velocity: ({}, {}, {})),\n",
+                x.x, x.y, x.z, v.x, v.y, v.z, w.x, w.y, w.z
+            ));
+        }
+        let text = format!(
+            r#"(
+            run: (duration: Steps(2000), dt: Auto(steps_per_collision: 50)),
+            materials: {{ "glass": (density: {RHO}, normal: Linear(k_n: {KN}), damping: Coefficient({CN}),
+                          tangential: Spring(mu_s: 0.3, c_t: 1.3), rolling: {roll}, twisting: {twist}) }},
+            effects: [Contact],
+            bodies: [(material: "glass", source: Spheres([{spheres}]))],
+        )"#
+        );
+        let mut s = sim(&text);
+        s.prime().unwrap();
+        // L and the sum of the magnitudes of its terms (the round-off scale).
+        let lmom = |s: &sinter::sim::Simulation| -> (DVec3, f64) {
+            let st = &s.res.state;
+            let mut l = DVec3::ZERO;
+            let mut scale = 0.0;
+            for k in 0..st.len() {
+                let a = st.dy[k].pos.cross(st.mass[k] * st.dy[k].vel);
+                let b = st.inertia[k] * st.dy[k].omega;
+                l += a + b;
+                scale += a.length() + b.length();
+            }
+            (l, scale)
+        };
+        let (l0, scale) = lmom(&s);
+        let mut worst: f64 = 0.0;
+        let mut roll_active = 0usize;
+        for _ in 0..2000 {
+            s.step().unwrap();
+            worst = worst.max((lmom(&s).0 - l0).length() / scale);
+            roll_active = roll_active.max(
+                s.res
+                    .pairs
+                    .friction
+                    .iter()
+                    .filter(|o| o.roll_cap > 0.0)
+                    .count(),
+            );
+        }
+        eprintln!("persistent contacts with constant-torque orders: up to {roll_active}");
+        let l = sinter::energy::report(&mut s.res);
+        eprintln!(
+            "{roll}/{twist}: worst |ΔL|/|L| = {worst:.2e}; rolling {:.2e} J, twisting {:.2e} J dissipated",
+            l.dissipated_rolling, l.dissipated_twisting
+        );
+        assert!(
+            l.dissipated_rolling > 0.0 && l.dissipated_twisting > 0.0,
+            "rolling and twisting must act"
+        );
+        assert!(worst < 1e-13, "{roll}/{twist}: |ΔL| / Σ|L terms| = {worst}");
+    }
+}

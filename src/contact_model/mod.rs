@@ -407,3 +407,70 @@ impl Tally {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use glam::{DQuat, DVec3};
+
+    use super::*;
+    use crate::materials::{Damping, PairParams, Tangential};
+    use crate::scene::schema::FrameMethod;
+
+    /// A contact whose normal turns about an axis tilted out of the plane
+    /// holding S, with no relative motion: the spring force must stay
+    /// tangent and keep its magnitude, for both frame methods.
+    #[test]
+    fn spring_force_follows_a_turning_normal_in_the_contact_kernel() {
+        for frame in [FrameMethod::Rotate, FrameMethod::Project] {
+            let p = PairParams {
+                normal: NormalLaw::Linear,
+                k_n: 5.91e4,
+                damping: Damping::Coefficient(0.0),
+                tangential: Some(Tangential {
+                    k_t: 1.69e4,
+                    c_t: Some(0.0),
+                    mu_s: 1e6,
+                    slip_reset: 0.0,
+                    frame,
+                }),
+                rolling: Rolling::None,
+                twisting: Twisting::None,
+            };
+            let c = Coeffs {
+                c_n: 0.0,
+                c_t: 0.0,
+                tau: 1e-4,
+            };
+            let axis = DVec3::new(0.3, 0.2, 1.0).normalize();
+            let n0 = axis.any_orthonormal_vector();
+            let mut hist = ContactHistory {
+                s: (axis + 0.7 * axis.cross(n0)).normalize() * 2e-5,
+                n_prev: n0,
+                active: true,
+                ..Default::default()
+            };
+            let s_len = hist.s.length();
+            let zero = Kin {
+                u: DVec3::ZERO,
+                u_half: DVec3::ZERO,
+                w: DVec3::ZERO,
+                w_half: DVec3::ZERO,
+            };
+            for k in 1..=200 {
+                let n = DQuat::from_axis_angle(axis, 0.005 * k as f64) * n0;
+                let g = Geom::spheres(n * 4.7e-3, 2.4e-3, 2.4e-3).unwrap();
+                let e = evaluate::<false>(&p, &c, &g, &zero, &mut hist, false, 1e-6);
+                let f_t = e.f - e.f.dot(g.n) * g.n;
+                assert!(e.f.dot(g.n).abs() > 0.0);
+                assert!(
+                    hist.s.dot(g.n).abs() < 1e-12 * s_len,
+                    "{frame:?}: S left the tangent plane at step {k}"
+                );
+                assert!(
+                    (f_t.length() - 1.69e4 * s_len).abs() < 1e-9 * f_t.length(),
+                    "{frame:?}: |F_T| changed"
+                );
+            }
+        }
+    }
+}
