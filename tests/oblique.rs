@@ -131,12 +131,8 @@ fn no_slip_undamped_oblique_impacts_conserve_energy() {
 }
 
 /// Approach speed along the normal per unit speed (phase spacing of the gap).
-fn angle_factor(kind: &str, angle: f64) -> f64 {
-    if kind == "pair" {
-        angle.to_radians().cos().max(0.1)
-    } else {
-        angle.to_radians().cos().max(0.1)
-    }
+fn angle_factor(_kind: &str, angle: f64) -> f64 {
+    angle.to_radians().cos().max(0.1)
 }
 
 #[test]
