@@ -222,8 +222,13 @@ fn assert_rejected(o: &Outcome, e: &Expect) {
     for m in e.mentions {
         assert!(err.contains(m), "stderr must mention {m:?}\n{ctx}");
     }
+    // File names do not count as saying what is valid (`..._integer.ron`).
+    let words: String = err
+        .split_inclusive(char::is_whitespace)
+        .filter(|w| !w.contains(".ron"))
+        .collect();
     assert!(
-        e.valid.is_empty() || e.valid.iter().any(|v| err.contains(v)),
+        e.valid.is_empty() || e.valid.iter().any(|v| words.contains(v)),
         "stderr must say what is valid (one of {:?})\n{ctx}",
         e.valid
     );
@@ -311,7 +316,7 @@ fn truncated_mid_struct() {
         "truncated.ron",
         Exact(16, 31),
         &["end of file"],
-        &["closing bracket is missing"],
+        &["closing bracket missing"],
     );
 }
 
@@ -729,6 +734,28 @@ fn far_apart_particles() {
         Any,
         &["bodies[0]"],
         &["finite", "too large", "too far", "extent"],
+    );
+}
+
+#[test]
+#[ignore = "BUG: projectile radius 1e308 is accepted; build.rs places it at a non-finite centre (rr * rr = inf) and `run` panics in neighbour_search"]
+fn projectile_radius_huge() {
+    scene_case(
+        "projectile_radius_huge.ron",
+        Exact(24, 37),
+        &["`projectiles[0].radius`"],
+        &["finite", "too large", "at most"],
+    );
+}
+
+#[test]
+#[ignore = "BUG: k_n = 1e-308 with v = 1e308 gives an automatic dt of ~5e150 s; the first drift overflows and `run` panics in neighbour_search (fuzz finding)"]
+fn stiffness_tiny_velocity_huge() {
+    scene_case(
+        "stiffness_tiny_velocity_huge.ron",
+        Any,
+        &["run.dt"],
+        &["finite", "too large", "overlap"],
     );
 }
 
@@ -1366,6 +1393,7 @@ fn corpus_is_covered() {
         "position_offset_overflow.ron",
         "projectile_direction_overflow.ron",
         "projectile_misses.ron",
+        "projectile_radius_huge.ron",
         "projectile_unknown_target.ron",
         "radius_negative.ron",
         "radius_zero.ron",
@@ -1373,6 +1401,7 @@ fn corpus_is_covered() {
         "restitution_zero.ron",
         "rotate_axis_overflow.ron",
         "sphere_radius_negative.ron",
+        "stiffness_tiny_velocity_huge.ron",
         "truncated.ron",
         "unknown_effect.ron",
         "unknown_field.ron",

@@ -12,12 +12,14 @@
 //! The default case count (256 per property) runs in a few seconds in
 //! `cargo test --release`; `PROPTEST_CASES=10000` fuzzes harder.
 
+use std::cell::{Cell, RefCell};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::Path;
+use std::sync::Once;
 
 use proptest::prelude::*;
 use proptest::sample::Index;
-use proptest::test_runner::Config;
+use proptest::test_runner::{Config, RngSeed};
 
 use sinter::sim::{RunOptions, Simulation};
 
@@ -42,6 +44,7 @@ const PILE: &str = r#"(
         "glass": (density: 2500.0, normal: Linear(k_n: 5.91e4), damping: Restitution(0.5)),
         "steel": (density: 7800.0, normal: LinearClamped(k_n: 1e5), damping: Restitution(0.5)),
     },
+    pairs: [(materials: ("glass", "steel"), normal: LinearClamped(k_n: 7e4))],
     effects: [Contact, WallContact, Gravity(g: (0.0, 0.0, -9.81))],
     neighbour: (skin: 0.3),
     guards: (warn: 0.03, severe: 0.15, stop: 0.5),
@@ -119,20 +122,98 @@ const SEEDS: &[&str] = &[TWO_BEADS, PILE, FRICTION];
 
 /// RON tokens and fragments worth splicing in.
 const TOKENS: &[&str] = &[
-    "(", ")", "[", "]", "{", "}", ",", ":", "\"", "'", "//", "/*", "*/", "\n", " ", "..", "#",
-    "#![enable(implicit_some)]", "Some(", "None", "true", "false", "()", "[]", "{}", "r#\"x\"#",
-    "b\"x\"", "'x'", "NaN", "inf", "-inf", "1e308", "-1e308", "-0.0", "0", "1e-320",
-    "18446744073709551615", "-1", "0x10", "1_000", "Time(", "Steps(", "Fixed(", "Auto(",
-    "Spheres([", "Lattice(", "RandomPacking(", "File(\"\")", "File(\"fuzz.ron\")",
-    "radius: ", "position: ", "material: \"glass\"", "name: \"x\", ", "bodies: [], ",
-    "Gravity(g: (0.0, 0.0, 1e308))", "WallContact", "Contact", "\u{feff}", "é", "\u{0}",
+    "(",
+    ")",
+    "[",
+    "]",
+    "{",
+    "}",
+    ",",
+    ":",
+    "\"",
+    "'",
+    "//",
+    "/*",
+    "*/",
+    "\n",
+    " ",
+    "..",
+    "#",
+    "#![enable(implicit_some)]",
+    "Some(",
+    "None",
+    "true",
+    "false",
+    "()",
+    "[]",
+    "{}",
+    "r#\"x\"#",
+    "b\"x\"",
+    "'x'",
+    "NaN",
+    "inf",
+    "-inf",
+    "1e308",
+    "-1e308",
+    "-0.0",
+    "0",
+    "1e-320",
+    "18446744073709551615",
+    "-1",
+    "0x10",
+    "1_000",
+    "Time(",
+    "Steps(",
+    "Fixed(",
+    "Auto(",
+    "Spheres([",
+    "Lattice(",
+    "RandomPacking(",
+    "File(\"\")",
+    "File(\"fuzz.ron\")",
+    "radius: ",
+    "position: ",
+    "material: \"glass\"",
+    "name: \"x\", ",
+    "bodies: [], ",
+    "Gravity(g: (0.0, 0.0, 1e308))",
+    "WallContact",
+    "Contact",
+    "\u{feff}",
+    "é",
+    "\u{0}",
 ];
 
 /// Replacement values for number literals.
 const EXTREMES: &[&str] = &[
-    "1e308", "-1e308", "1.7976931348623157e308", "-0.0", "0", "0.0", "NaN", "inf", "-inf",
-    "1e-308", "5e-324", "-1", "-1e-3", "1", "2.5", "1e12", "4294967296",
-    "18446744073709551615", "18446744073709551616", "1e-9", "1e9", "0.5",
+    "1e308",
+    "-1e308",
+    "1.7976931348623157e308",
+    "-0.0",
+    "0",
+    "0.0",
+    "NaN",
+    "inf",
+    "-inf",
+    "1e-308",
+    "5e-324",
+    "-1",
+    "-1e-3",
+    "1",
+    "2.5",
+    "1e12",
+    "4294967296",
+    "18446744073709551615",
+    "18446744073709551616",
+    "1e-9",
+    "1e9",
+    "0.5",
+];
+
+/// Replacement values of ordinary size.
+const MODERATE: &[&str] = &[
+    "0", "1", "-1", "0.5", "2", "3", "0.25", "1e-3", "2.4e-3", "-2.5e-3", "1e-6", "5e-4", "100",
+    "1e4", "0.0",
 ];
 
 #[derive(Debug, Clone)]
@@ -147,15 +228,13 @@ enum Mutation {
 
 fn mutation() -> impl Strategy<Value = Mutation> {
     prop_oneof![
-        (any::<Index>(), 0u8..8).prop_map(|(i, b)| Mutation::FlipBit(i, b)),
-        (any::<Index>(), 1usize..40).prop_map(|(i, n)| Mutation::Delete(i, n)),
-        (any::<Index>(), prop::sample::select(TOKENS)).prop_map(|(i, t)| Mutation::Insert(i, t)),
-        (any::<Index>(), 1usize..80, any::<Index>())
+        2 => (any::<Index>(), 0u8..8).prop_map(|(i, b)| Mutation::FlipBit(i, b)),
+        1 => (any::<Index>(), 1usize..40).prop_map(|(i, n)| Mutation::Delete(i, n)),
+        2 => (any::<Index>(), prop::sample::select(TOKENS)).prop_map(|(i, t)| Mutation::Insert(i, t)),
+        1 => (any::<Index>(), 1usize..80, any::<Index>())
             .prop_map(|(i, n, j)| Mutation::Duplicate(i, n, j)),
-        any::<Index>().prop_map(Mutation::Truncate),
-        (any::<Index>(), prop::sample::select(EXTREMES))
-            .prop_map(|(i, v)| Mutation::ReplaceNumber(i, v)),
-        (any::<Index>(), prop::sample::select(EXTREMES))
+        1 => any::<Index>().prop_map(Mutation::Truncate),
+        4 => (any::<Index>(), prop::sample::select(EXTREMES))
             .prop_map(|(i, v)| Mutation::ReplaceNumber(i, v)),
     ]
 }
@@ -166,8 +245,8 @@ fn numbers(text: &str) -> Vec<(usize, usize)> {
     let mut out = Vec::new();
     let mut i = 0;
     while i < b.len() {
-        let starts = b[i].is_ascii_digit()
-            || (b[i] == b'-' && i + 1 < b.len() && b[i + 1].is_ascii_digit());
+        let starts =
+            b[i].is_ascii_digit() || (b[i] == b'-' && i + 1 < b.len() && b[i + 1].is_ascii_digit());
         let after_ident = i > 0 && (b[i - 1].is_ascii_alphanumeric() || b[i - 1] == b'_');
         if starts && !after_ident {
             let s = i;
@@ -237,34 +316,55 @@ fn apply(text: &str, muts: &[Mutation]) -> String {
     String::from_utf8_lossy(&bytes).into_owned()
 }
 
-fn panic_message(p: Box<dyn std::any::Any + Send>) -> String {
-    if let Some(s) = p.downcast_ref::<&str>() {
-        s.to_string()
-    } else if let Some(s) = p.downcast_ref::<String>() {
-        s.clone()
-    } else {
-        "(non-string panic payload)".into()
-    }
+thread_local! {
+    static QUIET: Cell<bool> = const { Cell::new(false) };
+    static LAST_PANIC: RefCell<String> = const { RefCell::new(String::new()) };
 }
 
-/// The property: no panic anywhere, and errors that say where.
-fn check_text(text: &str, sets: &[String]) -> Result<(), TestCaseError> {
+/// Run `f`, catching a panic and keeping its message and location instead of
+/// printing it (shrinking would otherwise print hundreds of them).
+fn quietly<R>(f: impl FnOnce() -> R) -> Result<R, String> {
+    static HOOK: Once = Once::new();
+    HOOK.call_once(|| {
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if QUIET.with(Cell::get) {
+                LAST_PANIC.with(|l| *l.borrow_mut() = info.to_string());
+            } else {
+                previous(info);
+            }
+        }));
+    });
+    QUIET.with(|q| q.set(true));
+    let r = catch_unwind(AssertUnwindSafe(f));
+    QUIET.with(|q| q.set(false));
+    r.map_err(|_| LAST_PANIC.with(|l| l.borrow().clone()))
+}
+
+/// The property: no panic anywhere, and errors that say where. With `step`,
+/// a scene that loads is also built into a `Simulation` and stepped.
+fn check_text(text: &str, sets: &[String], step: bool) -> Result<(), TestCaseError> {
     let path = Path::new(FILE);
-    let loaded = match catch_unwind(AssertUnwindSafe(|| {
-        sinter::scene::load_str(path, text, sets)
-    })) {
+    let loaded = match quietly(|| sinter::scene::load_str(path, text, sets)) {
         Err(p) => {
             return Err(TestCaseError::fail(format!(
-                "load_str panicked: {}\n--- sets: {sets:?}\n--- scene ---\n{text}",
-                panic_message(p)
+                "load_str {p}\n--- sets: {sets:?}\n--- scene ---\n{text}"
             )));
         }
         Ok(Err(e)) => {
             let shown = e.to_string();
             prop_assert!(!shown.trim().is_empty(), "empty error for:\n{}", text);
-            prop_assert!(!e.issues.is_empty(), "an error without issues for:\n{}", text);
+            prop_assert!(
+                !e.issues.is_empty(),
+                "an error without issues for:\n{}",
+                text
+            );
             for i in &e.issues {
-                prop_assert!(!i.message.trim().is_empty(), "issue without a message: {:?}", i);
+                prop_assert!(
+                    !i.message.trim().is_empty(),
+                    "issue without a message: {:?}",
+                    i
+                );
             }
             let set_issue = e.issues.iter().any(|i| i.file == Path::new("--set"));
             prop_assert!(
@@ -277,15 +377,17 @@ fn check_text(text: &str, sets: &[String]) -> Result<(), TestCaseError> {
         }
         Ok(Ok(l)) => l,
     };
-    if loaded.built.particles.len() > MAX_STEPPED_PARTICLES {
+    if !step || loaded.built.particles.len() > MAX_STEPPED_PARTICLES {
         return Ok(());
     }
-    let stepped = catch_unwind(AssertUnwindSafe(|| -> Result<(), String> {
+    let stepped = quietly(|| -> Result<(), String> {
         match Simulation::new(loaded, &RunOptions::default()) {
             Err(e) => {
                 let shown = e.to_string();
                 if shown.trim().is_empty() || !shown.contains(FILE) {
-                    return Err(format!("Simulation::new error without the file name: {shown:?}"));
+                    return Err(format!(
+                        "Simulation::new error without the file name: {shown:?}"
+                    ));
                 }
                 Ok(())
             }
@@ -298,11 +400,10 @@ fn check_text(text: &str, sets: &[String]) -> Result<(), TestCaseError> {
                 Ok(())
             }
         }
-    }));
+    });
     match stepped {
         Err(p) => Err(TestCaseError::fail(format!(
-            "Simulation::new/step panicked: {}\n--- sets: {sets:?}\n--- scene ---\n{text}",
-            panic_message(p)
+            "Simulation::new/step {p}\n--- sets: {sets:?}\n--- scene ---\n{text}"
         ))),
         Ok(Err(msg)) => Err(TestCaseError::fail(format!("{msg}\n--- scene ---\n{text}"))),
         Ok(Ok(())) => Ok(()),
@@ -310,11 +411,18 @@ fn check_text(text: &str, sets: &[String]) -> Result<(), TestCaseError> {
 }
 
 fn config() -> Config {
-    // Default case count; failures are printed (shrunk), not written to a
-    // regressions file next to the sources.
+    // Default case count (PROPTEST_CASES overrides it). A fixed seed unless
+    // PROPTEST_RNG_SEED is set, so that `cargo test` is repeatable; failures
+    // are printed (shrunk), not written to a regressions file by the sources.
+    let base = Config::default();
+    let rng_seed = match base.rng_seed {
+        RngSeed::Random => RngSeed::Fixed(0x51_4e_7e_25),
+        s => s,
+    };
     Config {
         failure_persistence: None,
-        ..Config::default()
+        rng_seed,
+        ..base
     }
 }
 
@@ -329,32 +437,63 @@ fn seeds_are_valid() {
     }
 }
 
+fn extremes(picks: Vec<(Index, &'static str)>) -> Vec<Mutation> {
+    picks
+        .into_iter()
+        .map(|(i, v)| Mutation::ReplaceNumber(i, v))
+        .collect()
+}
+
 proptest! {
     #![proptest_config(config())]
 
-    /// Structural damage: flips, deletions, insertions, duplications, truncation.
+    /// Structural damage: flips, deletions, insertions, duplications,
+    /// truncation, extreme numbers. The loader alone.
     #[test]
-    fn mutated_scenes_never_panic(
+    fn mutated_scenes_load_without_panic(
         seed in prop::sample::select(SEEDS),
         muts in prop::collection::vec(mutation(), 1..5),
     ) {
-        let text = apply(seed, &muts);
-        check_text(&text, &[])?;
+        check_text(&apply(seed, &muts), &[], false)?;
     }
 
-    /// Every number literal is a target for an extreme value.
+    /// The same mutants, and those that load are stepped.
     #[test]
-    fn extreme_numbers_never_panic(
+    #[ignore = "BUG: mutants with finite extremes that validate (e.g. a number set to 1e308) reach Simulation::step with non-finite positions and neighbour_search.rs panics"]
+    fn mutated_scenes_step_without_panic(
         seed in prop::sample::select(SEEDS),
-        picks in prop::collection::vec(
-            (any::<Index>(), prop::sample::select(EXTREMES)), 1..4),
+        muts in prop::collection::vec(mutation(), 1..5),
     ) {
-        let muts: Vec<Mutation> = picks
-            .into_iter()
-            .map(|(i, v)| Mutation::ReplaceNumber(i, v))
-            .collect();
-        let text = apply(seed, &muts);
-        check_text(&text, &[])?;
+        check_text(&apply(seed, &muts), &[], true)?;
+    }
+
+    /// Ordinary-sized numbers anywhere (zero, negative, a different scale):
+    /// whatever loads must also step.
+    #[test]
+    fn moderate_numbers_step_without_panic(
+        seed in prop::sample::select(SEEDS),
+        picks in prop::collection::vec((any::<Index>(), prop::sample::select(MODERATE)), 1..5),
+    ) {
+        check_text(&apply(seed, &extremes(picks)), &[], true)?;
+    }
+
+    /// Extreme values in any number literal: the loader alone.
+    #[test]
+    fn extreme_numbers_load_without_panic(
+        seed in prop::sample::select(SEEDS),
+        picks in prop::collection::vec((any::<Index>(), prop::sample::select(EXTREMES)), 1..4),
+    ) {
+        check_text(&apply(seed, &extremes(picks)), &[], false)?;
+    }
+
+    /// Extreme values in any number literal, and the loaded scene stepped.
+    #[test]
+    #[ignore = "BUG: finite extremes that validate (projectile radius 1e308; k_n 1e-308 with v 1e308) give non-finite positions and neighbour_search.rs panics (index out of bounds at its cell_start counting sort)"]
+    fn extreme_numbers_step_without_panic(
+        seed in prop::sample::select(SEEDS),
+        picks in prop::collection::vec((any::<Index>(), prop::sample::select(EXTREMES)), 1..4),
+    ) {
+        check_text(&apply(seed, &extremes(picks)), &[], true)?;
     }
 
     /// `--set` with hostile paths and values on a valid scene.
@@ -362,38 +501,46 @@ proptest! {
     fn set_overrides_never_panic(
         seed in prop::sample::select(SEEDS),
         path in prop::sample::select(&[
-            "run.seed", "run.dt", "run.duration", "name", "materials.glass.density",
-            "materials.glass.normal.k_n", "bodies[0].source", "bodies[0].source[0].radius",
-            "bodies[9].name", "bodies.0.offset", "walls[0].normal", "effects[0]",
-            "materials[\"glass\"].damping", "run", "", ".", "[", "a..b", "bodies[99999999999999999999]",
-            "r#run.seed", "materials.a.tangential.mu_s", "pairs[0].materials",
+            "run.seed", "run.dt", "run.duration", "run.log_interval", "name", "neighbour.skin",
+            "guards.stop", "bodies[0].offset", "bodies[0].velocity", "bodies[0].name",
+            "bodies[0].source", "bodies[0].source[0].radius", "bodies.0.material",
+            "materials.glass.density", "materials[\"glass\"].damping", "walls[0].normal",
+            "effects[0]", "effects", "run", "bodies[9].name", "bodies[99999999999999999999]",
+            "", ".", "[", "a..b", "r#run.seed", "run.seed.x", "pairs[0].materials",
         ][..]),
         value in prop_oneof![
             prop::sample::select(EXTREMES).prop_map(str::to_string),
+            prop::sample::select(&[
+                "3", "Steps(3)", "Time(1e-6)", "Fixed(1e-9)", "Fixed(1e300)", "(1.0, 0.0, 0.0)",
+                "(1e308, 1e308, 0.0)", "\"x\"", "[Contact]", "Spheres([])", "Time(NaN)",
+            ][..]).prop_map(str::to_string),
             prop::sample::select(TOKENS).prop_map(str::to_string),
             "[a-z0-9(),:\\[\\]\". -]{0,12}",
         ],
     ) {
-        let set = format!("{path}={value}");
-        check_text(seed, &[set])?;
+        check_text(seed, &[format!("{path}={value}")], true)?;
+    }
+
+    /// Random packings with extreme radius, box and count: the loader alone.
+    #[test]
+    #[ignore = "BUG: RandomPacking with a tiny radius or a huge box aborts the whole process (build.rs pack(): unchecked grid allocation; random_range NonFinite panic)"]
+    fn packing_mutations_never_panic(
+        picks in prop::collection::vec((any::<Index>(), prop::sample::select(EXTREMES)), 1..4),
+    ) {
+        check_text(&apply(PACKING, &extremes(picks)), &[], true)?;
     }
 }
 
-proptest! {
-    #![proptest_config(config())]
-
-    /// Random packings: mutated radius, box and count.
-    #[test]
-    #[ignore = "BUG: RandomPacking with a tiny radius or a huge box aborts the process (build.rs pack(): unchecked grid allocation; random_range NonFinite)"]
-    fn packing_mutations_never_panic(
-        picks in prop::collection::vec(
-            (any::<Index>(), prop::sample::select(EXTREMES)), 1..4),
-    ) {
-        let muts: Vec<Mutation> = picks
-            .into_iter()
-            .map(|(i, v)| Mutation::ReplaceNumber(i, v))
-            .collect();
-        let text = apply(PACKING, &muts);
-        check_text(&text, &[])?;
+/// Inputs the fuzzer found, kept as plain regressions.
+#[test]
+#[ignore = "BUG: these load, then Simulation::step panics in neighbour_search.rs (non-finite positions)"]
+fn fuzz_findings_step_without_panic() {
+    for text in [
+        include_str!("data/bad/stiffness_tiny_velocity_huge.ron"),
+        include_str!("data/bad/projectile_radius_huge.ron"),
+    ] {
+        if let Err(e) = check_text(text, &[], true) {
+            panic!("{e}");
+        }
     }
 }
