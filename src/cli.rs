@@ -194,14 +194,22 @@ fn progress_bar(len: u64, quiet: bool) -> indicatif::ProgressBar {
     bar
 }
 
+/// Print to stdout, ignoring a closed pipe (`sinter check … | head`).
+macro_rules! say {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout().lock(), $($t)*);
+    }};
+}
+
 fn check(scene: &Path, sets: &[String]) -> ExitCode {
     let loaded = match crate::scene::load(scene, sets) {
         Ok(l) => l,
         Err(e) => return scene_error(&e),
     };
     let dt = crate::timestep::analyse(&loaded.scene, &loaded.built);
-    println!("scene: {}", scene.display());
-    println!(
+    say!("scene: {}", scene.display());
+    say!(
         "particles: {} ({} projectiles), bonds: {}, walls: {}",
         loaded.built.particles.len(),
         loaded
@@ -213,14 +221,22 @@ fn check(scene: &Path, sets: &[String]) -> ExitCode {
         loaded.built.bonds.len(),
         loaded.built.walls.len()
     );
-    println!("time step: {:.4e} s", dt.dt);
-    println!();
-    println!(
+    say!("time step: {:.4e} s", dt.dt);
+    say!();
+    say!(
         "{:<28} {:>10} {:>10} {:>10} {:>8} {:>9} {:>10} {:>9} {:>8}",
-        "pair", "k [N/m]", "mu [kg]", "tau [s]", "steps", "v [m/s]", "x_v [m]", "F [N]", "x/r"
+        "pair",
+        "k [N/m]",
+        "mu [kg]",
+        "tau [s]",
+        "steps",
+        "v [m/s]",
+        "x_v [m]",
+        "F [N]",
+        "x/r"
     );
     for r in &dt.rows {
-        println!(
+        say!(
             "{:<28} {:>10.3e} {:>10.3e} {:>10.3e} {:>8.1} {:>9.3} {:>10.3e} {:>9.3e} {:>7.2}%",
             r.pair,
             r.k,
@@ -233,26 +249,21 @@ fn check(scene: &Path, sets: &[String]) -> ExitCode {
             100.0 * r.overlap_fraction
         );
     }
-    println!();
-    println!(
+    say!();
+    say!(
         "overlap guards: warn {:.0} %, severe {:.0} %, stop {:.0} % of the smaller radius",
         100.0 * loaded.scene.guards.warn,
         100.0 * loaded.scene.guards.severe,
         100.0 * loaded.scene.guards.stop
     );
     for w in &dt.warnings {
-        println!("warning: {w}");
+        say!("warning: {w}");
     }
-    if !dt.errors.is_empty() {
-        for e in &dt.errors {
-            eprintln!("error: {}: {e}", scene.display());
-        }
-        return ExitCode::from(2);
-    }
+    // Building the simulation re-checks the step (with located errors) and the schedule.
     match Simulation::new(loaded, &RunOptions::default()) {
         Ok(sim) => {
-            println!("schedule: {}", sim.schedule.names().join(" → "));
-            println!("steps to run: {}", sim.end_step);
+            say!("schedule: {}", sim.schedule.names().join(" → "));
+            say!("steps to run: {}", sim.end_step);
             ExitCode::SUCCESS
         }
         Err(e) => scene_error(&e),

@@ -185,7 +185,11 @@ impl MaterialTable {
                     Err((slot, msg)) => {
                         let path = match ov {
                             Some((i, _)) => format!("pairs[{i}]"),
-                            None => format!("materials.{na}.{slot}"),
+                            None => crate::scene::ron_cst::display_path(&[
+                                crate::scene::ron_cst::PathSeg::Field("materials".into()),
+                                crate::scene::ron_cst::PathSeg::Key(na.clone()),
+                                crate::scene::ron_cst::PathSeg::Field(slot.into()),
+                            ]),
                         };
                         errors.push((
                             path,

@@ -63,6 +63,9 @@ pub fn spawn_particle(world: &mut hecs::World, p: &crate::scene::BuiltParticle) 
     e
 }
 
+/// Most steps a run may ask for (a guard against a duration typo running forever).
+pub const MAX_STEPS: u64 = 1_000_000_000_000;
+
 /// Steps in a span at step size dt (at least 1).
 pub fn span_steps(s: &Span, dt: f64) -> u64 {
     match *s {
@@ -75,6 +78,12 @@ impl Simulation {
     /// Spawn the scene and build its schedule.
     pub fn new(loaded: Loaded, opts: &RunOptions) -> Result<Simulation, SceneError> {
         let dt = crate::timestep::analyse(&loaded.scene, &loaded.built);
+        if !(dt.dt.is_finite() && dt.dt > 0.0) {
+            return Err(SceneError::single(crate::scene::Locator::new(&loaded.source).issue(
+                "run.dt",
+                format!("the resolved time step {:e} s is not a positive finite number; check the stiffnesses and masses", dt.dt),
+            )));
+        }
         if !dt.errors.is_empty() {
             return Err(SceneError {
                 issues: dt
@@ -199,6 +208,29 @@ impl Simulation {
         )));
         let schedule =
             Schedule::new(list).map_err(|m| SceneError::plain(&loaded.source.path, m))?;
+        let loc = crate::scene::Locator::new(&loaded.source);
+        // Step counts must be finite and sane before anything is allocated or written.
+        for (path, span) in [
+            ("run.duration", Some(&scene.run.duration)),
+            ("run.output_interval", scene.run.output_interval.as_ref()),
+            ("run.log_interval", scene.run.log_interval.as_ref()),
+            ("run.checkpoint_every", scene.run.checkpoint_every.as_ref()),
+        ] {
+            let n = match span {
+                Some(Span::Time(t)) => t / dt.dt,
+                Some(Span::Steps(n)) => *n as f64,
+                None => continue,
+            };
+            if !(n.is_finite() && n <= MAX_STEPS as f64) {
+                return Err(SceneError::single(loc.issue(
+                    path,
+                    format!(
+                        "this is {n:.3e} steps at dt = {:.3e} s; at most {MAX_STEPS:.0e} steps are allowed",
+                        dt.dt
+                    ),
+                )));
+            }
+        }
         let end_step = span_steps(&scene.run.duration, dt.dt);
         Ok(Simulation {
             world,

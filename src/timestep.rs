@@ -202,7 +202,12 @@ pub fn analyse(scene: &Scene, built: &Built) -> DtAnalysis {
             ));
         }
         let gd = &scene.guards;
-        if r.overlap_fraction > gd.stop {
+        if !r.overlap_fraction.is_finite() {
+            errors.push(format!(
+                "{}: the predicted overlap is not finite (approach speed {:e} m/s, k = {:e} N/m): the stiffness is far too low for this speed",
+                r.pair, r.approach_speed, r.k
+            ));
+        } else if r.overlap_fraction > gd.stop {
             warnings.push(format!(
                 "{}: predicted overlap {:.0} % of the smaller radius exceeds the stop guard ({:.0} %): stiffen this pair",
                 r.pair,

@@ -62,6 +62,23 @@ impl System for NeighbourSearch {
     }
     fn run(&mut self, _world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
         if res.rebuild_neighbours || self.needs_rebuild(res) {
+            // A grid over non-finite positions is meaningless: report the
+            // particle instead (the step is then abandoned, state kept).
+            if let Some(k) = res
+                .state
+                .dy
+                .iter()
+                .position(|d| !d.pos.is_finite() || d.pos.abs().max_element() > 1e150)
+            {
+                return Err(SimError::Numerical {
+                    step: res.step + 1,
+                    time: res.time,
+                    last_good_step: res.step,
+                    particles: vec![res.state.id[k]],
+                    cause: format!("particle {} has a non-finite or absurd position {:?}", res.state.id[k], res.state.dy[k].pos),
+                    hint: "Likely causes: a time step far above the collision time, or forces that overflowed; run `sinter check` on the scene.".into(),
+                });
+            }
             self.rebuild(res);
             res.rebuild_neighbours = false;
             res.neighbour_rebuilds += 1;

@@ -416,7 +416,7 @@ fn wrong_type_list_for_string() {
 }
 
 #[test]
-#[ignore = "BUG: `counts: (2, 2.5, 2)` gives only \"Expected comma\": it does not say counts are whole numbers"]
+
 fn wrong_type_float_for_integer() {
     scene_case(
         "wrong_type_float_for_integer.ron",
@@ -427,7 +427,7 @@ fn wrong_type_float_for_integer() {
 }
 
 #[test]
-#[ignore = "BUG: `counts: (2, -2, 2)` gives only \"Integer is out of bounds\": it does not say the valid range (≥ 0)"]
+
 fn negative_count() {
     scene_case(
         "negative_count.ron",
@@ -534,7 +534,7 @@ fn unknown_material() {
 }
 
 #[test]
-#[ignore = "BUG: a material name with a space (\"glass beads\") loses the error's line:col (validate.rs builds the path `materials.glass beads.density`, which parse_path rejects)"]
+
 fn material_name_with_space() {
     scene_case(
         "material_name_with_space.ron",
@@ -581,30 +581,27 @@ fn huge_packing_refused_up_front() {
     );
 }
 
+/// Sparse scenes that once broke the packing grid are valid: the grid only
+/// holds occupied cells, so they load at once.
 #[test]
-#[ignore = "BUG: one sphere of r = 0.1 mm in a 2 m box aborts: build.rs pack() allocates a 10^12-cell grid (24 TB) with no memory check"]
-fn packing_grid_huge() {
-    scene_case(
-        "packing_grid_huge.ron",
-        Any,
-        &["bodies[0].source"],
-        &["GiB", "cells", "memory"],
-    );
+fn sparse_packings_load_quickly() {
+    for name in ["packing_grid_huge.ron", "packing_grid_overflow.ron"] {
+        let scene = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/data/edge")
+            .join(name);
+        let cwd = scratch("sparse");
+        let o = sinter(&os(&[&"check", &scene]), &cwd);
+        assert_eq!(o.code, Some(0), "{name}: {}", o.stderr);
+        assert!(
+            o.elapsed < Duration::from_secs(5),
+            "{name}: took {:?}",
+            o.elapsed
+        );
+    }
 }
 
 #[test]
-#[ignore = "BUG: a 2000 km packing box panics (capacity overflow): build.rs pack() computes nx * ny * nz unchecked"]
-fn packing_grid_overflow() {
-    scene_case(
-        "packing_grid_overflow.ron",
-        Any,
-        &["bodies[0].source"],
-        &["GiB", "cells", "memory", "too large"],
-    );
-}
 
-#[test]
-#[ignore = "BUG: a packing box min -1e308 .. max 1e308 panics (random_range NonFinite at build.rs pack()): validate only checks min and max are finite, not max - min"]
 fn packing_box_overflow() {
     scene_case(
         "packing_box_overflow.ron",
@@ -615,7 +612,7 @@ fn packing_box_overflow() {
 }
 
 #[test]
-#[ignore = "BUG: duration Time(1e300) is accepted as u64::MAX steps (span_steps saturates); `run` never ends"]
+
 fn absurd_duration() {
     scene_case("absurd_duration.ron", Any, &["run.duration"], &["steps"]);
 }
@@ -683,7 +680,7 @@ fn inf_velocity() {
 }
 
 #[test]
-#[ignore = "BUG: position 1.5e308 + offset 1.5e308 = inf is accepted (each is checked alone); build.rs never checks the placed centre"]
+
 fn position_offset_overflow() {
     scene_case(
         "position_offset_overflow.ron",
@@ -694,7 +691,7 @@ fn position_offset_overflow() {
 }
 
 #[test]
-#[ignore = "BUG: wall normal (0, 1e300, 1e300) passes nonzero_vec (length is inf, not 0) and normalises to the zero vector"]
+
 fn wall_normal_overflow() {
     scene_case(
         "wall_normal_overflow.ron",
@@ -705,7 +702,7 @@ fn wall_normal_overflow() {
 }
 
 #[test]
-#[ignore = "BUG: rotate axis (1e300, 1e300, 0) normalises to zero: a degenerate rotation that collapses the body onto its centre"]
+
 fn rotate_axis_overflow() {
     scene_case(
         "rotate_axis_overflow.ron",
@@ -716,7 +713,7 @@ fn rotate_axis_overflow() {
 }
 
 #[test]
-#[ignore = "BUG: projectile direction (0, 1e300, -1e300) normalises to zero: the projectile is placed inside the target at rest"]
+
 fn projectile_direction_overflow() {
     scene_case(
         "projectile_direction_overflow.ron",
@@ -727,7 +724,7 @@ fn projectile_direction_overflow() {
 }
 
 #[test]
-#[ignore = "BUG: spheres at x = ±1e308 load, then `run` panics in neighbour_search (extent inf → NaN grid dims)"]
+
 fn far_apart_particles() {
     scene_case(
         "far_apart_particles.ron",
@@ -738,7 +735,7 @@ fn far_apart_particles() {
 }
 
 #[test]
-#[ignore = "BUG: projectile radius 1e308 is accepted; build.rs places it at a non-finite centre (rr * rr = inf) and `run` panics in neighbour_search"]
+
 fn projectile_radius_huge() {
     scene_case(
         "projectile_radius_huge.ron",
@@ -749,7 +746,7 @@ fn projectile_radius_huge() {
 }
 
 #[test]
-#[ignore = "BUG: k_n = 1e-308 with v = 1e308 gives an automatic dt of ~5e150 s; the first drift overflows and `run` panics in neighbour_search (fuzz finding)"]
+
 fn stiffness_tiny_velocity_huge() {
     scene_case(
         "stiffness_tiny_velocity_huge.ron",
@@ -884,7 +881,7 @@ fn dt_too_coarse_run() {
 }
 
 #[test]
-#[ignore = "BUG: `check` prints the time-step errors as `error: FILE: ...` without line:col or `run.dt` (cli.rs check), unlike `run`"]
+
 fn dt_too_coarse_check() {
     expect_check(&bad("dt_too_coarse.ron"), &[], &COARSE);
 }
@@ -902,7 +899,7 @@ fn particle_behind_wall() {
 }
 
 #[test]
-#[ignore = "BUG: two spheres with the same centre load without complaint (no initial-overlap check in build.rs)"]
+
 fn coincident_particles() {
     scene_case(
         "coincident_particles.ron",
@@ -953,7 +950,7 @@ fn projectile_misses_located() {
 }
 
 #[test]
-#[ignore = "BUG: a missed aim does not say which aims would hit (the body's extent about its centre of mass)"]
+
 fn projectile_misses_says_what_hits() {
     scene_case(
         "projectile_misses.ron",
@@ -1058,7 +1055,7 @@ fn body_file_binary() {
 }
 
 #[test]
-#[ignore = "BUG: 9 levels of `include` x10 (10^9 copies, no cycle, depth < 16) is loaded file by file: hangs, then runs out of memory"]
+
 fn body_include_bomb() {
     scene_case(
         "body_include_bomb.ron",
@@ -1069,7 +1066,7 @@ fn body_include_bomb() {
 }
 
 #[test]
-#[ignore = "BUG: a body file that is /dev/zero is read until memory runs out (read_text trusts metadata().len() == 0); expected: refuse non-regular files or stop at 256 MiB"]
+
 fn body_file_dev_zero() {
     if !Path::new("/dev/zero").exists() {
         return;
@@ -1110,7 +1107,7 @@ fn scene_path_does_not_exist() {
 }
 
 #[test]
-#[ignore = "BUG: `sinter check /dev/zero` reads until memory runs out (read_text: metadata().len() is 0 for devices); expected a prompt refusal"]
+
 fn scene_path_is_dev_zero() {
     if !Path::new("/dev/zero").exists() {
         return;
@@ -1126,7 +1123,7 @@ fn scene_path_is_dev_zero() {
 }
 
 #[test]
-#[ignore = "BUG: a FIFO as the scene path blocks forever in read_text (std::fs::read on a pipe with no writer)"]
+
 fn scene_path_is_a_fifo() {
     let dir = scratch("fifo-holder");
     let fifo = dir.join("pipe.ron");
@@ -1230,7 +1227,7 @@ fn set_empty_path() {
 }
 
 #[test]
-#[ignore = "BUG: `--set run.sede=3` inserts the unknown field and reports it at two_beads.ron:9:9, a position in edited text that is not in the file, without naming --set"]
+
 fn set_path_unknown_field_names_set() {
     set_case(
         &["run.sede=3"],
@@ -1257,14 +1254,15 @@ fn set_value_not_ron() {
 }
 
 #[test]
-#[ignore = "BUG: `--set run.seed=abc` is reported as two_beads.ron:9:15 \"Invalid digit 'a'\", a position in edited text, without naming --set"]
+
 fn set_value_wrong_type_names_set() {
+    // The field exists in the file, so the error keeps its position there and names the override.
     set_case(
         &["run.seed=abc"],
         Expect {
             file: "--set",
             at: NoPosition,
-            mentions: &["run.seed", "abc"],
+            mentions: &["--set run.seed=abc"],
             valid: &["integer"],
         },
     );
@@ -1276,8 +1274,8 @@ fn set_value_wrong_type_still_rejected() {
     set_case(
         &["run.seed=abc"],
         Expect {
-            file: "two_beads.ron",
-            at: Any,
+            file: "--set",
+            at: NoPosition,
             mentions: &["`run.seed`"],
             valid: &["integer"],
         },
@@ -1387,8 +1385,6 @@ fn corpus_is_covered() {
         "nan_velocity.ron",
         "negative_count.ron",
         "packing_box_overflow.ron",
-        "packing_grid_huge.ron",
-        "packing_grid_overflow.ron",
         "particle_behind_wall.ron",
         "position_offset_overflow.ron",
         "projectile_direction_overflow.ron",

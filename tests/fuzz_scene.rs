@@ -459,7 +459,6 @@ proptest! {
 
     /// The same mutants, and those that load are stepped.
     #[test]
-    #[ignore = "BUG: mutants with finite extremes that validate (e.g. a number set to 1e308) reach Simulation::step with non-finite positions and neighbour_search.rs panics"]
     fn mutated_scenes_step_without_panic(
         seed in prop::sample::select(SEEDS),
         muts in prop::collection::vec(mutation(), 1..5),
@@ -488,7 +487,6 @@ proptest! {
 
     /// Extreme values in any number literal, and the loaded scene stepped.
     #[test]
-    #[ignore = "BUG: finite extremes that validate (projectile radius 1e308; k_n 1e-308 with v 1e308) give non-finite positions and neighbour_search.rs panics (index out of bounds at its cell_start counting sort)"]
     fn extreme_numbers_step_without_panic(
         seed in prop::sample::select(SEEDS),
         picks in prop::collection::vec((any::<Index>(), prop::sample::select(EXTREMES)), 1..4),
@@ -523,7 +521,6 @@ proptest! {
 
     /// Random packings with extreme radius, box and count: the loader alone.
     #[test]
-    #[ignore = "BUG: RandomPacking with a tiny radius or a huge box aborts the whole process (build.rs pack(): unchecked grid allocation; random_range NonFinite panic)"]
     fn packing_mutations_never_panic(
         picks in prop::collection::vec((any::<Index>(), prop::sample::select(EXTREMES)), 1..4),
     ) {
@@ -533,7 +530,7 @@ proptest! {
 
 /// Inputs the fuzzer found, kept as plain regressions.
 #[test]
-#[ignore = "BUG: these load, then Simulation::step panics in neighbour_search.rs (non-finite positions)"]
+
 fn fuzz_findings_step_without_panic() {
     for text in [
         include_str!("data/bad/stiffness_tiny_velocity_huge.ron"),

@@ -161,6 +161,21 @@ fn load_body_file(
     stack: &mut Vec<PathBuf>,
     out: &mut Vec<(BodyFile, PathBuf)>,
 ) -> Result<(), SceneError> {
+    let mut seen = Vec::new();
+    let mut total = 0u64;
+    load_body_tree(path, stack, &mut seen, &mut total, out)
+}
+
+/// The include tree of a body file: each file at most once (so an include
+/// "bomb" of repeated files cannot multiply), cycles named, and the
+/// particle total checked against memory as it grows.
+fn load_body_tree(
+    path: &Path,
+    stack: &mut Vec<PathBuf>,
+    seen: &mut Vec<PathBuf>,
+    total: &mut u64,
+    out: &mut Vec<(BodyFile, PathBuf)>,
+) -> Result<(), SceneError> {
     let canon = std::fs::canonicalize(path).map_err(|e| {
         SceneError::plain(
             path,
@@ -186,12 +201,22 @@ fn load_body_file(
     if stack.len() >= 16 {
         return Err(SceneError::plain(path, "body files nest more than 16 deep"));
     }
+    if seen.contains(&canon) {
+        return Err(SceneError::plain(
+            path,
+            "this body file is included more than once in the same body; include each file once (use a body `offset` in the scene to place copies)",
+        ));
+    }
+    seen.push(canon.clone());
     let text = super::read_text(path)?;
     let body: BodyFile = super::parse(path, &text)?;
+    *total += body.particles.len() as u64;
+    let loc = Locator::for_text(path, &text);
+    check_memory(*total, &loc, "particles")?;
     stack.push(canon);
     let dir = path.parent().unwrap_or(Path::new("."));
     for inc in &body.include {
-        load_body_file(&dir.join(inc), stack, out)?;
+        load_body_tree(&dir.join(inc), stack, seen, total, out)?;
     }
     stack.pop();
     out.push((body, path.to_path_buf()));
@@ -579,11 +604,23 @@ pub fn build(s: &Scene, src: &SceneSource, loc: &Locator) -> Result<Built, Scene
             }
         }
         let Some(s_in) = first else {
+            // Say which aims would hit: the body's extent in the aim frame.
+            let (mut xr, mut yr) = (
+                (f64::INFINITY, f64::NEG_INFINITY),
+                (f64::INFINITY, f64::NEG_INFINITY),
+            );
+            for q in &members {
+                let rel = q.position - centre;
+                let (x, y) = (rel.dot(ex), rel.dot(ey));
+                let rr = q.radius + pr.radius;
+                xr = (xr.0.min(x - rr), xr.1.max(x + rr));
+                yr = (yr.0.min(y - rr), yr.1.max(y + rr));
+            }
             issues.push(loc.issue(
                 &format!("{p}.aim"),
                 format!(
-                    "the line of flight through aim ({}, {}) m misses body \"{}\"",
-                    pr.aim.0, pr.aim.1, pr.target
+                    "the line of flight through aim ({}, {}) m misses body \"{}\"; aims that can hit lie within X ∈ [{:.4e}, {:.4e}] m, Y ∈ [{:.4e}, {:.4e}] m of its centre of mass",
+                    pr.aim.0, pr.aim.1, pr.target, xr.0, xr.1, yr.0, yr.1
                 ),
             ));
             continue;
@@ -607,6 +644,9 @@ pub fn build(s: &Scene, src: &SceneSource, loc: &Locator) -> Result<Built, Scene
         });
         next_id += 1;
     }
+    if issues.is_empty() {
+        check_built(s, &particles, &bonds, &body_names, loc, &mut issues);
+    }
     if !issues.is_empty() {
         return Err(SceneError { issues });
     }
@@ -617,6 +657,103 @@ pub fn build(s: &Scene, src: &SceneSource, loc: &Locator) -> Result<Built, Scene
         walls,
         body_names,
     })
+}
+
+/// Where a built particle came from, for error messages: (scene path, words).
+/// Projectiles follow all body particles, in scene order.
+fn origin(p: &BuiltParticle, ps: &[BuiltParticle], names: &[String]) -> (String, String) {
+    if p.projectile {
+        let k = ps.iter().filter(|q| q.projectile && q.id < p.id).count();
+        (format!("projectiles[{k}]"), format!("projectile {k}"))
+    } else {
+        (
+            format!("bodies[{}]", p.body),
+            format!("body \"{}\"", names[p.body as usize]),
+        )
+    }
+}
+
+/// Checks on the placed particles: every number finite after the body
+/// transforms, and no two unbonded particles overlapping beyond the stop guard
+/// (they would be stopped at the first step anyway; this says so up front).
+fn check_built(
+    s: &Scene,
+    ps: &[BuiltParticle],
+    bonds: &[BuiltBond],
+    names: &[String],
+    loc: &Locator,
+    issues: &mut Vec<SceneIssue>,
+) {
+    for p in ps {
+        let ok = p.position.is_finite()
+            && p.velocity.is_finite()
+            && p.angular_velocity.is_finite()
+            && p.mass.is_finite()
+            && p.mass > 0.0
+            && (p.radius * p.radius * p.radius).is_finite()
+            && (p.position.abs().max_element() + p.radius).is_finite();
+        if !ok {
+            let (path, what) = origin(p, ps, names);
+            issues.push(loc.issue(
+                &path,
+                format!(
+                    "particle {} ({what}) ends up with a non-finite or overflowing position, velocity, radius or mass after placement (position ({:e}, {:e}, {:e}), radius {:e}, mass {:e}); keep coordinates and sizes well inside the floating-point range",
+                    p.id, p.position.x, p.position.y, p.position.z, p.radius, p.mass
+                ),
+            ));
+            return;
+        }
+    }
+    // The neighbour grid needs a finite extent.
+    let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+    for p in ps {
+        lo = lo.min(p.position);
+        hi = hi.max(p.position);
+    }
+    let span = (hi - lo).max_element();
+    if !(span.is_finite() && span <= super::validate::MAX_LENGTH) {
+        let far = ps
+            .iter()
+            .max_by(|a, b| {
+                a.position
+                    .abs()
+                    .max_element()
+                    .total_cmp(&b.position.abs().max_element())
+            })
+            .expect("non-empty");
+        let (path, what) = origin(far, ps, names);
+        issues.push(loc.issue(
+            &path,
+            format!(
+                "the particles span {span:e} m (particle {} of {what} is at ({:e}, {:e}, {:e})): too large, the extent must be finite and at most {:e} m",
+                far.id, far.position.x, far.position.y, far.position.z, super::validate::MAX_LENGTH
+            ),
+        ));
+        return;
+    }
+    let pos: Vec<DVec3> = ps.iter().map(|p| p.position).collect();
+    let rad: Vec<f64> = ps.iter().map(|p| p.radius).collect();
+    let bonded: std::collections::BTreeSet<(u64, u64)> = bonds.iter().map(|b| (b.a, b.b)).collect();
+    for (i, j) in crate::geom::pairs_within(&pos, &rad, 0.0) {
+        let (a, b) = (&ps[i], &ps[j]);
+        if bonded.contains(&(a.id.min(b.id), a.id.max(b.id))) {
+            continue;
+        }
+        let x = a.radius + b.radius - (a.position - b.position).length();
+        let frac = x / a.radius.min(b.radius);
+        if frac > s.guards.stop {
+            let (path, what) = origin(a, ps, names);
+            let (_, what_b) = origin(b, ps, names);
+            issues.push(loc.issue(
+                &path,
+                format!(
+                    "particles {} ({what}) and {} ({what_b}) start with an overlap of {:.0} % of the smaller radius, beyond the stop guard ({:.0} %): the run would stop at its first step. Separate them, bond them, or raise `guards.stop`",
+                    a.id, b.id, 100.0 * frac, 100.0 * s.guards.stop
+                ),
+            ));
+            return;
+        }
+    }
 }
 
 pub fn sphere_mass(density: f64, r: f64) -> f64 {
@@ -646,18 +783,15 @@ fn pack(pk: &PackingSpec, seed: u64, body: u64) -> Result<Vec<(DVec3, f64, DVec3
             100.0 * sphere_vol / vol
         ));
     }
+    // Occupied cells only (a sparse map): a tiny sphere in a huge box must
+    // not allocate a cell per unit of volume.
     let cell = 2.0 * rmax;
-    let dims = ((pk.max - pk.min) / cell).ceil().max(DVec3::ONE);
-    let (nx, ny, nz) = (dims.x as usize, dims.y as usize, dims.z as usize);
-    let mut grid: Vec<Vec<u32>> = vec![Vec::new(); nx * ny * nz];
-    let idx = |p: DVec3| -> (usize, usize, usize) {
+    let key = |p: DVec3| -> (i64, i64, i64) {
         let c = ((p - pk.min) / cell).floor();
-        (
-            (c.x as usize).min(nx - 1),
-            (c.y as usize).min(ny - 1),
-            (c.z as usize).min(nz - 1),
-        )
+        (c.x as i64, c.y as i64, c.z as i64)
     };
+    let mut grid: std::collections::HashMap<(i64, i64, i64), Vec<u32>> =
+        std::collections::HashMap::new();
     let mut out: Vec<(DVec3, f64, DVec3)> = Vec::with_capacity(n);
     let max_tries = 200 * n + 10_000;
     let mut tries = 0;
@@ -680,12 +814,12 @@ fn pack(pk: &PackingSpec, seed: u64, body: u64) -> Result<Vec<(DVec3, f64, DVec3
             rng.random_range(pk.min.y + r..=pk.max.y - r),
             rng.random_range(pk.min.z + r..=pk.max.z - r),
         );
-        let (cx, cy, cz) = idx(p);
+        let (cx, cy, cz) = key(p);
         let mut ok = true;
-        'scan: for z in cz.saturating_sub(1)..(cz + 2).min(nz) {
-            for y in cy.saturating_sub(1)..(cy + 2).min(ny) {
-                for x in cx.saturating_sub(1)..(cx + 2).min(nx) {
-                    for &q in &grid[(z * ny + y) * nx + x] {
+        'scan: for z in cz - 1..=cz + 1 {
+            for y in cy - 1..=cy + 1 {
+                for x in cx - 1..=cx + 1 {
+                    for &q in grid.get(&(x, y, z)).map(|v| v.as_slice()).unwrap_or(&[]) {
                         let (qp, qr, _) = out[q as usize];
                         if (qp - p).length_squared() < (qr + r) * (qr + r) {
                             ok = false;
@@ -710,17 +844,17 @@ fn pack(pk: &PackingSpec, seed: u64, body: u64) -> Result<Vec<(DVec3, f64, DVec3
             } else {
                 DVec3::ZERO
             };
-            grid[(cz * ny + cy) * nx + cx].push(out.len() as u32);
+            grid.entry((cx, cy, cz)).or_default().push(out.len() as u32);
             out.push((p, r, v));
         }
     }
     // Cell order (z, y, x, then placement order) gives spatially coherent ids.
-    let mut keyed: Vec<(usize, usize)> = out
+    let mut keyed: Vec<((i64, i64, i64), usize)> = out
         .iter()
         .enumerate()
         .map(|(k, (p, _, _))| {
-            let (x, y, z) = idx(*p);
-            ((z * ny + y) * nx + x, k)
+            let (x, y, z) = key(*p);
+            ((z, y, x), k)
         })
         .collect();
     keyed.sort_unstable();

@@ -49,8 +49,9 @@ pub struct Loaded {
 }
 
 /// Read a text file with clear errors for missing files, directories,
-/// oversized or non-UTF-8 content.
+/// devices and pipes, oversized or non-UTF-8 content.
 pub fn read_text(path: &Path) -> Result<String, SceneError> {
+    use std::io::Read;
     let meta = std::fs::metadata(path).map_err(|e| {
         SceneError::plain(
             path,
@@ -67,18 +68,32 @@ pub fn read_text(path: &Path) -> Result<String, SceneError> {
             "is a directory; expected a RON scene file",
         ));
     }
-    if meta.len() > MAX_FILE_BYTES {
+    if !meta.is_file() {
+        // Devices report length 0 and pipes block: only regular files are read.
         return Err(SceneError::plain(
             path,
-            format!(
-                "is {} bytes; scene and body files are limited to {} MiB",
-                meta.len(),
-                MAX_FILE_BYTES >> 20
-            ),
+            "is not a regular file (a device, pipe or socket); expected a RON scene file",
         ));
     }
-    let bytes =
-        std::fs::read(path).map_err(|e| SceneError::plain(path, format!("cannot read: {e}")))?;
+    let too_big = || {
+        SceneError::plain(
+            path,
+            format!(
+                "is larger than {} MiB, the limit for scene and body files",
+                MAX_FILE_BYTES >> 20
+            ),
+        )
+    };
+    if meta.len() > MAX_FILE_BYTES {
+        return Err(too_big());
+    }
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)
+        .and_then(|f| f.take(MAX_FILE_BYTES + 1).read_to_end(&mut bytes))
+        .map_err(|e| SceneError::plain(path, format!("cannot read: {e}")))?;
+    if bytes.len() as u64 > MAX_FILE_BYTES {
+        return Err(too_big());
+    }
     String::from_utf8(bytes).map_err(|e| {
         let text =
             String::from_utf8_lossy(&e.as_bytes()[..e.utf8_error().valid_up_to()]).into_owned();
@@ -98,24 +113,30 @@ pub fn parse<T: DeserializeOwned>(path: &Path, text: &str) -> Result<T, SceneErr
         let field = ron_cst::parse(text)
             .ok()
             .and_then(|root| path_at(&root, text, e.span.start.line, e.span.start.col));
+        let at_char = byte_of(text, e.span.start.line, e.span.start.col)
+            .and_then(|b| text[b..].chars().next());
         SceneError::single(SceneIssue {
             file: path.to_path_buf(),
             at: Some((e.span.start.line, e.span.start.col)),
             field,
-            message: describe_ron_error(&e.code),
+            message: describe_ron_error(&e.code, at_char),
         })
     })
 }
 
 /// Rephrase the few ron messages whose wording would puzzle a user.
-fn describe_ron_error(code: &ron::Error) -> String {
-    let s = code.to_string();
+fn describe_ron_error(code: &ron::Error, at: Option<char>) -> String {
     match code {
         ron::Error::Eof => {
             "unexpected end of file (is a closing bracket missing, or was the file truncated?)"
                 .into()
         }
-        _ => s,
+        ron::Error::IntegerOutOfBounds => "integer out of range: this field takes a whole number ≥ 0 (an unsigned integer, such as a count, seed or number of steps)".into(),
+        // `2.5` where a whole number is expected stops the parser at the '.'.
+        ron::Error::ExpectedComma if at == Some('.') => {
+            "expected a whole number (an integer such as 2), not a decimal".into()
+        }
+        _ => code.to_string(),
     }
 }
 
@@ -227,7 +248,8 @@ pub fn apply_sets(path: &Path, text: &str, sets: &[String]) -> Result<String, Sc
     }
 }
 
-/// Load, override, validate and build a scene.
+/// Load, override, validate and build a scene. Errors caused by an
+/// override name the `--set` rather than a position in the edited text.
 pub fn load(path: &Path, sets: &[String]) -> Result<Loaded, SceneError> {
     let original = read_text(path)?;
     load_str(path, &original, sets)
@@ -236,7 +258,24 @@ pub fn load(path: &Path, sets: &[String]) -> Result<Loaded, SceneError> {
 /// Load scene text as if it had been read from `path` (body files resolve
 /// relative to `path`'s directory). Tests and generated scenes use this.
 pub fn load_str(path: &Path, original: &str, sets: &[String]) -> Result<Loaded, SceneError> {
-    let text = apply_sets(path, original, sets)?;
+    let text = if sets.is_empty() {
+        original.to_string()
+    } else {
+        // The file must stand on its own; every malformed override is
+        // reported at once; then each is applied and re-parsed in turn so an
+        // error it causes is blamed on that `--set`.
+        parse::<Scene>(path, original)?;
+        apply_sets(path, original, sets)?;
+        let mut t = original.to_string();
+        for s in sets {
+            let next = apply_sets(path, &t, std::slice::from_ref(s))?;
+            if let Err(e) = parse::<Scene>(path, &next) {
+                return Err(blame_sets(e, std::slice::from_ref(s), path, original, true));
+            }
+            t = next;
+        }
+        t
+    };
     let scene: Scene = parse(path, &text)?;
     let source = SceneSource {
         path: path.to_path_buf(),
@@ -244,13 +283,62 @@ pub fn load_str(path: &Path, original: &str, sets: &[String]) -> Result<Loaded, 
         sets: sets.to_vec(),
     };
     let locate = Locator::new(&source);
-    validate::scene(&scene, &locate)?;
-    let built = build::build(&scene, &source, &locate)?;
+    validate::scene(&scene, &locate).map_err(|e| blame_sets(e, sets, path, original, false))?;
+    let built = build::build(&scene, &source, &locate)
+        .map_err(|e| blame_sets(e, sets, path, original, false))?;
     Ok(Loaded {
         source,
         scene,
         built,
     })
+}
+
+/// Attribute issues to the `--set` that caused them. A field the file
+/// already had keeps its file position (the value was replaced in place); a
+/// field the override added has no position in the file and is reported as
+/// the override's. `all`: every issue comes from these sets (a parse error
+/// right after applying one).
+fn blame_sets(
+    mut e: SceneError,
+    sets: &[String],
+    path: &Path,
+    original: &str,
+    all: bool,
+) -> SceneError {
+    let orig = Locator::for_text(path, original);
+    for i in &mut e.issues {
+        for s in sets {
+            let p = s.split_once('=').map_or(s.as_str(), |p| p.0).trim();
+            let canon = ron_cst::parse_path(p)
+                .map(|v| ron_cst::display_path(&v))
+                .unwrap_or_else(|_| p.to_string());
+            let hit = all
+                || i.field.as_ref().is_some_and(|f| {
+                    *f == canon
+                        || f.starts_with(&format!("{canon}."))
+                        || f.starts_with(&format!("{canon}["))
+                });
+            if !hit {
+                continue;
+            }
+            match orig.position_exact(&canon) {
+                Some(at) => {
+                    i.at = if all { Some(at) } else { i.at.or(Some(at)) };
+                    i.field = Some(i.field.clone().unwrap_or(canon.clone()));
+                    i.message = format!("set by `--set {s}`: {}", i.message);
+                }
+                None => {
+                    i.file = PathBuf::from("--set");
+                    i.at = None;
+                    i.field = Some(canon.clone());
+                    i.message =
+                        format!("`--set {s}` (overriding {}): {}", path.display(), i.message);
+                }
+            }
+            break;
+        }
+    }
+    e
 }
 
 /// Turns field paths into located issues for one file.
@@ -281,6 +369,14 @@ impl Locator {
             field: Some(path.to_string()),
             message: message.into(),
         }
+    }
+    /// Position of the node at exactly `path`, if the text has it.
+    pub fn position_exact(&self, path: &str) -> Option<(usize, usize)> {
+        let root = self.root.as_ref()?;
+        let segs = ron_cst::parse_path(path).ok()?;
+        let node = root.find(&segs)?;
+        let lc = ron_cst::line_col(&self.text, node.span.start);
+        Some((lc.line, lc.col))
     }
     fn position(&self, path: &str) -> Option<(usize, usize)> {
         let root = self.root.as_ref()?;

@@ -6,6 +6,9 @@ use super::Locator;
 use super::schema::*;
 use crate::error::{SceneError, SceneIssue};
 
+/// Largest length accepted anywhere \[m\]: r³ and r² of it stay finite.
+pub const MAX_LENGTH: f64 = 1e100;
+
 /// Collects problems as (path, message).
 #[derive(Default)]
 pub struct Checks {
@@ -27,6 +30,13 @@ impl Checks {
     pub fn positive(&mut self, path: &str, v: f64, unit: &str) {
         if self.finite(path, v) && v <= 0.0 {
             self.fail(path, format!("must be > 0 {unit}, got {v}"));
+        }
+    }
+    /// A length that also keeps areas, volumes and masses finite.
+    pub fn length(&mut self, path: &str, v: f64) {
+        self.positive(path, v, "m");
+        if v.is_finite() && v > MAX_LENGTH {
+            self.fail(path, format!("{v} m is too large: lengths must be at most {MAX_LENGTH:e} m (its cube must stay finite)"));
         }
     }
     pub fn non_negative(&mut self, path: &str, v: f64, unit: &str) {
@@ -56,8 +66,13 @@ impl Checks {
         }
     }
     pub fn nonzero_vec(&mut self, path: &str, v: glam::DVec3) {
-        if self.vec(path, v) && v.length() == 0.0 {
-            self.fail(path, "must be a non-zero vector");
+        if self.vec(path, v) {
+            let l = v.length();
+            if l == 0.0 {
+                self.fail(path, "must be a non-zero vector");
+            } else if !l.is_finite() {
+                self.fail(path, "is too large: its length is not finite, so it cannot be normalised; give a direction with moderate components, e.g. (0, 0, 1)");
+            }
         }
     }
     pub fn into_error(self, loc: &Locator) -> Result<(), SceneError> {
@@ -210,7 +225,10 @@ pub fn scene(s: &Scene, loc: &Locator) -> Result<(), SceneError> {
         c.fail("materials", "at least one material is needed");
     }
     for (name, m) in &s.materials {
-        let p = format!("materials.{name}");
+        let p = super::ron_cst::display_path(&[
+            super::ron_cst::PathSeg::Field("materials".into()),
+            super::ron_cst::PathSeg::Key(name.clone()),
+        ]);
         c.positive(&format!("{p}.density"), m.density, "kg/m³");
         normal(&mut c, &format!("{p}.normal"), &m.normal);
         damping(&mut c, &format!("{p}.damping"), &m.damping);
@@ -332,7 +350,7 @@ pub fn scene(s: &Scene, loc: &Locator) -> Result<(), SceneError> {
                 for (k, sph) in list_s.iter().enumerate() {
                     let q = format!("{sp}[{k}]");
                     c.vec(&format!("{q}.position"), sph.position);
-                    c.positive(&format!("{q}.radius"), sph.radius, "m");
+                    c.length(&format!("{q}.radius"), sph.radius);
                     c.vec(&format!("{q}.velocity"), sph.velocity);
                     c.vec(&format!("{q}.angular_velocity"), sph.angular_velocity);
                     if let Some(m) = sph.mass {
@@ -352,7 +370,7 @@ pub fn scene(s: &Scene, loc: &Locator) -> Result<(), SceneError> {
                 }
             }
             BodySource::Lattice(l) => {
-                c.positive(&format!("{sp}.radius"), l.radius, "m");
+                c.length(&format!("{sp}.radius"), l.radius);
                 c.vec(&format!("{sp}.origin"), l.origin);
                 if l.counts.0 == 0 || l.counts.1 == 0 || l.counts.2 == 0 {
                     c.fail(
@@ -361,7 +379,7 @@ pub fn scene(s: &Scene, loc: &Locator) -> Result<(), SceneError> {
                     );
                 }
                 if let Some(sv) = l.spacing {
-                    c.positive(&format!("{sp}.spacing"), sv, "m");
+                    c.length(&format!("{sp}.spacing"), sv);
                 }
                 c.in_range(&format!("{sp}.jitter"), l.jitter, 0.0, 1.0, false);
                 if b.material.is_none() {
@@ -376,10 +394,10 @@ pub fn scene(s: &Scene, loc: &Locator) -> Result<(), SceneError> {
                     c.fail(format!("{sp}.count"), "must be at least 1 (an empty body)");
                 }
                 match pk.radius {
-                    RadiusDist::Fixed(r) => c.positive(&format!("{sp}.radius"), r, "m"),
+                    RadiusDist::Fixed(r) => c.length(&format!("{sp}.radius"), r),
                     RadiusDist::Uniform(a, bb) => {
-                        c.positive(&format!("{sp}.radius"), a, "m");
-                        c.positive(&format!("{sp}.radius"), bb, "m");
+                        c.length(&format!("{sp}.radius"), a);
+                        c.length(&format!("{sp}.radius"), bb);
                         if a > bb {
                             c.fail(format!("{sp}.radius"), "Uniform(min, max) needs min ≤ max");
                         }
@@ -387,7 +405,12 @@ pub fn scene(s: &Scene, loc: &Locator) -> Result<(), SceneError> {
                 }
                 if c.vec(&format!("{sp}.min"), pk.min) && c.vec(&format!("{sp}.max"), pk.max) {
                     let d = pk.max - pk.min;
-                    if d.x <= 0.0 || d.y <= 0.0 || d.z <= 0.0 {
+                    if !d.is_finite() {
+                        c.fail(
+                            format!("{sp}.max"),
+                            "the box is too large: `max − min` is not finite",
+                        );
+                    } else if d.x <= 0.0 || d.y <= 0.0 || d.z <= 0.0 {
                         c.fail(
                             format!("{sp}.max"),
                             "every component of `max` must exceed `min`",
@@ -461,7 +484,7 @@ pub fn scene(s: &Scene, loc: &Locator) -> Result<(), SceneError> {
                 ),
             );
         }
-        c.positive(&format!("{p}.radius"), pr.radius, "m");
+        c.length(&format!("{p}.radius"), pr.radius);
         if let Some(m) = pr.mass {
             c.positive(&format!("{p}.mass"), m, "kg");
         }
