@@ -69,7 +69,7 @@ pub fn report(res: &mut Resources) -> EnergyLedger {
         dissipated_twisting: int.twisting_total - (el.twisting - e0.twisting) - rm.twisting
             + l.twisting_impulse,
         dissipated_bond_damping: int.bond_damping,
-        dissipated_other: int.other_total - (el.other - e0.other),
+        dissipated_other: int.other_total,
         released_at_breaks: l.released_at_breaks,
         initial_total: l.initial_total,
         ..Default::default()

@@ -29,6 +29,7 @@
 
 pub mod analysis;
 pub mod bench;
+pub mod bonds;
 pub mod cli;
 pub mod components;
 pub mod contact_model;
@@ -37,6 +38,7 @@ pub mod error;
 pub mod geom;
 pub mod materials;
 pub mod output;
+pub mod pair_force;
 pub mod par;
 pub mod render;
 pub mod resources;

@@ -142,3 +142,88 @@ pub fn particles_csv(res: &Resources, extra: &ParticleExtras) -> String {
     }
     s
 }
+
+/// `bonds.csv` text: one row per bond in key order.
+pub fn bonds_csv(res: &Resources) -> String {
+    let b = &res.bonds;
+    let st = &res.state;
+    let mut s = String::with_capacity(b.len() * 160 + 100);
+    s.push_str("a,b,z,rho0,youngs,area,damping,limit_kind,limit,strain,intact\n");
+    for k in 0..b.len() {
+        let (kind, v) = match b.limit[k] {
+            crate::components::TensileLimit::Strain(v) => ("strain", v),
+            crate::components::TensileLimit::Stress(v) => ("stress", v),
+        };
+        let _ = writeln!(
+            s,
+            "{},{},{},{},{},{},{},{kind},{v},{},{}",
+            st.id[b.i[k] as usize],
+            st.id[b.j[k] as usize],
+            b.z[k],
+            b.rho0[k],
+            b.youngs[k],
+            b.area[k],
+            b.damping[k],
+            b.strain[k],
+            b.intact[k] as u8
+        );
+    }
+    s
+}
+
+/// The current particles and bonds as a body file (RON): a built target
+/// that other scenes load with `source: File(..)`. Particle ids are kept, so
+/// bonds refer to them directly.
+pub fn body_file_text(world: &hecs::World, res: &Resources, name: &str) -> String {
+    use crate::scene::body_file::{BodyBond, BodyFile, BodyParticle};
+    let st = &res.state;
+    let m = &res.params.materials;
+    let particles = (0..st.len())
+        .filter(|&k| !st.projectile[k])
+        .map(|k| BodyParticle {
+            id: st.id[k],
+            position: st.dy[k].pos,
+            radius: st.radius[k],
+            material: Some(m.names[st.material[k] as usize].clone()),
+            mass: Some(st.mass[k]),
+            velocity: st.dy[k].vel,
+            angular_velocity: st.dy[k].omega,
+        })
+        .collect();
+    let _ = world;
+    let b = &res.bonds;
+    let bonds = (0..b.len())
+        .map(|k| BodyBond {
+            a: st.id[b.i[k] as usize],
+            b: st.id[b.j[k] as usize],
+            z: b.z[k],
+            rho0: b.rho0[k],
+            youngs: b.youngs[k],
+            area: b.area[k],
+            damping: b.damping[k],
+            limit: b.limit[k],
+            repulsive: b.repulsive[k],
+            intact: b.intact[k],
+        })
+        .collect();
+    let body = BodyFile {
+        name: name
+            .trim_end_matches(".body.ron")
+            .trim_end_matches(".ron")
+            .to_string(),
+        provenance: format!(
+            "written by sinter {} (git {}) at step {}, t = {} s",
+            env!("CARGO_PKG_VERSION"),
+            crate::summary::GIT_COMMIT,
+            res.step,
+            res.time
+        ),
+        include: Vec::new(),
+        particles,
+        bonds,
+    };
+    let cfg = ron::ser::PrettyConfig::new()
+        .depth_limit(3)
+        .struct_names(true);
+    ron::ser::to_string_pretty(&body, cfg).expect("a body file serialises")
+}

@@ -38,3 +38,33 @@ where
     }
     acc
 }
+
+/// Per-particle sum of pair outputs over a CSR incidence, continuing from
+/// whatever the particle already holds, so the additions are exactly those
+/// of a serial scatter in pair order.
+pub fn gather(
+    dy: &mut [crate::resources::Dyn],
+    inc: &crate::resources::Incidence,
+    outs: &[crate::resources::PairOut],
+) {
+    dy.par_chunks_mut(CHUNK).enumerate().for_each(|(c, dys)| {
+        for (q, d) in dys.iter_mut().enumerate() {
+            let p = c * CHUNK + q;
+            let (a, b) = (inc.start[p] as usize, inc.start[p + 1] as usize);
+            let mut f = d.force;
+            let mut m = d.torque;
+            for &e in &inc.entries[a..b] {
+                let o = &outs[(e >> 1) as usize];
+                if e & 1 == 0 {
+                    f += o.f;
+                    m += o.m_i;
+                } else {
+                    f -= o.f;
+                    m += o.m_j;
+                }
+            }
+            d.force = f;
+            d.torque = m;
+        }
+    });
+}

@@ -189,8 +189,9 @@ pub struct PairList {
     pub hist: Vec<ContactHistory>,
     pub out: Vec<PairOut>,
     /// Set by the contact kernel when a bonded pair's trial tangential force
-    /// exceeds μ_s k_n x (applied by `bond_break` after the force stage).
-    pub shear_break: Vec<bool>,
+    /// exceeds μ_s k_n x: the trial force magnitude \[N\] (0: no break).
+    /// `bond_break` applies it after the force stage.
+    pub shear_break: Vec<f64>,
     pub friction: Vec<FrictionOrder>,
     pub incidence: Incidence,
     /// Bumped at every rebuild, so systems can tell their cached indices are stale.
@@ -282,6 +283,8 @@ pub struct BondTable {
     /// Set by `cohesion` when the tensile limit is exceeded.
     pub tensile_break: Vec<bool>,
     pub incidence: Incidence,
+    /// Bumped whenever the table is rebuilt.
+    pub generation: u64,
 }
 
 impl BondTable {

@@ -191,6 +191,9 @@ impl Simulation {
                 pairs, walls,
             )));
         }
+        if list.iter().any(|s| s.name() == "cohesion") {
+            list.push(Box::new(systems::bond_break::BondBreak::default()));
+        }
         list.push(Box::new(systems::kick::Kick));
         let log_every = match &scene.run.log_interval {
             Some(s) => span_steps(s, dt.dt),
@@ -201,11 +204,10 @@ impl Simulation {
             .output_interval
             .as_ref()
             .map(|s| span_steps(s, dt.dt));
-        list.push(Box::new(systems::output::Output::new(
-            opts.out_dir.clone(),
-            output_every,
-            log_every,
-        )));
+        let mut output =
+            systems::output::Output::new(opts.out_dir.clone(), output_every, log_every);
+        output.body_file = scene.output.body_file.clone();
+        list.push(Box::new(output));
         let schedule =
             Schedule::new(list).map_err(|m| SceneError::plain(&loaded.source.path, m))?;
         let loc = crate::scene::Locator::new(&loaded.source);

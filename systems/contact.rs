@@ -11,7 +11,6 @@
 //! spring; when its trial force exceeds μ_s k_n x the pair is flagged for
 //! `bond_break` (the check needs the trial force, so it lives here).
 
-use glam::DVec3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -85,7 +84,8 @@ struct Ctx<'a> {
 /// Result of one overlapping pair.
 struct Hit {
     out: PairOut,
-    shear: bool,
+    /// Trial tangential force if the bonded shear limit was exceeded, else 0.
+    shear: f64,
     order: FrictionOrder,
 }
 
@@ -143,10 +143,11 @@ impl Ctx<'_> {
             g.x / rmin
         };
         tally.guard(frac, (self.id[i], self.id[j]), self.guards);
-        let shear = bonded
-            && p
-                .tangential
-                .is_some_and(|t| e.trial_t > t.mu_s * p.k_n * g.x);
+        let shear = if bonded && p.tangential.is_some_and(|t| e.trial_t > t.mu_s * p.k_n * g.x) {
+            e.trial_t
+        } else {
+            0.0
+        };
         Some(Hit {
             out: PairOut {
                 f: e.f,
@@ -213,7 +214,7 @@ fn serial<const RT: bool>(res: &mut Resources) -> Tally {
                 dy[j].torque += o.m_j;
             }
             None => {
-                shear[k] = false;
+                shear[k] = 0.0;
                 if want_orders {
                     friction[k] = FrictionOrder::default();
                 }
@@ -246,7 +247,7 @@ fn parallel<const RT: bool>(res: &mut Resources) -> Tally {
                     let hit = ctx.eval::<RT>(k, &dy[i], &dy[j], &mut h[q], &mut t);
                     let (po, sb, order) = match hit {
                         Some(hit) => (hit.out, hit.shear, hit.order),
-                        None => (PairOut::default(), false, FrictionOrder::default()),
+                        None => (PairOut::default(), 0.0, FrictionOrder::default()),
                     };
                     o[q] = po;
                     s[q] = sb;
@@ -258,39 +259,8 @@ fn parallel<const RT: bool>(res: &mut Resources) -> Tally {
             })
             .collect()
     };
-    gather(res);
+    crate::par::gather(&mut res.state.dy, &res.pairs.incidence, &res.pairs.out);
     tallies.into_iter().fold(Tally::default(), Tally::merge)
-}
-
-/// Per-particle sum over the incidence list, continuing from whatever the
-/// particle already holds so the additions match the serial scatter.
-fn gather(res: &mut Resources) {
-    let inc = &res.pairs.incidence;
-    let outs = &res.pairs.out;
-    res.state
-        .dy
-        .par_chunks_mut(CHUNK)
-        .enumerate()
-        .for_each(|(c, dys)| {
-            for (q, d) in dys.iter_mut().enumerate() {
-                let p = c * CHUNK + q;
-                let (a, b) = (inc.start[p] as usize, inc.start[p + 1] as usize);
-                let mut f: DVec3 = d.force;
-                let mut m: DVec3 = d.torque;
-                for &e in &inc.entries[a..b] {
-                    let o = &outs[(e >> 1) as usize];
-                    if e & 1 == 0 {
-                        f += o.f;
-                        m += o.m_i;
-                    } else {
-                        f -= o.f;
-                        m += o.m_j;
-                    }
-                }
-                d.force = f;
-                d.torque = m;
-            }
-        });
 }
 
 #[cfg(test)]
@@ -339,7 +309,7 @@ mod tests {
         res.bonds.rho0 = vec![4.6e-3];
         res.pairs.bond[0] = 0;
         Contact { rt: false }.run(&mut world, &mut res).unwrap();
-        assert!(res.pairs.shear_break[0]);
+        assert!(res.pairs.shear_break[0] > 0.0);
         // Bonded: the tangential force is not capped at μ_s |F_N|.
         let ft = res.state.dy[0].force.y.abs();
         assert!(ft > 10.0, "{ft}");

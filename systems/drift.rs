@@ -49,6 +49,11 @@ impl System for Drift {
             gather_walls(world, res);
             res.world_dirty = false;
         }
+        if res.bonds_dirty {
+            crate::bonds::refresh(world, res);
+            res.bonds_dirty = false;
+            res.rebuild_neighbours = true;
+        }
         res.powers = Default::default();
         res.elastic = Default::default();
         let h = res.h;

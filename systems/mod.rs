@@ -16,6 +16,7 @@
 //! variant, the schedule slot and the timer label all come from that line.
 
 // Engine systems, scheduled by the engine itself.
+pub mod bond_break;
 pub mod drift;
 pub mod kick;
 pub mod neighbour_search;
@@ -80,5 +81,7 @@ macro_rules! registry {
 registry! {
     Contact => contact,
     WallContact => wall_contact,
+    Cohesion => cohesion,
+    VanDerWaals(van_der_waals::Spec) => van_der_waals,
     Gravity(gravity::Spec) => gravity,
 }

@@ -1,6 +1,7 @@
-//! `output`: streamed logs at log intervals (`energy.csv`, `walls.csv`),
-//! snapshots at output intervals (`particles-NNNNNN.csv`, numbered by output
-//! index), and the final state (`particles.csv`) when the run ends.
+//! `output`: streamed logs at log intervals (`energy.csv`, `walls.csv`,
+//! `bonds_broken.csv`), snapshots at output intervals (`particles-NNNNNN.csv`
+//! and `bonds-NNNNNN.csv`, numbered by output index), and the final state
+//! (`particles.csv`, `bonds.csv`, optionally a body file) when the run ends.
 
 use std::path::PathBuf;
 
@@ -13,10 +14,13 @@ use crate::schedule::{Stage, System};
 
 pub struct Output {
     pub dir: Option<PathBuf>,
+    /// Write the final state as a body file of this name (in `dir`).
+    pub body_file: Option<String>,
     pub output_every: Option<u64>,
     pub log_every: u64,
     energy: Option<Stream>,
     walls: Option<Stream>,
+    breaks: Option<Stream>,
     /// Next snapshot index.
     pub index: u64,
     /// The ledger at the last log row.
@@ -27,10 +31,12 @@ impl Output {
     pub fn new(dir: Option<PathBuf>, output_every: Option<u64>, log_every: u64) -> Output {
         Output {
             dir,
+            body_file: None,
             output_every,
             log_every,
             energy: None,
             walls: None,
+            breaks: None,
             index: 0,
             last_ledger: EnergyLedger::default(),
         }
@@ -44,6 +50,23 @@ impl Output {
         if let Some(e) = &mut self.energy {
             e.row(&energy_row(t, step, &self.last_ledger))?;
         }
+        if let Some(bs) = &mut self.breaks {
+            for e in &res.breaks[res.breaks_unflushed..] {
+                bs.row(&format!(
+                    "{},{},{},{},{:?},{},{},{},{}",
+                    e.time,
+                    e.step,
+                    e.id_a,
+                    e.id_b,
+                    e.mode,
+                    e.strain,
+                    e.normal_force,
+                    e.tangential_force,
+                    e.energy
+                ))?;
+            }
+        }
+        res.breaks_unflushed = res.breaks.len();
         if let Some(w) = &mut self.walls {
             for k in 0..res.walls.len() {
                 let f = res.walls.force[k];
@@ -96,6 +119,10 @@ impl System for Output {
                 dir.join("walls.csv"),
                 "time,step,wall,fx,fy,fz,px,py,pz",
             )?);
+            self.breaks = Some(Stream::create(
+                dir.join("bonds_broken.csv"),
+                "time,step,a,b,mode,strain,normal_force,tangential_force,energy",
+            )?);
         }
         Ok(())
     }
@@ -107,19 +134,26 @@ impl System for Output {
         if let Some(every) = self.output_every
             && (res.priming || step.is_multiple_of(every))
         {
-            let name = format!("particles-{:06}.csv", self.index);
-            self.snapshot(res, &name)?;
+            let suffix = format!("-{:06}", self.index);
+            self.snapshot(res, &suffix)?;
             self.index += 1;
         }
         Ok(())
     }
-    fn finish(&mut self, _world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
+    fn finish(&mut self, world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
         if !res.step.is_multiple_of(self.log_every) {
             self.log(res)?;
         }
-        self.snapshot(res, "particles.csv")?;
+        self.snapshot(res, "")?;
+        if let (Some(dir), Some(name)) = (&self.dir, &self.body_file) {
+            let text = crate::output::body_file_text(world, res, name);
+            atomic_write(&dir.join(name), text.as_bytes())?;
+        }
         if let Some(e) = &mut self.energy {
             e.sync()?;
+        }
+        if let Some(b) = &mut self.breaks {
+            b.sync()?;
         }
         if let Some(w) = &mut self.walls {
             w.sync()?;

@@ -519,7 +519,7 @@ fn unknown_effect() {
         "unknown_effect.ron",
         Exact(12, 24),
         &["WallContacts", "`effects[1]`"],
-        &["`Contact`, `WallContact`, or `Gravity`"],
+        &["expected one of `Contact`, `WallContact`"],
     );
 }
 

@@ -1,0 +1,63 @@
+//! The dense bond table, built from the `Bond` entities whenever the bond
+//! set or the particle set changes (bonds are entities; this is their
+//! per-run working copy, in pair-key order).
+
+use crate::components::Bond;
+use crate::resources::{BondTable, Incidence, Resources, pair_key};
+
+/// Rebuild `res.bonds` from the world. Bonds whose particles no longer exist are skipped.
+pub fn refresh(world: &hecs::World, res: &mut Resources) {
+    let st = &res.state;
+    let slot_of_id = |id: u64| st.id.binary_search(&id).ok();
+    let mut rows: Vec<(u64, hecs::Entity, Bond, usize, usize)> = world
+        .query::<(hecs::Entity, &Bond)>()
+        .iter()
+        .filter_map(|(e, b)| {
+            let (i, j) = (slot_of_id(b.id_a.0)?, slot_of_id(b.id_b.0)?);
+            let (i, j) = if i < j { (i, j) } else { (j, i) };
+            Some((pair_key(b.id_a.0, b.id_b.0), e, b.clone(), i, j))
+        })
+        .collect();
+    rows.sort_by_key(|r| r.0);
+    let m = &res.params.materials;
+    let mut t = BondTable {
+        generation: res.bonds.generation + 1,
+        ..Default::default()
+    };
+    for (key, e, b, i, j) in rows {
+        let (mi, mj) = (st.mass[i], st.mass[j]);
+        let mat = m.pair_index(st.material[i], st.material[j]);
+        t.entity.push(e);
+        t.key.push(key);
+        t.i.push(i as u32);
+        t.j.push(j as u32);
+        t.z.push(b.z);
+        t.rho0.push(b.rho0);
+        t.youngs.push(b.youngs);
+        t.area.push(b.area);
+        t.damping.push(b.damping);
+        t.limit.push(b.limit);
+        t.repulsive.push(b.repulsive);
+        t.intact.push(b.intact);
+        t.mat.push(mat as u32);
+        t.c_n.push(m.by_index(mat).c_n(mi * mj / (mi + mj)));
+        t.strain.push(0.0);
+        t.tensile_break.push(false);
+    }
+    if res.params.parallel {
+        t.incidence = Incidence::build(st.len(), &t.i, &t.j);
+    }
+    res.bonds = t;
+}
+
+/// Intact bonds per particle slot.
+pub fn counts(res: &Resources) -> Vec<u32> {
+    let mut c = vec![0u32; res.state.len()];
+    for k in 0..res.bonds.len() {
+        if res.bonds.intact[k] {
+            c[res.bonds.i[k] as usize] += 1;
+            c[res.bonds.j[k] as usize] += 1;
+        }
+    }
+    c
+}

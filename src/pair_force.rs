@@ -1,0 +1,267 @@
+//! The pair-force-law plumbing, written once: a pair list (the bond table or
+//! the neighbour list), per-pair state carried across list changes by pair
+//! key, and deterministic accumulation (serial scatter in key order, or a
+//! chunked parallel evaluation gathered per particle over the CSR incidence —
+//! the same additions in the same order either way).
+//!
+//! A law implements [`PairLaw`]: what one pair feels given its geometry and
+//! velocities. Wrapping it in a [`PairForceSystem`] makes it a scheduled
+//! system. The cohesive bond law (`systems/cohesion.rs`) and the van der Waals
+//! law (`systems/van_der_waals.rs`) are the two implementations.
+
+use glam::DVec3;
+use rayon::prelude::*;
+
+use crate::error::SimError;
+use crate::materials::PairParams;
+use crate::par::CHUNK;
+use crate::resources::{BondTable, Dyn, Incidence, PairOut, Resources};
+use crate::schedule::{Stage, System};
+
+/// Where a law's pairs come from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PairSource {
+    /// The bond table: one entry per bond (intact or not), in key order.
+    Bonds,
+    /// The neighbour list, which then also lists pairs whose surfaces are up
+    /// to `range` apart \[m\].
+    Neighbours { range: f64 },
+}
+
+/// Which ledger lines a law's energy and dissipation go to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LedgerKind {
+    Bond,
+    Other,
+}
+
+/// What a law sees of one pair.
+pub struct PairCtx<'a> {
+    /// Index in the source list (bond index for `Bonds`).
+    pub index: usize,
+    pub di: &'a Dyn,
+    pub dj: &'a Dyn,
+    pub ri: f64,
+    pub rj: f64,
+    pub mi: f64,
+    pub mj: f64,
+    /// Contact parameters of the pair's materials.
+    pub params: &'a PairParams,
+    /// C_n of this pair (from its reduced mass).
+    pub c_n: f64,
+    pub bonds: &'a BondTable,
+    pub h: f64,
+}
+
+/// What a law returns for one pair.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct PairResult {
+    /// Force on i \[N\] (j gets −f) and torques on i and j \[N m\].
+    pub f: DVec3,
+    pub m_i: DVec3,
+    pub m_j: DVec3,
+    /// Stored energy \[J\].
+    pub energy: f64,
+    /// Dissipated power \[W\] (≥ 0).
+    pub dissipation: f64,
+    /// Law-defined flag (bond laws: the tensile limit was exceeded).
+    pub flag: bool,
+    /// Law-defined value kept with the flag (bond laws: the strain).
+    pub value: f64,
+}
+
+/// A pair force law.
+pub trait PairLaw: Send + Sync + 'static {
+    /// Per-pair state, carried by pair key when the list changes.
+    type State: Copy + Default + Send + Sync;
+    /// Schedule name (== file stem in `systems/`).
+    const NAME: &'static str;
+    const LEDGER: LedgerKind;
+    fn source(&self) -> PairSource;
+    fn compute(&self, c: &PairCtx, s: &mut Self::State) -> PairResult;
+}
+
+/// A [`PairLaw`] as a scheduled system.
+pub struct PairForceSystem<L: PairLaw> {
+    pub law: L,
+    states: Vec<L::State>,
+    keys: Vec<u64>,
+    /// Generation of the list `keys` was taken from (None: never aligned).
+    generation: Option<u64>,
+    outs: Vec<PairOut>,
+    flags: Vec<(bool, f64)>,
+}
+
+impl<L: PairLaw> PairForceSystem<L> {
+    pub fn new(law: L) -> Self {
+        PairForceSystem {
+            law,
+            states: Vec::new(),
+            keys: Vec::new(),
+            generation: None,
+            outs: Vec::new(),
+            flags: Vec::new(),
+        }
+    }
+
+    /// Realign per-pair state with the current list (linear merge on keys).
+    fn align(&mut self, keys: &[u64], generation: u64) {
+        if self.generation == Some(generation) {
+            return;
+        }
+        self.generation = Some(generation);
+        let mut states = Vec::with_capacity(keys.len());
+        let mut o = 0;
+        for &k in keys {
+            while o < self.keys.len() && self.keys[o] < k {
+                o += 1;
+            }
+            states.push(if o < self.keys.len() && self.keys[o] == k {
+                self.states[o]
+            } else {
+                L::State::default()
+            });
+        }
+        self.states = states;
+        self.keys = keys.to_vec();
+        self.outs.resize(keys.len(), PairOut::default());
+        self.flags.resize(keys.len(), (false, 0.0));
+    }
+}
+
+impl<L: PairLaw> System for PairForceSystem<L> {
+    fn name(&self) -> &'static str {
+        L::NAME
+    }
+    fn stage(&self) -> Stage {
+        Stage::Force
+    }
+    fn neighbour_range(&self) -> Option<f64> {
+        match self.law.source() {
+            PairSource::Neighbours { range } => Some(range),
+            PairSource::Bonds => None,
+        }
+    }
+    fn run(&mut self, _world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
+        let source = self.law.source();
+        match source {
+            PairSource::Bonds => self.align_from(res, true),
+            PairSource::Neighbours { .. } => self.align_from(res, false),
+        }
+        let n = self.keys.len();
+        if n == 0 {
+            return Ok(());
+        }
+        let (is, js, inc): (&[u32], &[u32], &Incidence) = match source {
+            PairSource::Bonds => (&res.bonds.i, &res.bonds.j, &res.bonds.incidence),
+            PairSource::Neighbours { .. } => (&res.pairs.i, &res.pairs.j, &res.pairs.incidence),
+        };
+        let st = &mut res.state;
+        let materials = &res.params.materials;
+        let bonds = &res.bonds;
+        let h = res.h;
+        let law = &self.law;
+        let mass = &st.mass;
+        let radius = &st.radius;
+        let mat_of = &st.material;
+        let eval = |k: usize, di: &Dyn, dj: &Dyn, s: &mut L::State| -> PairResult {
+            let (i, j) = (is[k] as usize, js[k] as usize);
+            let (mi, mj) = (mass[i], mass[j]);
+            let params = materials.params(mat_of[i], mat_of[j]);
+            let c_n = match source {
+                PairSource::Bonds => bonds.c_n[k],
+                PairSource::Neighbours { .. } => params.c_n(mi * mj / (mi + mj)),
+            };
+            law.compute(
+                &PairCtx {
+                    index: k,
+                    di,
+                    dj,
+                    ri: radius[i],
+                    rj: radius[j],
+                    mi,
+                    mj,
+                    params,
+                    c_n,
+                    bonds,
+                    h,
+                },
+                s,
+            )
+        };
+        let mut energy = 0.0;
+        let mut dissipation = 0.0;
+        if res.params.parallel {
+            let dy: &[Dyn] = &st.dy;
+            let sums: Vec<(f64, f64)> = self
+                .states
+                .par_chunks_mut(CHUNK)
+                .zip(self.outs.par_chunks_mut(CHUNK))
+                .zip(self.flags.par_chunks_mut(CHUNK))
+                .enumerate()
+                .map(|(c, ((s, o), fl))| {
+                    let (mut e, mut d) = (0.0, 0.0);
+                    for q in 0..s.len() {
+                        let k = c * CHUNK + q;
+                        let r = eval(k, &dy[is[k] as usize], &dy[js[k] as usize], &mut s[q]);
+                        o[q] = PairOut {
+                            f: r.f,
+                            m_i: r.m_i,
+                            m_j: r.m_j,
+                        };
+                        fl[q] = (r.flag, r.value);
+                        e += r.energy;
+                        d += r.dissipation;
+                    }
+                    (e, d)
+                })
+                .collect();
+            for (e, d) in sums {
+                energy += e;
+                dissipation += d;
+            }
+            crate::par::gather(&mut st.dy, inc, &self.outs);
+        } else {
+            for k in 0..n {
+                let (i, j) = (is[k] as usize, js[k] as usize);
+                let (di, dj) = (st.dy[i], st.dy[j]);
+                let r = eval(k, &di, &dj, &mut self.states[k]);
+                self.flags[k] = (r.flag, r.value);
+                energy += r.energy;
+                dissipation += r.dissipation;
+                // Scatter in key order: each particle receives its pairs in ascending key order.
+                st.dy[i].force += r.f;
+                st.dy[i].torque += r.m_i;
+                st.dy[j].force -= r.f;
+                st.dy[j].torque += r.m_j;
+            }
+        }
+        match L::LEDGER {
+            LedgerKind::Bond => {
+                res.elastic.bond += energy;
+                res.powers.bond_damping += dissipation;
+            }
+            LedgerKind::Other => {
+                res.elastic.other += energy;
+                res.powers.other_total += dissipation;
+            }
+        }
+        if source == PairSource::Bonds {
+            for (k, &(flag, value)) in self.flags.iter().enumerate() {
+                res.bonds.tensile_break[k] = flag;
+                res.bonds.strain[k] = value;
+            }
+        }
+        Ok(())
+    }
+}
+
+impl<L: PairLaw> PairForceSystem<L> {
+    fn align_from(&mut self, res: &Resources, bonds: bool) {
+        if bonds {
+            self.align(&res.bonds.key, res.bonds.generation);
+        } else {
+            self.align(&res.pairs.key, res.pairs.generation);
+        }
+    }
+}

@@ -1,0 +1,191 @@
+//! `bond_break`: applies the bond failures the force stage decided — shear
+//! (flagged by `contact`, which computes the trial tangential force) and
+//! tension (flagged by `cohesion`) — serially in pair-key order, after the
+//! step's forces ("a break is booked after that step's force").
+//!
+//! A broken bond stays as an entity with `intact = false`. If the spheres
+//! still overlap, the pair is given contact radii equal to their
+//! centre-to-contact-point distances at failure, kept in a persistent
+//! per-pair record (`Resources::contact_radii`) that outlives the contact
+//! history, so the freed pair does not kick itself apart (paper §3.3). The
+//! stored energy that vanishes — bond spring, the pair's SSDEM springs — is
+//! booked as released and logged with the event.
+
+use crate::components::Bond;
+use crate::error::SimError;
+use crate::materials::{NormalLaw, Rolling, Twisting};
+use crate::resources::{BreakEvent, BreakMode, ContactHistory, NO_BOND, Resources};
+use crate::schedule::{Stage, System};
+
+#[derive(Default)]
+pub struct BondBreak {
+    /// (bond index, mode, trial tangential force) of this step's breaks; reused.
+    pending: Vec<(usize, BreakMode, f64)>,
+}
+
+impl System for BondBreak {
+    fn name(&self) -> &'static str {
+        "bond_break"
+    }
+    fn stage(&self) -> Stage {
+        Stage::Structure
+    }
+    fn run(&mut self, world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
+        self.pending.clear();
+        for k in 0..res.pairs.len() {
+            let t = res.pairs.shear_break[k];
+            if t > 0.0 {
+                let b = res.pairs.bond[k];
+                if b != NO_BOND && res.bonds.intact[b as usize] {
+                    self.pending.push((b as usize, BreakMode::Shear, t));
+                }
+            }
+        }
+        for b in 0..res.bonds.len() {
+            if res.bonds.tensile_break[b] && res.bonds.intact[b] {
+                self.pending.push((b, BreakMode::Tensile, 0.0));
+            }
+        }
+        if self.pending.is_empty() {
+            return Ok(());
+        }
+        // Key order; a bond flagged both ways counts as a shear failure.
+        self.pending
+            .sort_by_key(|p| (p.0, p.1 == BreakMode::Tensile));
+        self.pending.dedup_by_key(|p| p.0);
+        for &(b, mode, trial) in &self.pending {
+            apply_break(world, res, b, mode, trial);
+        }
+        Ok(())
+    }
+}
+
+/// Break bond `b` now, at the geometry of the current evaluation.
+pub fn apply_break(
+    world: &mut hecs::World,
+    res: &mut Resources,
+    b: usize,
+    mode: BreakMode,
+    trial: f64,
+) {
+    let bt = &res.bonds;
+    let (i, j) = (bt.i[b] as usize, bt.j[b] as usize);
+    let st = &res.state;
+    let (di, dj) = (st.dy[i], st.dy[j]);
+    let (ri, rj) = (st.radius[i], st.radius[j]);
+    let d = dj.pos - di.pos;
+    let rho = d.length();
+    let n = d / rho;
+    let z = bt.z[b];
+    let eps = rho / z - 1.0;
+    let un = (dj.vel_pred - di.vel_pred).dot(n);
+    let ya = bt.youngs[b] * bt.area[b];
+    let active = eps > 0.0 || bt.repulsive[b];
+    let u_bond = if active {
+        0.5 * ya * z * eps * eps
+    } else {
+        0.0
+    };
+    let f_bond = if active {
+        ya * eps + bt.damping[b] * un
+    } else {
+        0.0
+    };
+    let params = *res.params.materials.by_index(bt.mat[b] as usize);
+    let x = ri + rj - rho;
+    let mut f_ssdem = 0.0;
+    if x > 0.0 {
+        f_ssdem = -params.k_n * x + bt.c_n[b] * un;
+        if params.normal == NormalLaw::LinearClamped && f_ssdem > 0.0 {
+            f_ssdem = 0.0;
+        }
+    }
+    let key = bt.key[b];
+    let (id_a, id_b) = (st.id[i], st.id[j]);
+    // Power the vanishing conservative forces deliver to the particles at this
+    // evaluation. The leapfrog still applies this step's force for the next
+    // half step, so the energy that vanishes is the stored energy half a step
+    // on: U − (h/2) P. Booking it so keeps the ledger second-order accurate
+    // through breaks.
+    let mut p_cons = if active { -ya * eps * un } else { 0.0 };
+    // The pair's contact springs vanish with the bond.
+    let (mut e_n, mut e_t, mut e_r, mut e_q, mut f_t) = (0.0, 0.0, 0.0, 0.0, trial);
+    if let Some(k) = res.pairs.find(key) {
+        let h: ContactHistory = res.pairs.hist[k];
+        if h.active && x > 0.0 {
+            e_n = 0.5 * params.k_n * x * x;
+            p_cons += params.k_n * x * un;
+            let g = crate::contact_model::Geom::spheres(d, ri, rj).expect("overlapping");
+            let kin = crate::contact_model::Kin::spheres(
+                &g,
+                di.vel_pred,
+                dj.vel_pred,
+                di.omega_pred,
+                dj.omega_pred,
+                di.vel,
+                dj.vel,
+                di.omega,
+                dj.omega,
+            );
+            let u_t = kin.u - kin.u.dot(n) * n;
+            let w_t = kin.w - kin.w.dot(n) * n;
+            let r_star = g.r_star;
+            if let Some(t) = params.tangential {
+                e_t = 0.5 * t.k_t * h.s.length_squared();
+                p_cons -= t.k_t * h.s.dot(u_t);
+                if mode == BreakMode::Tensile {
+                    f_t = t.k_t * h.s.length();
+                }
+                if let Twisting::Beta { beta, .. } = params.twisting {
+                    let k_q = 2.0 * t.k_t * (beta * r_star).powi(2);
+                    e_q = 0.5 * k_q * h.twist * h.twist;
+                    p_cons -= k_q * h.twist * kin.w.dot(n);
+                }
+            }
+            if let Rolling::Beta { beta, .. } = params.rolling {
+                let k_r = params.k_n * (beta * r_star).powi(2);
+                e_r = 0.5 * k_r * h.roll.length_squared();
+                p_cons -= k_r * h.roll.dot(w_t);
+            }
+        }
+        res.pairs.bond[k] = NO_BOND;
+        res.pairs.hist[k] = ContactHistory::default();
+        if x > 0.0 {
+            let l_i = (ri * ri - rj * rj + rho * rho) / (2.0 * rho);
+            let radii = [l_i, rho - l_i];
+            res.pairs.radii[k] = radii;
+            res.contact_radii.insert(key, radii);
+        }
+    } else if x > 0.0 {
+        let l_i = (ri * ri - rj * rj + rho * rho) / (2.0 * rho);
+        res.contact_radii.insert(key, [l_i, rho - l_i]);
+    }
+    let released = u_bond + e_n + e_t + e_r + e_q - 0.5 * res.h * p_cons;
+    // The current evaluation's stored energies lose what vanished, so the
+    // ledger is exact at this very step.
+    res.elastic.bond -= u_bond;
+    res.elastic.normal -= e_n;
+    res.elastic.tangential -= e_t;
+    res.elastic.rolling -= e_r;
+    res.elastic.twisting -= e_q;
+    let l = &mut res.ledger;
+    l.released_at_breaks += released;
+    l.removed.tangential += e_t;
+    l.removed.rolling += e_r;
+    l.removed.twisting += e_q;
+    res.bonds.intact[b] = false;
+    if let Ok(mut bond) = world.get::<&mut Bond>(res.bonds.entity[b]) {
+        bond.intact = false;
+    }
+    res.breaks.push(BreakEvent {
+        time: res.time,
+        step: res.step + 1,
+        id_a,
+        id_b,
+        mode,
+        strain: eps,
+        normal_force: f_bond + f_ssdem,
+        tangential_force: f_t,
+        energy: released,
+    });
+}
