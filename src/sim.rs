@@ -175,6 +175,15 @@ impl Simulation {
                 }
             }
         }
+        if !built.bonds.is_empty() && !list.iter().any(|s| s.name() == "cohesion") {
+            issues.push(crate::scene::Locator::new(&loaded.source).issue(
+                "effects",
+                format!(
+                    "the scene's bodies carry {} bonds (from a body file) but `effects` does not name `Cohesion`: add it, or the bonds would have no effect",
+                    built.bonds.len()
+                ),
+            ));
+        }
         if !issues.is_empty() {
             return Err(SceneError { issues });
         }

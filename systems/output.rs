@@ -80,12 +80,24 @@ impl Output {
         Ok(())
     }
 
-    fn snapshot(&mut self, res: &Resources, name: &str) -> Result<(), SimError> {
+    /// Particles (and bonds, when the scene has any) as `particles{suffix}.csv`.
+    fn snapshot(&mut self, res: &Resources, suffix: &str) -> Result<(), SimError> {
         if let Some(dir) = &self.dir {
+            let counts = crate::bonds::counts(res);
+            let extra = ParticleExtras {
+                bonds: Some(&counts),
+                fragment: None,
+            };
             atomic_write(
-                &dir.join(name),
-                particles_csv(res, &ParticleExtras::default()).as_bytes(),
+                &dir.join(format!("particles{suffix}.csv")),
+                particles_csv(res, &extra).as_bytes(),
             )?;
+            if !res.bonds.is_empty() {
+                atomic_write(
+                    &dir.join(format!("bonds{suffix}.csv")),
+                    crate::output::bonds_csv(res).as_bytes(),
+                )?;
+            }
         }
         Ok(())
     }

@@ -489,3 +489,105 @@ fn bonded_block_sticks_below_and_slides_above_the_friction_angle() {
     assert!((accel / want - 1.0).abs() < 0.01, "{accel} vs {want}");
     assert!(s.res.breaks.is_empty());
 }
+
+#[test]
+fn a_bonded_body_round_trips_through_a_body_file() {
+    let dir = std::env::temp_dir().join(format!("sinter-body-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = block_90("").replace(
+        "run: (duration: Steps(10000)",
+        "output: (body_file: \"block.body.ron\"),\n        run: (duration: Steps(10)",
+    );
+    let loaded = sinter::scene::load_str(&dir.join("build.ron"), &text, &[]).unwrap();
+    let mut s = sinter::sim::Simulation::new(
+        loaded,
+        &sinter::sim::RunOptions {
+            out_dir: Some(dir.clone()),
+        },
+    )
+    .unwrap();
+    s.run(|_| {}).unwrap();
+    let written: Vec<(u64, u64, f64, f64)> = (0..s.res.bonds.len())
+        .map(|k| {
+            (
+                s.res.bonds.key[k] >> 32,
+                s.res.bonds.key[k] & 0xffff_ffff,
+                s.res.bonds.z[k],
+                s.res.bonds.youngs[k],
+            )
+        })
+        .collect();
+    // Load it back as a body of another scene.
+    let reuse = format!(
+        r#"(
+        run: (duration: Steps(10)),
+        materials: {{ "glass": (density: {RHO}, normal: Linear(k_n: {KN}), damping: Coefficient({CN})) }},
+        effects: [Contact, Cohesion],
+        bodies: [(name: "target", source: File("block.body.ron"))],
+    )"#
+    );
+    let loaded = sinter::scene::load_str(&dir.join("reuse.ron"), &reuse, &[]).unwrap();
+    assert_eq!(loaded.built.particles.len(), 90);
+    let read: Vec<(u64, u64, f64, f64)> = loaded
+        .built
+        .bonds
+        .iter()
+        .map(|b| (b.a, b.b, b.z, b.youngs))
+        .collect();
+    assert_eq!(read, written, "bonds must come back bit for bit");
+    // Without `Cohesion` the bonds would be inert: that is an error.
+    let inert = reuse.replace("effects: [Contact, Cohesion]", "effects: [Contact]");
+    let loaded = sinter::scene::load_str(&dir.join("inert.ron"), &inert, &[]).unwrap();
+    let err = sinter::sim::Simulation::new(loaded, &sinter::sim::RunOptions::default())
+        .err()
+        .expect("must fail")
+        .to_string();
+    assert!(err.contains("Cohesion"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn van_der_waals_attraction_follows_the_hamaker_law_and_conserves_energy() {
+    // Two beads 1 µm apart (surface to surface), attracting each other from rest.
+    let (a_h, d_max) = (6.5e-20, 1e-5);
+    let gap = 1e-6;
+    let x = R + 0.5 * gap;
+    let text = format!(
+        r#"(
+        run: (duration: Steps(100000), dt: Auto(steps_per_collision: 50)),
+        materials: {{ "glass": (density: {RHO}, normal: Linear(k_n: {KN})) }},
+        effects: [Contact, VanDerWaals(hamaker: {a_h}, d_max: {d_max})],
+        bodies: [(material: "glass", source: Spheres([
+            (position: (-{x}, 0.0, 0.0), radius: {R}),
+            (position: ({x}, 0.0, 0.0), radius: {R}),
+        ]))],
+    )"#
+    );
+    let mut s = sim(&text);
+    s.prime().unwrap();
+    let f = s.res.state.dy[0].force.x;
+    let want = a_h * (R / 2.0) / (6.0 * gap * gap);
+    assert!(
+        (f / want - 1.0).abs() < 1e-12,
+        "force {f} vs A R*/(6 D²) = {want}"
+    );
+    assert_eq!(s.res.state.dy[1].force.x, -f);
+    let mut worst: f64 = 0.0;
+    for _ in 0..20_000 {
+        s.step().unwrap();
+        let l = sinter::energy::report(&mut s.res);
+        worst = worst.max((l.total() - l.initial_total).abs());
+    }
+    let l = sinter::energy::report(&mut s.res);
+    // Energy error relative to the energy exchanged (the kinetic energy gained).
+    let worst = worst / l.kinetic_translational;
+    eprintln!(
+        "vdW: KE gained {:.3e} J, U {:.3e} J (initial total {:.6e}), energy error relative to KE {worst:.2e}",
+        l.kinetic_translational, l.elastic_other, l.initial_total
+    );
+    assert!(
+        l.kinetic_translational > 0.0,
+        "they must accelerate towards each other"
+    );
+    assert!(worst < 1e-3, "{worst}");
+}
