@@ -45,6 +45,17 @@ pub enum Command {
         #[arg(long = "set", value_name = "PATH=VALUE")]
         sets: Vec<String>,
     },
+    /// Recompute fragments, M_lr/M_t and the fidelity A of a finished run from its files.
+    Analyze {
+        /// A run's output directory (holding particles.csv and bonds.csv).
+        run_dir: PathBuf,
+        /// Experimental fragment list (CSV with a `mass_fraction` column), e.g. data/experiment1_fragments.csv.
+        #[arg(long)]
+        experiment: Option<PathBuf>,
+        /// Also join touching particles: centre distance ≤ L (s_i + s_j).
+        #[arg(long, value_name = "L")]
+        touching: Option<f64>,
+    },
     /// Throughput benchmarks (particle-steps per second); see docs/performance.md.
     Bench {
         /// Smaller sizes and shorter runs.
@@ -67,6 +78,11 @@ pub fn main() -> ExitCode {
             quiet,
         } => run(&scene, out, threads, &sets, quiet),
         Command::Check { scene, sets } => check(&scene, &sets),
+        Command::Analyze {
+            run_dir,
+            experiment,
+            touching,
+        } => analyze(&run_dir, experiment.as_deref(), touching),
         Command::Bench { quick, json } => crate::bench::main(quick, json.as_deref()),
     }
 }
@@ -159,7 +175,17 @@ fn run(
         Err(SimError::Interrupted { .. }) => ("interrupted".to_string(), ExitCode::from(130)),
         Err(e) => (format!("failed: {e}"), ExitCode::from(4)),
     };
-    let doc = crate::summary::summary(&mut sim, &status, nthreads);
+    let mut doc = crate::summary::summary(&mut sim, &status, nthreads);
+    if let Some(exp) = &sim.loaded.scene.output.experiment {
+        let path = crate::analyze::scene_relative(&sim.loaded.source.path, exp);
+        match crate::analyze::analyze(&out, Some(&path), None) {
+            Ok(a) => {
+                doc["fidelity_A"] = serde_json::json!(a.fidelity);
+                doc["experiment"] = serde_json::json!(path.display().to_string());
+            }
+            Err(e) => eprintln!("warning: analysis against {}: {e}", path.display()),
+        }
+    }
     let text = serde_json::to_string_pretty(&doc).expect("summary serialises");
     if let Err(e) = crate::output::atomic_write(&out.join("summary.json"), text.as_bytes()) {
         eprintln!("error: writing {}: {e}", out.join("summary.json").display());
@@ -267,5 +293,51 @@ fn check(scene: &Path, sets: &[String]) -> ExitCode {
             ExitCode::SUCCESS
         }
         Err(e) => scene_error(&e),
+    }
+}
+
+fn analyze(dir: &Path, experiment: Option<&Path>, touching: Option<f64>) -> ExitCode {
+    if !dir.join("particles.csv").is_file() {
+        eprintln!(
+            "error: {}: no particles.csv here; give the output directory of a finished run",
+            dir.display()
+        );
+        return ExitCode::from(2);
+    }
+    if let Some(l) = touching {
+        if !(l.is_finite() && (1.0..=3.0).contains(&l)) {
+            eprintln!("error: --touching must be in [1, 3], got {l}");
+            return ExitCode::from(2);
+        }
+    }
+    match crate::analyze::analyze(dir, experiment, touching) {
+        Ok(a) => {
+            say!(
+                "fragments: {} ({} single particles)",
+                a.summary.fragment_count,
+                a.summary.single_particle_count
+            );
+            say!(
+                "largest remnant M_lr/M_t: {:.4}",
+                a.summary.largest_fraction
+            );
+            if let Some(f) = a.fidelity {
+                say!("fidelity A: {f:.5}");
+            }
+            say!(
+                "wrote {}/fragments.csv and analysis.json{}",
+                dir.display(),
+                if a.fidelity.is_some() {
+                    ", cumulative.png/svg"
+                } else {
+                    ""
+                }
+            );
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        }
     }
 }

@@ -28,6 +28,7 @@
 //! chunk sizes are constants; random draws are keyed by (ids, seed).
 
 pub mod analysis;
+pub mod analyze;
 pub mod bench;
 pub mod bonds;
 pub mod cli;

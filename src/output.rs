@@ -227,3 +227,25 @@ pub fn body_file_text(world: &hecs::World, res: &Resources, name: &str) -> Strin
         .struct_names(true);
     ron::ser::to_string_pretty(&body, cfg).expect("a body file serialises")
 }
+
+/// `fragments.csv` text: one row per target fragment, largest first.
+pub fn fragments_csv(list: &[crate::analysis::Fragment]) -> String {
+    let mut s = String::from("fragment,particles,mass,mass_fraction,x,y,z,vx,vy,vz\n");
+    for f in list {
+        let _ = writeln!(
+            s,
+            "{},{},{},{},{},{},{},{},{},{}",
+            f.label,
+            f.count,
+            f.mass,
+            f.mass_fraction,
+            f.com[0],
+            f.com[1],
+            f.com[2],
+            f.velocity[0],
+            f.velocity[1],
+            f.velocity[2]
+        );
+    }
+    s
+}

@@ -526,6 +526,18 @@ pub struct Params {
     pub parallel: bool,
 }
 
+/// The latest fragment labelling (`fragment_label`).
+#[derive(Debug, Clone, Default)]
+pub struct FragmentState {
+    /// Step it describes.
+    pub step: u64,
+    /// Label (smallest ParticleId of the fragment) per slot.
+    pub labels: Vec<u64>,
+    /// Target fragments, largest first.
+    pub list: Vec<crate::analysis::Fragment>,
+    pub summary: crate::analysis::FragmentSummary,
+}
+
 /// Everything systems share.
 #[derive(Debug, Clone)]
 pub struct Resources {
@@ -563,6 +575,9 @@ pub struct Resources {
     pub h: f64,
     /// True during the priming pass that computes a_0 before the first step.
     pub priming: bool,
+    pub fragments: Option<FragmentState>,
+    /// A stop rule was met: the run ends after this step.
+    pub stop_requested: bool,
 }
 
 impl Resources {
@@ -593,6 +608,8 @@ impl Resources {
             timers: Timers::default(),
             friction_orders: false,
             priming: false,
+            fragments: None,
+            stop_requested: false,
         }
     }
 }

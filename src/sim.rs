@@ -315,6 +315,9 @@ impl Simulation {
             if self.res.step.is_multiple_of(256) {
                 progress(self);
             }
+            if self.res.stop_requested {
+                break;
+            }
             if crate::signals::stop_requested() {
                 result = Err(SimError::Interrupted {
                     step: self.res.step,

@@ -68,5 +68,12 @@ pub fn summary(sim: &mut Simulation, status: &str, threads: usize) -> Value {
             "max_overlap_pair": [res.guards.max_ids.0, res.guards.max_ids.1],
         },
         "time_step": serde_json::to_value(&sim.dt).unwrap_or(Value::Null),
+        "fragments": res.fragments.as_ref().map(|f| json!({
+            "step": f.step,
+            "count": f.summary.fragment_count,
+            "largest_remnant_fraction": f.summary.largest_fraction,
+            "single_particle_fragments": f.summary.single_particle_count,
+            "sum_squared_fractions": f.summary.sum_squared_fractions,
+        })),
     })
 }

@@ -84,4 +84,5 @@ registry! {
     Cohesion => cohesion,
     VanDerWaals(van_der_waals::Spec) => van_der_waals,
     Gravity(gravity::Spec) => gravity,
+    FragmentLabel(fragment_label::Spec) => fragment_label,
 }

@@ -84,10 +84,18 @@ impl Output {
     fn snapshot(&mut self, res: &Resources, suffix: &str) -> Result<(), SimError> {
         if let Some(dir) = &self.dir {
             let counts = crate::bonds::counts(res);
+            // Labels only when they describe this very step.
+            let frag = res.fragments.as_ref().filter(|f| f.step == res.step);
             let extra = ParticleExtras {
                 bonds: Some(&counts),
-                fragment: None,
+                fragment: frag.map(|f| f.labels.as_slice()),
             };
+            if let Some(f) = frag {
+                atomic_write(
+                    &dir.join(format!("fragments{suffix}.csv")),
+                    crate::output::fragments_csv(&f.list).as_bytes(),
+                )?;
+            }
             atomic_write(
                 &dir.join(format!("particles{suffix}.csv")),
                 particles_csv(res, &extra).as_bytes(),

@@ -265,7 +265,7 @@ pub fn sum_squared_fractions(fractions: &[f64]) -> f64 {
 }
 
 /// The headline numbers of a fragment distribution.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct FragmentSummary {
     /// Number of fragments.
     pub fragment_count: usize,

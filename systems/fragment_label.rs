@@ -1,0 +1,213 @@
+//! `fragment_label`: fragments are the connected components of particles
+//! joined by intact bonds (optionally also by touching: centre distance ≤
+//! L (s_i + s_j), friends-of-friends), found by union–find with no hashing.
+//! Each fragment is labelled by its smallest `ParticleId`, so labels never
+//! depend on order or threads. Projectiles keep their own id as label and are
+//! excluded from the target statistics (mass fractions are of the target).
+//!
+//! Runs at output intervals, at log intervals when a stop rule needs it, and
+//! at the end. It also evaluates the `FragmentsSeparated` stop rule.
+
+use serde::{Deserialize, Serialize};
+
+use super::BuildCtx;
+use crate::analysis::{FragmentSummary, UnionFind, fragments_from_labels};
+use crate::error::SimError;
+use crate::resources::{FragmentState, Resources};
+use crate::scene::schema::StopRule;
+use crate::schedule::{Stage, System};
+
+/// `FragmentLabel()` (bonds only) or `FragmentLabel(link: BondsAndTouching(factor: 1.1))`.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Spec {
+    /// What links two particles into one fragment. Default `Bonds`.
+    #[serde(default)]
+    pub link: Link,
+}
+
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub enum Link {
+    /// Intact bonds only (the paper's definition).
+    #[default]
+    Bonds,
+    /// Intact bonds, and touching particles: centre distance ≤ factor × (s_i + s_j). `factor` default 1.1.
+    BondsAndTouching {
+        #[serde(default = "default_factor")]
+        factor: f64,
+    },
+}
+
+fn default_factor() -> f64 {
+    1.1
+}
+
+pub fn build(spec: &Spec, ctx: &BuildCtx) -> Result<Box<dyn System>, String> {
+    if let Link::BondsAndTouching { factor } = spec.link {
+        if !(factor.is_finite() && factor >= 1.0 && factor <= 3.0) {
+            return Err(format!("`link.factor` must be in [1, 3], got {factor}"));
+        }
+    }
+    let dt = ctx.res.params.dt;
+    let run = &ctx.scene.run;
+    let every = run.output_interval.as_ref().map(|s| crate::sim::span_steps(s, dt));
+    let stop = run.stop_when;
+    let log_every = match &run.log_interval {
+        Some(s) => crate::sim::span_steps(s, dt),
+        None => (crate::sim::span_steps(&run.duration, dt) / 1000).max(1),
+    };
+    Ok(Box::new(FragmentLabel {
+        link: spec.link,
+        every,
+        log_every,
+        stop,
+        last_break_time: 0.0,
+        seen_breaks: 0,
+    }))
+}
+
+pub struct FragmentLabel {
+    pub link: Link,
+    every: Option<u64>,
+    log_every: u64,
+    stop: Option<StopRule>,
+    last_break_time: f64,
+    seen_breaks: usize,
+}
+
+impl System for FragmentLabel {
+    fn name(&self) -> &'static str {
+        "fragment_label"
+    }
+    fn stage(&self) -> Stage {
+        Stage::PostStep
+    }
+    fn run(&mut self, _world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
+        if res.breaks.len() > self.seen_breaks {
+            self.last_break_time = res.breaks.last().map_or(0.0, |b| b.time);
+            self.seen_breaks = res.breaks.len();
+        }
+        let step = res.step;
+        let at_output = res.priming || self.every.is_some_and(|e| step.is_multiple_of(e));
+        let at_log = self.stop.is_some() && step.is_multiple_of(self.log_every);
+        if at_output || at_log {
+            res.fragments = Some(label(res, self.link));
+        }
+        if at_log && !res.priming {
+            if let Some(StopRule::FragmentsSeparated { quiet, min_time }) = self.stop {
+                res.stop_requested = res.time >= min_time
+                    && res.time - self.last_break_time >= quiet
+                    && !fragments_touch(res);
+            }
+        }
+        Ok(())
+    }
+    fn finish(&mut self, _world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
+        res.fragments = Some(label(res, self.link));
+        Ok(())
+    }
+}
+
+/// Label the current state.
+pub fn label(res: &Resources, link: Link) -> FragmentState {
+    let st = &res.state;
+    let mut uf = UnionFind::new(st.id.clone());
+    for k in 0..res.bonds.len() {
+        if res.bonds.intact[k] {
+            let _ = uf.union(res.bonds.i[k] as usize, res.bonds.j[k] as usize);
+        }
+    }
+    if let Link::BondsAndTouching { factor } = link {
+        for k in 0..res.pairs.len() {
+            let (i, j) = (res.pairs.i[k] as usize, res.pairs.j[k] as usize);
+            if st.projectile[i] || st.projectile[j] {
+                continue;
+            }
+            let cut = factor * (st.radius[i] + st.radius[j]);
+            if (st.dy[j].pos - st.dy[i].pos).length_squared() <= cut * cut {
+                let _ = uf.union(i, j);
+            }
+        }
+    }
+    let labels = uf.labels();
+    let pos: Vec<[f64; 3]> = st.dy.iter().map(|d| d.pos.to_array()).collect();
+    let vel: Vec<[f64; 3]> = st.dy.iter().map(|d| d.vel.to_array()).collect();
+    let include: Vec<bool> = st.projectile.iter().map(|p| !p).collect();
+    let list = fragments_from_labels(&labels, &st.mass, &pos, &vel, &include).unwrap_or_default();
+    let summary = FragmentSummary::from_fragments(&list);
+    FragmentState {
+        step: res.step,
+        labels,
+        list,
+        summary,
+    }
+}
+
+/// Whether two different target fragments are in contact now.
+fn fragments_touch(res: &Resources) -> bool {
+    let Some(f) = &res.fragments else { return true };
+    let st = &res.state;
+    (0..res.pairs.len()).any(|k| {
+        let (i, j) = (res.pairs.i[k] as usize, res.pairs.j[k] as usize);
+        res.pairs.hist[k].active && !st.projectile[i] && !st.projectile[j] && f.labels[i] != f.labels[j]
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use glam::DVec3;
+
+    use super::*;
+    use crate::resources::pair_key;
+    use crate::testkit;
+
+    /// Resources over `n` beads with the given bonds (slot pairs) put in the table directly.
+    fn with_bonds(n: u64, bonds: &[(u32, u32)]) -> Resources {
+        let ps: Vec<_> = (0..n).map(|i| testkit::bead(10 + i, DVec3::new(i as f64, 0.0, 0.0), DVec3::ZERO)).collect();
+        let mut world = testkit::world(&ps);
+        let mut res = testkit::resources(testkit::glass(None), 1e-6);
+        res.h = 0.0;
+        crate::systems::drift::Drift.run(&mut world, &mut res).unwrap();
+        let mut sorted = bonds.to_vec();
+        sorted.sort_by_key(|&(a, b)| pair_key(10 + a as u64, 10 + b as u64));
+        for &(a, b) in &sorted {
+            res.bonds.key.push(pair_key(10 + a as u64, 10 + b as u64));
+            res.bonds.i.push(a.min(b));
+            res.bonds.j.push(a.max(b));
+            res.bonds.intact.push(true);
+        }
+        res
+    }
+
+    #[test]
+    fn labels_are_the_smallest_id_of_each_bonded_component() {
+        // A chain 0-1-2, a ring 3-4-5-3, isolated 6, a pair 7-8.
+        let mut res = with_bonds(9, &[(1, 2), (0, 1), (4, 5), (3, 4), (5, 3), (7, 8)]);
+        let f = label(&res, Link::Bonds);
+        assert_eq!(f.labels, vec![10, 10, 10, 13, 13, 13, 16, 17, 17]);
+        assert_eq!(f.summary.fragment_count, 4);
+        assert_eq!(f.summary.single_particle_count, 1);
+        // Break the chain's middle bond mid-run: 0 | 1-2.
+        let k = res.bonds.key.iter().position(|&k| k == pair_key(10, 11)).unwrap();
+        res.bonds.intact[k] = false;
+        let f = label(&res, Link::Bonds);
+        assert_eq!(f.labels, vec![10, 11, 11, 13, 13, 13, 16, 17, 17]);
+        assert_eq!(f.summary.fragment_count, 5);
+        assert!((f.summary.largest_fraction - 3.0 / 9.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn touching_particles_join_only_with_the_friends_of_friends_link() {
+        // Beads 1 m apart never touch; put two of them 4.9 mm apart (< 1.1 × 4.8 mm).
+        let mut res = with_bonds(3, &[]);
+        res.state.dy[1].pos = DVec3::new(4.9e-3, 0.0, 0.0);
+        res.state.dy[0].pos = DVec3::ZERO;
+        res.rebuild_neighbours = true;
+        let mut world = hecs::World::new();
+        crate::systems::neighbour_search::NeighbourSearch::new(true, false).run(&mut world, &mut res).unwrap();
+        assert_eq!(label(&res, Link::Bonds).summary.fragment_count, 3);
+        let f = label(&res, Link::BondsAndTouching { factor: 1.1 });
+        assert_eq!(f.labels[0], f.labels[1]);
+        assert_eq!(f.summary.fragment_count, 2);
+    }
+}
