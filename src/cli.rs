@@ -304,11 +304,11 @@ fn analyze(dir: &Path, experiment: Option<&Path>, touching: Option<f64>) -> Exit
         );
         return ExitCode::from(2);
     }
-    if let Some(l) = touching {
-        if !(l.is_finite() && (1.0..=3.0).contains(&l)) {
-            eprintln!("error: --touching must be in [1, 3], got {l}");
-            return ExitCode::from(2);
-        }
+    if let Some(l) = touching
+        && !(l.is_finite() && (1.0..=3.0).contains(&l))
+    {
+        eprintln!("error: --touching must be in [1, 3], got {l}");
+        return ExitCode::from(2);
     }
     match crate::analyze::analyze(dir, experiment, touching) {
         Ok(a) => {

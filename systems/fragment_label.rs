@@ -43,11 +43,10 @@ fn default_factor() -> f64 {
 }
 
 pub fn build(spec: &Spec, ctx: &BuildCtx) -> Result<Box<dyn System>, String> {
-    if let Link::BondsAndTouching { factor } = spec.link {
-        if !(factor.is_finite() && factor >= 1.0 && factor <= 3.0) {
+    if let Link::BondsAndTouching { factor } = spec.link
+        && !(factor.is_finite() && (1.0..=3.0).contains(&factor)) {
             return Err(format!("`link.factor` must be in [1, 3], got {factor}"));
         }
-    }
     let dt = ctx.res.params.dt;
     let run = &ctx.scene.run;
     let every = run.output_interval.as_ref().map(|s| crate::sim::span_steps(s, dt));
@@ -93,13 +92,12 @@ impl System for FragmentLabel {
         if at_output || at_log {
             res.fragments = Some(label(res, self.link));
         }
-        if at_log && !res.priming {
-            if let Some(StopRule::FragmentsSeparated { quiet, min_time }) = self.stop {
+        if at_log && !res.priming
+            && let Some(StopRule::FragmentsSeparated { quiet, min_time }) = self.stop {
                 res.stop_requested = res.time >= min_time
                     && res.time - self.last_break_time >= quiet
                     && !fragments_touch(res);
             }
-        }
         Ok(())
     }
     fn finish(&mut self, _world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
