@@ -56,6 +56,30 @@ pub enum Command {
         #[arg(long, value_name = "L")]
         touching: Option<f64>,
     },
+    /// Run a parameter sweep: a base scene and lists of field values (see docs/sweeps.md).
+    Sweep {
+        /// Sweep file (RON).
+        sweep: PathBuf,
+        /// Output directory. Default: runs/<sweep name>.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Runs in parallel (each run on one thread). Default: all cores.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Build a bonded target from a recipe of stages (see docs/target.md).
+    BuildTarget {
+        /// Recipe file (RON).
+        recipe: PathBuf,
+        /// Output directory for the stages and the final body file.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Throughput benchmarks (particle-steps per second); see docs/performance.md.
     Bench {
         /// Smaller sizes and shorter runs.
@@ -83,6 +107,13 @@ pub fn main() -> ExitCode {
             experiment,
             touching,
         } => analyze(&run_dir, experiment.as_deref(), touching),
+        Command::Sweep {
+            sweep,
+            out,
+            threads,
+            quiet,
+        } => crate::sweep::main(&sweep, out, threads, quiet),
+        Command::BuildTarget { recipe, out, quiet } => crate::build_target::main(&recipe, out, quiet),
         Command::Bench { quick, json } => crate::bench::main(quick, json.as_deref()),
     }
 }
