@@ -39,6 +39,18 @@ pub enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Continue a run from its checkpoint (bit-identical to an uninterrupted run).
+    Resume {
+        /// A checkpoint written by `run.checkpoint_every` or on SIGINT/SIGTERM.
+        checkpoint: PathBuf,
+        /// Output directory. Default: the checkpoint's directory.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        #[arg(long)]
+        threads: Option<usize>,
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Validate a scene and print its schedule and time-step analysis.
     Check {
         scene: PathBuf,
@@ -102,6 +114,12 @@ pub fn main() -> ExitCode {
             quiet,
         } => run(&scene, out, threads, &sets, quiet),
         Command::Check { scene, sets } => check(&scene, &sets),
+        Command::Resume {
+            checkpoint,
+            out,
+            threads,
+            quiet,
+        } => resume(&checkpoint, out, threads, quiet),
         Command::Analyze {
             run_dir,
             experiment,
@@ -113,7 +131,9 @@ pub fn main() -> ExitCode {
             threads,
             quiet,
         } => crate::sweep::main(&sweep, out, threads, quiet),
-        Command::BuildTarget { recipe, out, quiet } => crate::build_target::main(&recipe, out, quiet),
+        Command::BuildTarget { recipe, out, quiet } => {
+            crate::build_target::main(&recipe, out, quiet)
+        }
         Command::Bench { quick, json } => crate::bench::main(quick, json.as_deref()),
     }
 }
@@ -166,22 +186,48 @@ fn run(
         );
         return ExitCode::from(2);
     }
+    let opts = RunOptions {
+        out_dir: Some(out.clone()),
+    };
+    drive(threads, quiet, &out, move || {
+        Simulation::new(loaded, &opts).map_err(|e| scene_error(&e))
+    })
+}
+
+fn resume(
+    checkpoint: &Path,
+    out: Option<PathBuf>,
+    threads: Option<usize>,
+    quiet: bool,
+) -> ExitCode {
+    let out = out.unwrap_or_else(|| checkpoint.parent().unwrap_or(Path::new(".")).to_path_buf());
+    let cp = checkpoint.to_path_buf();
+    let dir = out.clone();
+    drive(threads, quiet, &out, move || {
+        crate::checkpoint::restore(&cp, Some(dir)).map_err(|e| {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        })
+    })
+}
+
+/// Build (inside the thread pool), run with a progress bar, then write
+/// `summary.json` and the analysis. Shared by `run` and `resume`.
+fn drive(
+    threads: Option<usize>,
+    quiet: bool,
+    out: &Path,
+    make: impl FnOnce() -> Result<Simulation, ExitCode> + Send,
+) -> ExitCode {
     let nthreads = threads.unwrap_or_else(rayon::current_num_threads);
     let result = with_threads(threads, || {
-        let mut sim = match Simulation::new(
-            loaded,
-            &RunOptions {
-                out_dir: Some(out.clone()),
-            },
-        ) {
-            Ok(s) => s,
-            Err(e) => return Err(scene_error(&e)),
-        };
+        let mut sim = make()?;
         for w in &sim.dt.warnings {
             eprintln!("warning: {w}");
         }
         crate::signals::install();
         let bar = progress_bar(sim.end_step, quiet);
+        bar.set_position(sim.res.step);
         let r = sim.run(|s| {
             bar.set_position(s.res.step);
             bar.set_message(format!("t = {:.4e} s", s.res.time));
@@ -207,9 +253,12 @@ fn run(
         Err(e) => (format!("failed: {e}"), ExitCode::from(4)),
     };
     let mut doc = crate::summary::summary(&mut sim, &status, nthreads);
+    if sim.resumed {
+        doc["resumed"] = serde_json::json!(true);
+    }
     if let Some(exp) = &sim.loaded.scene.output.experiment {
         let path = crate::analyze::scene_relative(&sim.loaded.source.path, exp);
-        match crate::analyze::analyze(&out, Some(&path), None) {
+        match crate::analyze::analyze(out, Some(&path), None) {
             Ok(a) => {
                 doc["fidelity_A"] = serde_json::json!(a.fidelity);
                 doc["experiment"] = serde_json::json!(path.display().to_string());

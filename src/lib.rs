@@ -32,6 +32,7 @@ pub mod analyze;
 pub mod bench;
 pub mod bonds;
 pub mod build_target;
+pub mod checkpoint;
 pub mod cli;
 pub mod components;
 pub mod contact_model;

@@ -63,6 +63,13 @@ impl Stream {
         self.w.flush()?;
         Ok(self.w.get_ref().metadata()?.len())
     }
+    /// Bytes on disk (call after `flush`).
+    pub fn len(&self) -> u64 {
+        self.w.get_ref().metadata().map_or(0, |m| m.len())
+    }
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
     pub fn sync(&mut self) -> std::io::Result<()> {
         self.w.flush()?;
         self.w.get_ref().sync_data()

@@ -54,6 +54,19 @@ pub trait System: Send {
     fn finish(&mut self, _world: &mut hecs::World, _res: &mut Resources) -> Result<(), SimError> {
         Ok(())
     }
+    /// Push buffered output to disk (before a checkpoint records file lengths).
+    fn flush(&mut self) -> Result<(), SimError> {
+        Ok(())
+    }
+    /// State to carry through a checkpoint (None: the system keeps none, or
+    /// derives it from the restored resources).
+    fn save(&self) -> Option<Vec<u8>> {
+        None
+    }
+    /// Restore what `save` returned, before `init` runs.
+    fn load(&mut self, _state: &[u8]) -> Result<(), String> {
+        Ok(())
+    }
     /// Downcasting hook for systems that expose state to tools and tests.
     fn as_any(&self) -> Option<&dyn std::any::Any> {
         None

@@ -35,6 +35,12 @@ pub struct Simulation {
     /// Last step to run.
     pub end_step: u64,
     pub primed: bool,
+    /// Rebuilt from a checkpoint: no priming pass, streams are appended to.
+    pub resumed: bool,
+    initialised: bool,
+    /// Checkpoint cadence in steps, and where to write it.
+    pub checkpoint_every: Option<u64>,
+    pub out_dir: Option<PathBuf>,
     pub wall_seconds: f64,
 }
 
@@ -243,6 +249,11 @@ impl Simulation {
             }
         }
         let end_step = span_steps(&scene.run.duration, dt.dt);
+        let checkpoint_every = scene
+            .run
+            .checkpoint_every
+            .as_ref()
+            .map(|s| span_steps(s, dt.dt));
         Ok(Simulation {
             world,
             res,
@@ -251,13 +262,44 @@ impl Simulation {
             dt,
             end_step,
             primed: false,
+            resumed: false,
+            initialised: false,
+            checkpoint_every,
+            out_dir: opts.out_dir.clone(),
             wall_seconds: 0.0,
         })
     }
 
+    /// Initialise every system once (opens output files).
+    fn init_once(&mut self) -> Result<(), SimError> {
+        if !self.initialised {
+            self.schedule.init(&mut self.world, &mut self.res)?;
+            self.initialised = true;
+        }
+        Ok(())
+    }
+
+    /// Flush every system's buffered output.
+    pub fn flush_streams(&mut self) -> std::io::Result<()> {
+        for s in &mut self.schedule.systems {
+            s.flush().map_err(std::io::Error::other)?;
+        }
+        Ok(())
+    }
+
+    /// Where checkpoints go.
+    pub fn checkpoint_path(&self) -> Option<PathBuf> {
+        self.out_dir.as_ref().map(|d| d.join("checkpoint.bin"))
+    }
+
     /// The priming pass: a_0 at t = 0, the ledger's initial state, step-0 outputs.
+    /// A resumed simulation only initialises its systems.
     pub fn prime(&mut self) -> Result<(), SimError> {
-        self.schedule.init(&mut self.world, &mut self.res)?;
+        self.init_once()?;
+        if self.resumed {
+            self.primed = true;
+            return Ok(());
+        }
         self.res.priming = true;
         self.res.h = 0.0;
         let r = self.schedule.step(&mut self.world, &mut self.res);
@@ -318,7 +360,22 @@ impl Simulation {
             if self.res.stop_requested {
                 break;
             }
+            if let (Some(every), Some(path)) = (self.checkpoint_every, self.checkpoint_path()) {
+                if self.res.step.is_multiple_of(every) {
+                    if let Err(e) = crate::checkpoint::write(self, &path) {
+                        result = Err(SimError::Io(e));
+                        break;
+                    }
+                }
+            }
             if crate::signals::stop_requested() {
+                // Finish cleanly: the step is done; checkpoint so the run can be resumed.
+                if let Some(path) = self.checkpoint_path() {
+                    if let Err(e) = crate::checkpoint::write(self, &path) {
+                        result = Err(SimError::Io(e));
+                        break;
+                    }
+                }
                 result = Err(SimError::Interrupted {
                     step: self.res.step,
                 });

@@ -25,6 +25,17 @@ pub struct Output {
     pub index: u64,
     /// The ledger at the last log row.
     pub last_ledger: EnergyLedger,
+    /// Stream lengths to cut back to and append from (resuming a checkpoint).
+    resume: Option<OutputState>,
+}
+
+/// What a checkpoint keeps of the output system.
+#[derive(Debug, Clone, Copy, serde::Serialize, serde::Deserialize)]
+struct OutputState {
+    index: u64,
+    energy_len: u64,
+    walls_len: u64,
+    breaks_len: u64,
 }
 
 impl Output {
@@ -39,6 +50,7 @@ impl Output {
             breaks: None,
             index: 0,
             last_ledger: EnergyLedger::default(),
+            resume: None,
         }
     }
 
@@ -132,18 +144,61 @@ impl System for Output {
         Stage::Output
     }
     fn init(&mut self, _world: &mut hecs::World, _res: &mut Resources) -> Result<(), SimError> {
-        if let Some(dir) = &self.dir {
-            std::fs::create_dir_all(dir)?;
-            self.energy = Some(Stream::create(dir.join("energy.csv"), &energy_header())?);
-            self.walls = Some(Stream::create(
-                dir.join("walls.csv"),
-                "time,step,wall,fx,fy,fz,px,py,pz",
-            )?);
-            self.breaks = Some(Stream::create(
-                dir.join("bonds_broken.csv"),
-                "time,step,a,b,mode,strain,normal_force,tangential_force,energy",
-            )?);
+        let Some(dir) = &self.dir else { return Ok(()) };
+        std::fs::create_dir_all(dir)?;
+        // A run killed mid-write can leave a temporary file behind (never a
+        // half-written output: those are renamed into place only when whole).
+        for e in std::fs::read_dir(dir)?.flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if name.starts_with('.') && name.ends_with(".tmp") {
+                let _ = std::fs::remove_file(e.path());
+            }
         }
+        let files = [
+            ("energy.csv", energy_header()),
+            ("walls.csv", "time,step,wall,fx,fy,fz,px,py,pz".to_string()),
+            (
+                "bonds_broken.csv",
+                "time,step,a,b,mode,strain,normal_force,tangential_force,energy".to_string(),
+            ),
+        ];
+        let mut streams = Vec::new();
+        for (k, (name, header)) in files.iter().enumerate() {
+            let path = dir.join(name);
+            streams.push(match self.resume {
+                // Cut back to the checkpoint: rows written after it are redone.
+                Some(r) => Stream::resume(path, [r.energy_len, r.walls_len, r.breaks_len][k])?,
+                None => Stream::create(path, header)?,
+            });
+        }
+        self.breaks = streams.pop();
+        self.walls = streams.pop();
+        self.energy = streams.pop();
+        Ok(())
+    }
+    fn flush(&mut self) -> Result<(), SimError> {
+        for s in [&mut self.energy, &mut self.walls, &mut self.breaks]
+            .into_iter()
+            .flatten()
+        {
+            s.flush()?;
+        }
+        Ok(())
+    }
+    fn save(&self) -> Option<Vec<u8>> {
+        let len = |s: &Option<Stream>| s.as_ref().map_or(0, |s| s.len());
+        let st = OutputState {
+            index: self.index,
+            energy_len: len(&self.energy),
+            walls_len: len(&self.walls),
+            breaks_len: len(&self.breaks),
+        };
+        Some(postcard::to_stdvec(&st).expect("serialises"))
+    }
+    fn load(&mut self, state: &[u8]) -> Result<(), String> {
+        let st: OutputState = postcard::from_bytes(state).map_err(|e| e.to_string())?;
+        self.index = st.index;
+        self.resume = Some(st);
         Ok(())
     }
     fn run(&mut self, _world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
