@@ -360,21 +360,20 @@ impl Simulation {
             if self.res.stop_requested {
                 break;
             }
-            if let (Some(every), Some(path)) = (self.checkpoint_every, self.checkpoint_path()) {
-                if self.res.step.is_multiple_of(every) {
-                    if let Err(e) = crate::checkpoint::write(self, &path) {
-                        result = Err(SimError::Io(e));
-                        break;
-                    }
-                }
+            if let (Some(every), Some(path)) = (self.checkpoint_every, self.checkpoint_path())
+                && self.res.step.is_multiple_of(every)
+                && let Err(e) = crate::checkpoint::write(self, &path)
+            {
+                result = Err(SimError::Io(e));
+                break;
             }
             if crate::signals::stop_requested() {
                 // Finish cleanly: the step is done; checkpoint so the run can be resumed.
-                if let Some(path) = self.checkpoint_path() {
-                    if let Err(e) = crate::checkpoint::write(self, &path) {
-                        result = Err(SimError::Io(e));
-                        break;
-                    }
+                if let Some(path) = self.checkpoint_path()
+                    && let Err(e) = crate::checkpoint::write(self, &path)
+                {
+                    result = Err(SimError::Io(e));
+                    break;
                 }
                 result = Err(SimError::Interrupted {
                     step: self.res.step,
