@@ -96,7 +96,7 @@ fn resumed_run_is_bit_identical_to_an_uninterrupted_one() {
     sim.end_step = 1500;
     sim.run(|_| {}).unwrap();
     assert!(
-        sim.res.breaks.len() > 0,
+        !sim.res.breaks.is_empty(),
         "the checkpoint should fall after bonds broke"
     );
     sinter::checkpoint::write(&mut sim, &part.join("at1500.bin")).unwrap();
@@ -162,7 +162,7 @@ fn sigkill_leaves_a_valid_checkpoint_and_no_half_written_outputs() {
     // The checkpoint decodes and the run resumes to completion.
     let bytes = std::fs::read(out.join("checkpoint.bin")).unwrap();
     let c = sinter::checkpoint::decode(&out.join("checkpoint.bin"), &bytes).unwrap();
-    assert!(c.step >= 2000 && c.step % 2000 == 0);
+    assert!(c.step >= 2000 && c.step.is_multiple_of(2000));
     let o = Command::new(exe())
         .args(["resume", "--quiet"])
         .arg(out.join("checkpoint.bin"))
