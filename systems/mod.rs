@@ -83,6 +83,7 @@ registry! {
     WallContact => wall_contact,
     Cohesion => cohesion,
     VanDerWaals(van_der_waals::Spec) => van_der_waals,
+    Tether(tether::Spec) => tether,
     Gravity(gravity::Spec) => gravity,
     FragmentLabel(fragment_label::Spec) => fragment_label,
 }

@@ -27,7 +27,12 @@ pub struct Output {
     pub last_ledger: EnergyLedger,
     /// Stream lengths to cut back to and append from (resuming a checkpoint).
     resume: Option<OutputState>,
+    /// VTK snapshot writer, called with (dir, state, snapshot index) at each snapshot.
+    pub vtk: Option<VtkHook>,
 }
+
+/// Writes one VTK snapshot (see `crate::vtk_output`).
+pub type VtkHook = fn(&std::path::Path, &Resources, u64) -> std::io::Result<()>;
 
 /// What a checkpoint keeps of the output system.
 #[derive(Debug, Clone, Copy, serde::Serialize, serde::Deserialize)]
@@ -51,6 +56,7 @@ impl Output {
             index: 0,
             last_ledger: EnergyLedger::default(),
             resume: None,
+            vtk: None,
         }
     }
 
@@ -117,6 +123,32 @@ impl Output {
                     &dir.join(format!("bonds{suffix}.csv")),
                     crate::output::bonds_csv(res).as_bytes(),
                 )?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Append this snapshot to `snapshots.csv` (index, step, time), which
+    /// maps snapshot numbers to steps for tools (`sinter render --step`).
+    fn index_row(&mut self, res: &Resources) -> Result<(), SimError> {
+        if let Some(dir) = &self.dir {
+            let path = dir.join("snapshots.csv");
+            // Keep earlier rows only: after a resume, rows past the checkpoint are redone.
+            let mut text = String::from("index,step,time\n");
+            if self.index > 0 {
+                let old = std::fs::read_to_string(&path).unwrap_or_default();
+                for line in old.lines().skip(1) {
+                    let idx = line.split(',').next().and_then(|v| v.parse::<u64>().ok());
+                    if idx.is_some_and(|i| i < self.index) {
+                        text.push_str(line);
+                        text.push('\n');
+                    }
+                }
+            }
+            text.push_str(&format!("{},{},{}\n", self.index, res.step, res.time));
+            atomic_write(&path, text.as_bytes())?;
+            if let Some(hook) = &self.vtk {
+                hook(dir, res, self.index)?;
             }
         }
         Ok(())
@@ -211,6 +243,7 @@ impl System for Output {
         {
             let suffix = format!("-{:06}", self.index);
             self.snapshot(res, &suffix)?;
+            self.index_row(res)?;
             self.index += 1;
         }
         Ok(())
