@@ -92,6 +92,8 @@ pub enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Render a snapshot of a run as a PNG (or every snapshot, for an animation).
+    Render(crate::render_cli::RenderArgs),
     /// Throughput benchmarks (particle-steps per second); see docs/performance.md.
     Bench {
         /// Smaller sizes and shorter runs.
@@ -134,6 +136,7 @@ pub fn main() -> ExitCode {
         Command::BuildTarget { recipe, out, quiet } => {
             crate::build_target::main(&recipe, out, quiet)
         }
+        Command::Render(args) => crate::render_cli::main(&args),
         Command::Bench { quick, json } => crate::bench::main(quick, json.as_deref()),
     }
 }

@@ -44,6 +44,7 @@ pub mod output;
 pub mod pair_force;
 pub mod par;
 pub mod render;
+pub mod render_cli;
 pub mod resources;
 pub mod scene;
 pub mod schedule;
@@ -54,6 +55,7 @@ pub mod sweep;
 pub mod testkit;
 pub mod timestep;
 pub mod vtk;
+pub mod vtk_output;
 
 // `systems/` is a top-level folder of the same crate: a separate crate would
 // form a cycle (the CLI in src/ needs systems, systems need the core).

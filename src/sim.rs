@@ -222,6 +222,9 @@ impl Simulation {
         let mut output =
             systems::output::Output::new(opts.out_dir.clone(), output_every, log_every);
         output.body_file = scene.output.body_file.clone();
+        if scene.output.vtk {
+            output.vtk = Some(crate::vtk_output::write_snapshot);
+        }
         list.push(Box::new(output));
         let schedule =
             Schedule::new(list).map_err(|m| SceneError::plain(&loaded.source.path, m))?;
