@@ -224,8 +224,7 @@ impl<L: PairLaw> System for PairForceSystem<L> {
         } else {
             for k in 0..n {
                 let (i, j) = (is[k] as usize, js[k] as usize);
-                let (di, dj) = (st.dy[i], st.dy[j]);
-                let r = eval(k, &di, &dj, &mut self.states[k]);
+                let r = eval(k, &st.dy[i], &st.dy[j], &mut self.states[k]);
                 self.flags[k] = (r.flag, r.value);
                 energy += r.energy;
                 dissipation += r.dissipation;

@@ -53,11 +53,17 @@ impl System for Contact {
         Some(0.0)
     }
     fn run(&mut self, _world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
-        let tally = match (self.rt, res.params.parallel) {
-            (false, false) => serial::<false>(res),
-            (true, false) => serial::<true>(res),
-            (false, true) => parallel::<false>(res),
-            (true, true) => parallel::<true>(res),
+        // Each combination is its own monomorphised kernel: a scene without
+        // rolling/twisting laws or without the energy ledger runs none of that code.
+        let tally = match (self.rt, res.params.energy_ledger, res.params.parallel) {
+            (false, false, false) => serial::<false, false>(res),
+            (false, true, false) => serial::<false, true>(res),
+            (true, false, false) => serial::<true, false>(res),
+            (true, true, false) => serial::<true, true>(res),
+            (false, false, true) => parallel::<false, false>(res),
+            (false, true, true) => parallel::<false, true>(res),
+            (true, false, true) => parallel::<true, false>(res),
+            (true, true, true) => parallel::<true, true>(res),
         };
         tally.commit(res, "contact")
     }
@@ -92,7 +98,7 @@ struct Hit {
 impl Ctx<'_> {
     /// Evaluate pair k. Returns None when it does not overlap.
     #[inline(always)]
-    fn eval<const RT: bool>(
+    fn eval<const RT: bool, const LEDGER: bool>(
         &self,
         k: usize,
         di: &Dyn,
@@ -134,7 +140,9 @@ impl Ctx<'_> {
             bonded,
             self.h,
         );
-        tally.add_eval(&e);
+        if LEDGER {
+            tally.add_eval(&e);
+        }
         let (i, j) = (self.i[k] as usize, self.j[k] as usize);
         let rmin = self.radius[i].min(self.radius[j]);
         let frac = if bonded {
@@ -194,13 +202,14 @@ macro_rules! split_ctx {
     }};
 }
 
-fn serial<const RT: bool>(res: &mut Resources) -> Tally {
+fn serial<const RT: bool, const LEDGER: bool>(res: &mut Resources) -> Tally {
     let mut tally = Tally::default();
     let (ctx, hist, _out, shear, friction, dy, want_orders) = split_ctx!(res);
     for k in 0..hist.len() {
         let (i, j) = (ctx.i[k] as usize, ctx.j[k] as usize);
-        let (di, dj) = (dy[i], dy[j]);
-        match ctx.eval::<RT>(k, &di, &dj, &mut hist[k], &mut tally) {
+        // Shared borrows end with the call, so the scatter below needs no copies.
+        let hit = ctx.eval::<RT, LEDGER>(k, &dy[i], &dy[j], &mut hist[k], &mut tally);
+        match hit {
             Some(hit) => {
                 shear[k] = hit.shear;
                 if want_orders {
@@ -224,7 +233,7 @@ fn serial<const RT: bool>(res: &mut Resources) -> Tally {
     tally
 }
 
-fn parallel<const RT: bool>(res: &mut Resources) -> Tally {
+fn parallel<const RT: bool, const LEDGER: bool>(res: &mut Resources) -> Tally {
     let tallies: Vec<Tally> = {
         let (ctx, hist, out, shear, friction, dy, want_orders) = split_ctx!(res);
         let dy: &[Dyn] = dy;
@@ -244,7 +253,7 @@ fn parallel<const RT: bool>(res: &mut Resources) -> Tally {
                 for q in 0..h.len() {
                     let k = c * CHUNK + q;
                     let (i, j) = (ctx.i[k] as usize, ctx.j[k] as usize);
-                    let hit = ctx.eval::<RT>(k, &dy[i], &dy[j], &mut h[q], &mut t);
+                    let hit = ctx.eval::<RT, LEDGER>(k, &dy[i], &dy[j], &mut h[q], &mut t);
                     let (po, sb, order) = match hit {
                         Some(hit) => (hit.out, hit.shear, hit.order),
                         None => (PairOut::default(), 0.0, FrictionOrder::default()),

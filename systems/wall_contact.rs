@@ -44,12 +44,17 @@ impl System for WallContact {
         &["neighbour_search"]
     }
     fn run(&mut self, _world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
-        let tally = if self.rt { run::<true>(res) } else { run::<false>(res) };
+        let tally = match (self.rt, res.params.energy_ledger) {
+            (true, true) => run::<true, true>(res),
+            (true, false) => run::<true, false>(res),
+            (false, true) => run::<false, true>(res),
+            (false, false) => run::<false, false>(res),
+        };
         tally.commit(res, "wall")
     }
 }
 
-fn run<const RT: bool>(res: &mut Resources) -> Tally {
+fn run<const RT: bool, const LEDGER: bool>(res: &mut Resources) -> Tally {
     let h = res.h;
     let mut hist = std::mem::take(&mut res.wall_pairs.hist);
     let mut out = std::mem::take(&mut res.wall_pairs.out);
@@ -98,8 +103,10 @@ fn run<const RT: bool>(res: &mut Resources) -> Tally {
             false,
             h,
         );
-        t.add_eval(&e);
-        t.powers.walls += e.f.dot(vw);
+        if LEDGER {
+            t.add_eval(&e);
+            t.powers.walls += e.f.dot(vw);
+        }
         t.guard(g.x / r, (st.id[s], u64::MAX - w as u64), guards);
         Some((
             PairOut {

@@ -28,8 +28,8 @@ pub struct Geom {
     /// Centre-to-contact-point distances \[m\].
     pub l_i: f64,
     pub l_j: f64,
-    /// Contact-circle radius \[m\].
-    pub r_c: f64,
+    /// Contact radius of particle i (the contact-circle radius is derived from it on demand).
+    pub s_i: f64,
     /// R* = s_i s_j / (s_i + s_j), or s_i at a wall \[m\].
     pub r_star: f64,
     /// Lever arm of the constant-torque rolling law: min(l_i, l_j), or l_i at a wall \[m\].
@@ -37,6 +37,12 @@ pub struct Geom {
 }
 
 impl Geom {
+    /// Contact-circle radius r_c = sqrt(s_i² − l_i²) \[m\] (only the twisting law needs it).
+    #[inline(always)]
+    pub fn r_c(&self) -> f64 {
+        (self.s_i * self.s_i - self.l_i * self.l_i).max(0.0).sqrt()
+    }
+
     /// Geometry of two spheres with contact radii `si`, `sj` at centre offset
     /// `d` (from i to j). None when they do not overlap.
     #[inline(always)]
@@ -50,14 +56,13 @@ impl Geom {
         let n = d / dist;
         let l_i = (si * si - sj * sj + dist2) / (2.0 * dist);
         let l_j = dist - l_i;
-        let r_c = (si * si - l_i * l_i).max(0.0).sqrt();
         Some(Geom {
             n,
             dist,
             x: sum - dist,
             l_i,
             l_j,
-            r_c,
+            s_i: si,
             r_star: si * sj / sum,
             l_roll: l_i.min(l_j).max(0.0),
         })
@@ -78,7 +83,7 @@ impl Geom {
             x,
             l_i,
             l_j: 0.0,
-            r_c: (s * s - l_i * l_i).max(0.0).sqrt(),
+            s_i: s,
             r_star: s,
             l_roll: l_i.max(0.0),
         })
@@ -276,7 +281,7 @@ pub fn evaluate<const RT: bool>(
             Twisting::None => {}
             Twisting::ConstantTorque { mu_t } => {
                 if persistent {
-                    e.twist_cap = mu_t * g.r_c * f_cap;
+                    e.twist_cap = mu_t * g.r_c() * f_cap;
                 }
             }
             Twisting::Beta { mu_t, beta } => {
