@@ -28,6 +28,8 @@ use crate::schedule::System;
 pub struct BuildCtx<'a> {
     pub scene: &'a crate::scene::schema::Scene,
     pub res: &'a crate::resources::Resources,
+    /// The resolved time step(s).
+    pub dt: &'a crate::timestep::DtAnalysis,
 }
 
 macro_rules! registry {

@@ -94,9 +94,13 @@ pub fn build(spec: &Spec, ctx: &BuildCtx) -> Result<Box<dyn System>, String> {
         }
     }
     members.sort_unstable();
+    // A staged run alternates a fine and a coarse step: the spring must be
+    // resolved by the longer one.
+    let h_max = ctx.dt.coarse_dt.unwrap_or(0.0).max(ctx.dt.dt);
     Ok(Box::new(Tether {
         spec: spec.clone(),
         members,
+        h_max,
         anchors: None,
         slots: Vec::new(),
     }))
@@ -106,6 +110,8 @@ pub struct Tether {
     pub spec: Spec,
     /// Body indices of the tethered bodies, sorted.
     members: Vec<u32>,
+    /// Longest step the run takes \[s\].
+    h_max: f64,
     /// (particle id, anchor) in id order; None until the first evaluation.
     anchors: Option<Vec<(u64, DVec3)>>,
     /// Slot of each anchor in the dense state (re-derived when slots change).
@@ -130,7 +136,7 @@ impl Tether {
         }
         // The scene's time step does not know about the tether, so check here,
         // where the masses are known, that the spring and dashpot stay well resolved.
-        let h = res.params.dt;
+        let h = self.h_max;
         if light.is_finite() {
             let omega = (self.spec.stiffness / light).sqrt();
             if omega * h * MIN_STEPS_PER_PERIOD > 2.0 * std::f64::consts::PI {
@@ -193,8 +199,7 @@ impl System for Tether {
                 // Stepping without a priming pass only happens on resume, and
                 // `load` has restored the anchors then; anything else is a bug.
                 return Err(SimError::Other(
-                    "tether: first evaluation outside the priming pass and no saved anchors"
-                        .into(),
+                    "tether: first evaluation outside the priming pass and no saved anchors".into(),
                 ));
             }
             self.capture(res)?;
@@ -239,6 +244,7 @@ mod tests {
     use crate::scene::schema::Scene;
     use crate::systems::{drift::Drift, kick::Kick};
     use crate::testkit;
+    use crate::timestep::DtAnalysis;
 
     fn scene(bodies: &str) -> Scene {
         let text = format!(
@@ -249,11 +255,32 @@ mod tests {
     }
 
     fn one_body() -> Scene {
-        scene(r#"(name: "held", material: "glass", source: Spheres([(position: (0.0, 0.0, 0.0), radius: 2.4e-3)]))"#)
+        scene(
+            r#"(name: "held", material: "glass", source: Spheres([(position: (0.0, 0.0, 0.0), radius: 2.4e-3)]))"#,
+        )
+    }
+
+    fn steps(h: f64) -> DtAnalysis {
+        DtAnalysis {
+            dt: h,
+            coarse_dt: None,
+            rows: Vec::new(),
+            warnings: Vec::new(),
+            errors: Vec::new(),
+        }
     }
 
     fn tether(spec: Spec, sc: &Scene, res: &Resources) -> Box<dyn System> {
-        build(&spec, &BuildCtx { scene: sc, res }).expect("valid tether")
+        let dt = steps(res.params.dt);
+        build(
+            &spec,
+            &BuildCtx {
+                scene: sc,
+                res,
+                dt: &dt,
+            },
+        )
+        .expect("valid tether")
     }
 
     /// Prime, then run `steps` steps of drift → tether → kick, calling `each` after every step.
@@ -313,7 +340,13 @@ mod tests {
             }
             prev = u;
         });
-        let anchors = t.as_any().unwrap().downcast_ref::<Tether>().unwrap().anchors().unwrap();
+        let anchors = t
+            .as_any()
+            .unwrap()
+            .downcast_ref::<Tether>()
+            .unwrap()
+            .anchors()
+            .unwrap();
         assert_eq!(anchors, &[(0, x0)], "anchor = start position");
         assert_eq!(crossings.len(), 3, "{crossings:?}");
         let half_period = (crossings[2] - crossings[0]) / 2.0;
@@ -322,7 +355,10 @@ mod tests {
             (half_period / want - 1.0).abs() < 1e-5,
             "half period {half_period:e} s vs π sqrt(m/k) = {want:e} s"
         );
-        assert!((amp / (v0.x / omega) - 1.0).abs() < 1e-3, "amplitude {amp:e}");
+        assert!(
+            (amp / (v0.x / omega) - 1.0).abs() < 1e-3,
+            "amplitude {amp:e}"
+        );
         // Motion stays along the push: the other coordinates never move.
         let p = res.state.dy[0].pos;
         assert!((p.y - x0.y).abs() < 1e-18 && (p.z - x0.z).abs() < 1e-18);
@@ -354,7 +390,10 @@ mod tests {
         });
         // Leapfrog: the energy error is bounded, O((ω h)²), never drifting.
         assert!(worst < 1e-4, "relative energy error {worst:e}");
-        assert!(max_el > 0.9 * e0, "the spring did store the energy: {max_el:e} of {e0:e}");
+        assert!(
+            max_el > 0.9 * e0,
+            "the spring did store the energy: {max_el:e} of {e0:e}"
+        );
         let l = crate::energy::report(&mut res);
         assert!(l.relative_residual.abs() < 1e-4, "{l:?}");
         assert_eq!(l.dissipated_other, 0.0);
@@ -407,8 +446,14 @@ mod tests {
         );
         run(&mut world, &mut res, t.as_mut(), 1000, |_| {});
         let t_end = 1000.0 * h;
-        assert!((res.state.dy[1].pos.x - v.x * t_end).abs() < 1e-15, "body1 flies free");
-        assert!(res.state.dy[0].pos.x < 0.99 * v.x * t_end, "held is pulled back");
+        assert!(
+            (res.state.dy[1].pos.x - v.x * t_end).abs() < 1e-15,
+            "body1 flies free"
+        );
+        assert!(
+            res.state.dy[0].pos.x < 0.99 * v.x * t_end,
+            "held is pulled back"
+        );
     }
 
     #[test]
@@ -424,7 +469,14 @@ mod tests {
                 damping,
                 bodies: bodies.iter().map(|s| s.to_string()).collect(),
             };
-            match build(&spec, &BuildCtx { scene: &sc, res: &res }) {
+            match build(
+                &spec,
+                &BuildCtx {
+                    scene: &sc,
+                    res: &res,
+                    dt: &steps(1e-6),
+                },
+            ) {
                 Ok(_) => String::new(),
                 Err(e) => e,
             }
@@ -435,7 +487,10 @@ mod tests {
         assert!(err(0.0, 0.0, &["held"]).contains("do nothing"));
         assert!(err(1.0, 0.0, &[]).contains("empty"));
         let e = err(1.0, 0.0, &["held", "ring"]);
-        assert!(e.contains("`bodies[1]`") && e.contains("held, body1"), "{e}");
+        assert!(
+            e.contains("`bodies[1]`") && e.contains("held, body1"),
+            "{e}"
+        );
         assert!(err(1.0, 0.0, &["held", "held"]).contains("twice"));
         assert_eq!(err(1.0, 0.0, &["body1"]), "", "default names resolve");
         assert_eq!(err(0.0, 0.1, &["held"]), "", "a pure drag is allowed");
