@@ -229,11 +229,22 @@ fn drive(
             eprintln!("warning: {w}");
         }
         crate::signals::install();
-        let bar = progress_bar(sim.end_step, quiet);
-        bar.set_position(sim.res.step);
+        // A staged run's end is a time; show progress in thousandths of it.
+        let end_time = sim.end_time;
+        let len = if end_time.is_some() {
+            1000
+        } else {
+            sim.end_step
+        };
+        let pos = move |s: &Simulation| match end_time {
+            Some(t) => (1000.0 * s.res.time / t) as u64,
+            None => s.res.step,
+        };
+        let bar = progress_bar(len, quiet);
+        bar.set_position(pos(&sim));
         let r = sim.run(|s| {
-            bar.set_position(s.res.step);
-            bar.set_message(format!("t = {:.4e} s", s.res.time));
+            bar.set_position(pos(s));
+            bar.set_message(format!("step {}, t = {:.4e} s", s.res.step, s.res.time));
         });
         bar.finish_and_clear();
         Ok((sim, r))
@@ -372,7 +383,13 @@ fn check(scene: &Path, sets: &[String]) -> ExitCode {
     match Simulation::new(loaded, &RunOptions::default()) {
         Ok(sim) => {
             say!("schedule: {}", sim.schedule.names().join(" → "));
-            say!("steps to run: {}", sim.end_step);
+            match (sim.end_time, sim.dt.coarse_dt) {
+                (Some(t), Some(c)) => say!(
+                    "staged step: fine {:.4e} s near projectiles, coarse {c:.4e} s otherwise; run to t = {t} s",
+                    sim.res.params.dt
+                ),
+                _ => say!("steps to run: {}", sim.end_step),
+            }
             ExitCode::SUCCESS
         }
         Err(e) => scene_error(&e),

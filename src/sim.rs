@@ -42,6 +42,11 @@ pub struct Simulation {
     pub checkpoint_every: Option<u64>,
     pub out_dir: Option<PathBuf>,
     pub wall_seconds: f64,
+    /// A staged run stops when the simulated time reaches this (its step varies).
+    pub end_time: Option<f64>,
+    /// Steps taken at the fine and at the coarse size (staged runs).
+    pub fine_steps: u64,
+    pub coarse_steps: u64,
 }
 
 /// Spawn one particle entity with every component the engine expects.
@@ -67,6 +72,44 @@ pub fn spawn_particle(world: &mut hecs::World, p: &crate::scene::BuiltParticle) 
         world.insert_one(e, Projectile).expect("spawned");
     }
     e
+}
+
+/// When a periodic action is due: every n steps, or (staged runs, whose step
+/// size varies) each time the simulated time passes a multiple of an interval.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Cadence {
+    Steps(u64),
+    Time(f64),
+}
+
+impl Cadence {
+    /// `Time` spans stay in time only when the step varies; with a fixed step
+    /// they become step counts, so outputs land on exact steps.
+    pub fn new(span: &Span, dt: &DtAnalysis) -> Cadence {
+        match (span, dt.coarse_dt) {
+            (Span::Time(t), Some(_)) => Cadence::Time(*t),
+            _ => Cadence::Steps(span_steps(span, dt.dt)),
+        }
+    }
+    /// Due after the step that ended at `time` with size `h`? A multiple of
+    /// the interval in (time − h/2, time + h/2] makes it due, once per multiple.
+    pub fn due(&self, step: u64, time: f64, h: f64) -> bool {
+        match *self {
+            Cadence::Steps(n) => step.is_multiple_of(n),
+            Cadence::Time(t) => ((time + 0.5 * h) / t).floor() > ((time - 0.5 * h) / t).floor(),
+        }
+    }
+}
+
+/// The log cadence: the scene's, or a thousandth of the run.
+pub fn log_cadence(scene: &crate::scene::schema::Scene, dt: &DtAnalysis) -> Cadence {
+    match &scene.run.log_interval {
+        Some(s) => Cadence::new(s, dt),
+        None => match (scene.run.duration, dt.coarse_dt) {
+            (Span::Time(t), Some(_)) => Cadence::Time(t / 1000.0),
+            _ => Cadence::Steps((span_steps(&scene.run.duration, dt.dt) / 1000).max(1)),
+        },
+    }
 }
 
 /// Most steps a run may ask for (a guard against a duration typo running forever).
@@ -165,7 +208,11 @@ impl Simulation {
         let mut list: Vec<Box<dyn System>> = Vec::new();
         let mut issues = Vec::new();
         for e in effects {
-            let ctx = BuildCtx { scene, res: &res };
+            let ctx = BuildCtx {
+                scene,
+                res: &res,
+                dt: &dt,
+            };
             match e.build(&ctx) {
                 Ok(s) => list.push(s),
                 Err(msg) => {
@@ -210,15 +257,12 @@ impl Simulation {
             list.push(Box::new(systems::bond_break::BondBreak::default()));
         }
         list.push(Box::new(systems::kick::Kick));
-        let log_every = match &scene.run.log_interval {
-            Some(s) => span_steps(s, dt.dt),
-            None => (span_steps(&scene.run.duration, dt.dt) / 1000).max(1),
-        };
+        let log_every = log_cadence(scene, &dt);
         let output_every = scene
             .run
             .output_interval
             .as_ref()
-            .map(|s| span_steps(s, dt.dt));
+            .map(|s| Cadence::new(s, &dt));
         let mut output =
             systems::output::Output::new(opts.out_dir.clone(), output_every, log_every);
         output.body_file = scene.output.body_file.clone();
@@ -251,7 +295,10 @@ impl Simulation {
                 )));
             }
         }
-        let end_step = span_steps(&scene.run.duration, dt.dt);
+        let (end_step, end_time) = match (scene.run.duration, dt.coarse_dt) {
+            (Span::Time(t), Some(_)) => (MAX_STEPS, Some(t)),
+            _ => (span_steps(&scene.run.duration, dt.dt), None),
+        };
         let checkpoint_every = scene
             .run
             .checkpoint_every
@@ -270,6 +317,9 @@ impl Simulation {
             checkpoint_every,
             out_dir: opts.out_dir.clone(),
             wall_seconds: 0.0,
+            end_time,
+            fine_steps: 0,
+            coarse_steps: 0,
         })
     }
 
@@ -319,7 +369,16 @@ impl Simulation {
         if !self.primed {
             self.prime()?;
         }
-        self.res.h = self.res.params.dt;
+        self.res.h = match self.dt.coarse_dt {
+            Some(coarse) if !self.projectile_near(coarse) => {
+                self.coarse_steps += 1;
+                coarse
+            }
+            _ => {
+                self.fine_steps += 1;
+                self.res.params.dt
+            }
+        };
         let t = self.res.time;
         let r = self.schedule.step(&mut self.world, &mut self.res);
         if r.is_err() {
@@ -330,6 +389,37 @@ impl Simulation {
             systems::drift::write_back(&mut self.world, &self.res);
         }
         r
+    }
+
+    /// Whether any projectile is in contact, or could reach a particle or a
+    /// wall within three coarse steps at the current closing speed — then the
+    /// staged step stays fine.
+    fn projectile_near(&self, coarse: f64) -> bool {
+        let st = &self.res.state;
+        let ws = &self.res.walls;
+        let reach = 3.0 * coarse;
+        (0..st.len()).filter(|&p| st.projectile[p]).any(|p| {
+            let (xp, vp, rp) = (st.dy[p].pos, st.dy[p].vel, st.radius[p]);
+            let near_particle = (0..st.len()).any(|q| {
+                q != p && {
+                    let gap = (st.dy[q].pos - xp).length() - rp - st.radius[q];
+                    gap < reach * (st.dy[q].vel - vp).length()
+                }
+            });
+            near_particle
+                || (0..ws.len()).any(|w| {
+                    let gap = (xp - ws.point[w]).dot(ws.normal[w]) - rp;
+                    gap < reach * (vp - ws.velocity[w]).length()
+                })
+        })
+    }
+
+    /// Whether the run has reached its end.
+    pub fn finished(&self) -> bool {
+        match self.end_time {
+            Some(t) => self.res.time >= t - 0.25 * self.res.params.dt,
+            None => self.res.step >= self.end_step,
+        }
     }
 
     /// The entities, brought up to date with the dense state.
@@ -352,7 +442,7 @@ impl Simulation {
             self.prime()?;
         }
         let mut result = Ok(());
-        while self.res.step < self.end_step {
+        while !self.finished() {
             if let Err(e) = self.step() {
                 result = Err(e);
                 break;

@@ -55,6 +55,8 @@ pub fn summary(sim: &mut Simulation, status: &str, threads: usize) -> Value {
         "projectiles": projectiles,
         "bonds": {"total": res.bonds.len(), "intact": intact, "broken": res.breaks.len()},
         "neighbour_rebuilds": res.neighbour_rebuilds,
+        "fine_steps": sim.fine_steps,
+        "coarse_steps": sim.coarse_steps,
         "systems": systems,
         "energy": Value::Object(energy),
         "guards": {

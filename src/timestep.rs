@@ -32,7 +32,10 @@ pub struct PairReport {
 
 #[derive(Debug, Clone, Serialize)]
 pub struct DtAnalysis {
+    /// The step \[s\] (for a staged run, the fine step used near projectiles).
     pub dt: f64,
+    /// A staged run's coarse step \[s\], used while no projectile is near a contact.
+    pub coarse_dt: Option<f64>,
     pub rows: Vec<PairReport>,
     pub warnings: Vec<String>,
     pub errors: Vec<String>,
@@ -40,6 +43,12 @@ pub struct DtAnalysis {
 
 /// Analyse the scene and resolve its time step.
 pub fn analyse(scene: &Scene, built: &Built) -> DtAnalysis {
+    let rows = rows_for(scene, built);
+    finish(scene, built, rows)
+}
+
+/// One row per material pair that can meet (and one for the stiffest bond).
+fn rows_for(scene: &Scene, built: &Built) -> Vec<PairReport> {
     let m = &built.materials;
     let nm = m.len();
     let effects: Vec<&str> = scene
@@ -62,10 +71,12 @@ pub fn analyse(scene: &Scene, built: &Built) -> DtAnalysis {
     let mut min_r = vec![f64::INFINITY; nm];
     let mut max_v = vec![0.0f64; nm];
     let mut present = vec![false; nm];
+    let mut count = vec![0usize; nm];
     let (mut zlo, mut zhi) = (f64::INFINITY, f64::NEG_INFINITY);
     for p in &built.particles {
         let k = p.material as usize;
         present[k] = true;
+        count[k] += 1;
         min_mass[k] = min_mass[k].min(p.mass);
         min_r[k] = min_r[k].min(p.radius);
         let v = match p.motion {
@@ -92,7 +103,8 @@ pub fn analyse(scene: &Scene, built: &Built) -> DtAnalysis {
     if contact {
         for a in 0..nm {
             for b in a..nm {
-                if !present[a] || !present[b] {
+                // A like pair needs two particles of the material.
+                if !present[a] || !present[b] || (a == b && count[a] < 2) {
                     continue;
                 }
                 let p = m.params(a as u16, b as u16);
@@ -155,10 +167,17 @@ pub fn analyse(scene: &Scene, built: &Built) -> DtAnalysis {
             rows.push(row("bonds (k_eff)".into(), k, mu, tau, 0.0, 0.0, r));
         }
     }
+    rows
+}
+
+fn finish(scene: &Scene, built: &Built, mut rows: Vec<PairReport>) -> DtAnalysis {
     let tau_min = rows.iter().map(|r| r.tau).fold(f64::INFINITY, f64::min);
     let dt = match scene.run.dt {
         DtSpec::Fixed(h) => h,
         DtSpec::Auto {
+            steps_per_collision,
+        }
+        | DtSpec::Staged {
             steps_per_collision,
         } => {
             if tau_min.is_finite() {
@@ -223,8 +242,28 @@ pub fn analyse(scene: &Scene, built: &Built) -> DtAnalysis {
             ));
         }
     }
+    // The coarse step of a staged run: the same rule without the projectiles.
+    let coarse_dt = match scene.run.dt {
+        DtSpec::Staged {
+            steps_per_collision,
+        } => {
+            let mut b = built.clone();
+            b.particles.retain(|p| !p.projectile);
+            let tau = rows_for(scene, &b)
+                .iter()
+                .map(|r| r.tau)
+                .fold(f64::INFINITY, f64::min);
+            Some(if tau.is_finite() {
+                (tau / steps_per_collision).max(dt)
+            } else {
+                dt
+            })
+        }
+        _ => None,
+    };
     DtAnalysis {
         dt,
+        coarse_dt,
         rows,
         warnings,
         errors,

@@ -27,6 +27,7 @@ pub struct Spec {
 }
 
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum Link {
     /// Intact bonds only (the paper's definition).
     #[default]
@@ -44,17 +45,18 @@ fn default_factor() -> f64 {
 
 pub fn build(spec: &Spec, ctx: &BuildCtx) -> Result<Box<dyn System>, String> {
     if let Link::BondsAndTouching { factor } = spec.link
-        && !(factor.is_finite() && (1.0..=3.0).contains(&factor)) {
-            return Err(format!("`link.factor` must be in [1, 3], got {factor}"));
-        }
-    let dt = ctx.res.params.dt;
+        && !(factor.is_finite() && (1.0..=3.0).contains(&factor))
+    {
+        return Err(format!("`link.factor` must be in [1, 3], got {factor}"));
+    }
+    let dt = ctx.dt;
     let run = &ctx.scene.run;
-    let every = run.output_interval.as_ref().map(|s| crate::sim::span_steps(s, dt));
+    let every = run
+        .output_interval
+        .as_ref()
+        .map(|s| crate::sim::Cadence::new(s, dt));
     let stop = run.stop_when;
-    let log_every = match &run.log_interval {
-        Some(s) => crate::sim::span_steps(s, dt),
-        None => (crate::sim::span_steps(&run.duration, dt) / 1000).max(1),
-    };
+    let log_every = crate::sim::log_cadence(ctx.scene, dt);
     Ok(Box::new(FragmentLabel {
         link: spec.link,
         every,
@@ -67,8 +69,8 @@ pub fn build(spec: &Spec, ctx: &BuildCtx) -> Result<Box<dyn System>, String> {
 
 pub struct FragmentLabel {
     pub link: Link,
-    every: Option<u64>,
-    log_every: u64,
+    every: Option<crate::sim::Cadence>,
+    log_every: crate::sim::Cadence,
     stop: Option<StopRule>,
     last_break_time: f64,
     seen_breaks: usize,
@@ -87,17 +89,19 @@ impl System for FragmentLabel {
             self.seen_breaks = res.breaks.len();
         }
         let step = res.step;
-        let at_output = res.priming || self.every.is_some_and(|e| step.is_multiple_of(e));
-        let at_log = self.stop.is_some() && step.is_multiple_of(self.log_every);
+        let at_output = res.priming || self.every.is_some_and(|e| e.due(step, res.time, res.h));
+        let at_log = self.stop.is_some() && self.log_every.due(step, res.time, res.h);
         if at_output || at_log {
             res.fragments = Some(label(res, self.link));
         }
-        if at_log && !res.priming
-            && let Some(StopRule::FragmentsSeparated { quiet, min_time }) = self.stop {
-                res.stop_requested = res.time >= min_time
-                    && res.time - self.last_break_time >= quiet
-                    && !fragments_touch(res);
-            }
+        if at_log
+            && !res.priming
+            && let Some(StopRule::FragmentsSeparated { quiet, min_time }) = self.stop
+        {
+            res.stop_requested = res.time >= min_time
+                && res.time - self.last_break_time >= quiet
+                && !fragments_touch(res);
+        }
         Ok(())
     }
     fn finish(&mut self, _world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
@@ -147,7 +151,10 @@ fn fragments_touch(res: &Resources) -> bool {
     let st = &res.state;
     (0..res.pairs.len()).any(|k| {
         let (i, j) = (res.pairs.i[k] as usize, res.pairs.j[k] as usize);
-        res.pairs.hist[k].active && !st.projectile[i] && !st.projectile[j] && f.labels[i] != f.labels[j]
+        res.pairs.hist[k].active
+            && !st.projectile[i]
+            && !st.projectile[j]
+            && f.labels[i] != f.labels[j]
     })
 }
 
@@ -161,11 +168,15 @@ mod tests {
 
     /// Resources over `n` beads with the given bonds (slot pairs) put in the table directly.
     fn with_bonds(n: u64, bonds: &[(u32, u32)]) -> Resources {
-        let ps: Vec<_> = (0..n).map(|i| testkit::bead(10 + i, DVec3::new(i as f64, 0.0, 0.0), DVec3::ZERO)).collect();
+        let ps: Vec<_> = (0..n)
+            .map(|i| testkit::bead(10 + i, DVec3::new(i as f64, 0.0, 0.0), DVec3::ZERO))
+            .collect();
         let mut world = testkit::world(&ps);
         let mut res = testkit::resources(testkit::glass(None), 1e-6);
         res.h = 0.0;
-        crate::systems::drift::Drift.run(&mut world, &mut res).unwrap();
+        crate::systems::drift::Drift
+            .run(&mut world, &mut res)
+            .unwrap();
         let mut sorted = bonds.to_vec();
         sorted.sort_by_key(|&(a, b)| pair_key(10 + a as u64, 10 + b as u64));
         for &(a, b) in &sorted {
@@ -186,7 +197,12 @@ mod tests {
         assert_eq!(f.summary.fragment_count, 4);
         assert_eq!(f.summary.single_particle_count, 1);
         // Break the chain's middle bond mid-run: 0 | 1-2.
-        let k = res.bonds.key.iter().position(|&k| k == pair_key(10, 11)).unwrap();
+        let k = res
+            .bonds
+            .key
+            .iter()
+            .position(|&k| k == pair_key(10, 11))
+            .unwrap();
         res.bonds.intact[k] = false;
         let f = label(&res, Link::Bonds);
         assert_eq!(f.labels, vec![10, 11, 11, 13, 13, 13, 16, 17, 17]);
@@ -202,7 +218,9 @@ mod tests {
         res.state.dy[0].pos = DVec3::ZERO;
         res.rebuild_neighbours = true;
         let mut world = hecs::World::new();
-        crate::systems::neighbour_search::NeighbourSearch::new(true, false).run(&mut world, &mut res).unwrap();
+        crate::systems::neighbour_search::NeighbourSearch::new(true, false)
+            .run(&mut world, &mut res)
+            .unwrap();
         assert_eq!(label(&res, Link::Bonds).summary.fragment_count, 3);
         let f = label(&res, Link::BondsAndTouching { factor: 1.1 });
         assert_eq!(f.labels[0], f.labels[1]);

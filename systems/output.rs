@@ -16,8 +16,8 @@ pub struct Output {
     pub dir: Option<PathBuf>,
     /// Write the final state as a body file of this name (in `dir`).
     pub body_file: Option<String>,
-    pub output_every: Option<u64>,
-    pub log_every: u64,
+    pub output_every: Option<crate::sim::Cadence>,
+    pub log_every: crate::sim::Cadence,
     energy: Option<Stream>,
     walls: Option<Stream>,
     breaks: Option<Stream>,
@@ -44,7 +44,11 @@ struct OutputState {
 }
 
 impl Output {
-    pub fn new(dir: Option<PathBuf>, output_every: Option<u64>, log_every: u64) -> Output {
+    pub fn new(
+        dir: Option<PathBuf>,
+        output_every: Option<crate::sim::Cadence>,
+        log_every: crate::sim::Cadence,
+    ) -> Output {
         Output {
             dir,
             body_file: None,
@@ -89,9 +93,10 @@ impl Output {
             for k in 0..res.walls.len() {
                 let f = res.walls.force[k];
                 let p = res.walls.point[k];
+                let n = res.walls.normal[k];
                 w.row(&format!(
-                    "{t},{step},{},{},{},{},{},{},{}",
-                    res.walls.name[k], f.x, f.y, f.z, p.x, p.y, p.z
+                    "{t},{step},{},{},{},{},{},{},{},{},{},{}",
+                    res.walls.name[k], f.x, f.y, f.z, p.x, p.y, p.z, n.x, n.y, n.z
                 ))?;
             }
         }
@@ -188,7 +193,10 @@ impl System for Output {
         }
         let files = [
             ("energy.csv", energy_header()),
-            ("walls.csv", "time,step,wall,fx,fy,fz,px,py,pz".to_string()),
+            (
+                "walls.csv",
+                "time,step,wall,fx,fy,fz,px,py,pz,nx,ny,nz".to_string(),
+            ),
             (
                 "bonds_broken.csv",
                 "time,step,a,b,mode,strain,normal_force,tangential_force,energy".to_string(),
@@ -235,11 +243,11 @@ impl System for Output {
     }
     fn run(&mut self, _world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
         let step = res.step;
-        if res.priming || step.is_multiple_of(self.log_every) {
+        if res.priming || self.log_every.due(step, res.time, res.h) {
             self.log(res)?;
         }
         if let Some(every) = self.output_every
-            && (res.priming || step.is_multiple_of(every))
+            && (res.priming || every.due(step, res.time, res.h))
         {
             let suffix = format!("-{:06}", self.index);
             self.snapshot(res, &suffix)?;
@@ -249,8 +257,19 @@ impl System for Output {
         Ok(())
     }
     fn finish(&mut self, world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
-        if !res.step.is_multiple_of(self.log_every) {
+        if !self.log_every.due(res.step, res.time, res.h) {
             self.log(res)?;
+        }
+        // Every snapshot series ends on the final state, even off an output
+        // step. The index is not advanced, so a checkpoint taken afterwards
+        // (or a resumed run) overwrites this extra snapshot identically.
+        if self
+            .output_every
+            .is_some_and(|e| !e.due(res.step, res.time, res.h))
+        {
+            let suffix = format!("-{:06}", self.index);
+            self.snapshot(res, &suffix)?;
+            self.index_row(res)?;
         }
         self.snapshot(res, "")?;
         if let (Some(dir), Some(name)) = (&self.dir, &self.body_file) {

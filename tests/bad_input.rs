@@ -406,6 +406,16 @@ fn wrong_type_list_for_struct() {
 }
 
 #[test]
+fn misspelt_field_inside_a_variant() {
+    scene_case(
+        "misspelt_variant_field.ron",
+        Exact(5, 95),
+        &["k_tt", "materials.glass.tangential"],
+        &["expected one of `mu_s`, `k_t`"],
+    );
+}
+
+#[test]
 fn wrong_type_list_for_string() {
     scene_case(
         "wrong_type_list_for_string.ron",
@@ -1342,6 +1352,7 @@ fn set_several_bad_reports_each() {
 fn corpus_is_covered() {
     const COVERED: &[&str] = &[
         "absurd_duration.ron",
+        "misspelt_variant_field.ron",
         "binary.ron",
         "body_bond_missing_particle.ron",
         "body_file_binary.ron",

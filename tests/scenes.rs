@@ -3,6 +3,8 @@
 use std::path::Path;
 use std::process::Command;
 
+/// Scene files: RON files whose top-level value is not a named non-scene
+/// document (`Body(..)`, `Sweep(..)`, `Recipe(..)`).
 fn scene_files() -> Vec<std::path::PathBuf> {
     let mut v: Vec<_> = walk(
         Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -10,8 +12,15 @@ fn scene_files() -> Vec<std::path::PathBuf> {
             .as_path(),
     )
     .into_iter()
+    .filter(|p| p.extension().is_some_and(|e| e == "ron"))
     .filter(|p| {
-        p.extension().is_some_and(|e| e == "ron") && !p.to_string_lossy().ends_with(".body.ron")
+        let text = std::fs::read_to_string(p).unwrap();
+        let root = sinter::scene::ron_cst::parse(&text).unwrap();
+        match &root.kind {
+            sinter::scene::ron_cst::NodeKind::Struct { name: Some(n), .. }
+            | sinter::scene::ron_cst::NodeKind::Tuple { name: Some(n), .. } => n == "Scene",
+            _ => true,
+        }
     })
     .collect();
     v.sort();

@@ -93,11 +93,19 @@ pub enum Span {
 
 /// Time-step choice.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
 pub enum DtSpec {
     /// A fixed step \[s\].
     Fixed(f64),
     /// The shortest collision time over the pairs that can meet, divided by `steps_per_collision`.
     Auto { steps_per_collision: f64 },
+    /// Two steps, each `steps_per_collision` of its own collision time: a fine
+    /// one (all pairs) while any projectile is in contact or about to be, and
+    /// a coarse one (the pairs without projectiles) otherwise. A stiff
+    /// projectile pair then costs fine steps only while it matters
+    /// (docs/accuracy-cost.md). Output cadences given as `Time` are then
+    /// honoured in simulated time.
+    Staged { steps_per_collision: f64 },
 }
 
 impl Default for DtSpec {
@@ -110,6 +118,7 @@ impl Default for DtSpec {
 
 /// Early stop conditions.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
 pub enum StopRule {
     /// Stop when no bond has broken for `quiet` seconds, no two target
     /// fragments are in contact, and at least `min_time` has passed.
@@ -141,6 +150,7 @@ pub struct MaterialSpec {
 
 /// Normal elastic slot.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
 pub enum NormalSpec {
     /// F = −k_n x n̂ + C_n u_n, the dashpot may pull at the end of a contact (the closed form assumes it).
     Linear { k_n: f64 },
@@ -170,6 +180,7 @@ pub enum DampingSpec {
 
 /// Tangential slot.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize, Default)]
+#[serde(deny_unknown_fields)]
 pub enum TangentialSpec {
     /// No tangential force and no history.
     #[default]
@@ -205,6 +216,7 @@ pub enum FrameMethod {
 
 /// Rolling slot.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize, Default)]
+#[serde(deny_unknown_fields)]
 pub enum RollingSpec {
     #[default]
     None,
@@ -220,6 +232,7 @@ pub enum RollingSpec {
 
 /// Twisting slot.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize, Default)]
+#[serde(deny_unknown_fields)]
 pub enum TwistingSpec {
     #[default]
     None,
@@ -348,6 +361,7 @@ pub struct BodySpec {
 
 /// Motion of a body's particles.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize, Default)]
+#[serde(deny_unknown_fields)]
 pub enum MotionSpec {
     #[default]
     Free,
@@ -477,6 +491,7 @@ pub enum BondRule {
 /// A value, or a truncated Gaussian drawn per bond from a generator keyed by
 /// (pair ids, scene seed).
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
 pub enum Dist {
     Fixed(f64),
     Gaussian {
@@ -579,7 +594,9 @@ fn x_axis() -> DVec3 {
 #[derive(Debug, Clone, Deserialize, Serialize, Default)]
 #[serde(deny_unknown_fields)]
 pub struct OutputSpec {
-    /// Write VTK PolyData snapshots (`vtk/particles-NNNNNN.vtp`, a `.pvd` index) at output intervals. Default false.
+    /// Write VTK PolyData snapshots at output intervals (`vtk/particles_NNNNNN.vtp`
+    /// with bonds as lines, `vtk/walls_NNNNNN.vtp`, and `particles.pvd` / `walls.pvd`
+    /// collections for ParaView). Needs `run.output_interval`. Default false.
     #[serde(default)]
     pub vtk: bool,
     /// Write the bonded body (positions, bonds) at the end as a body file with this name. Default none.

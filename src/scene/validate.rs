@@ -200,6 +200,9 @@ pub fn scene(s: &Scene, loc: &Locator) -> Result<(), SceneError> {
         DtSpec::Fixed(h) => c.positive("run.dt", h, "s"),
         DtSpec::Auto {
             steps_per_collision,
+        }
+        | DtSpec::Staged {
+            steps_per_collision,
         } => c.in_range(
             "run.dt.steps_per_collision",
             steps_per_collision,
