@@ -266,6 +266,14 @@ impl Simulation {
         let mut output =
             systems::output::Output::new(opts.out_dir.clone(), output_every, log_every);
         output.body_file = scene.output.body_file.clone();
+        if let Some(crate::scene::schema::StopRule::WallForceDrop {
+            wall,
+            min_force,
+            fraction,
+        }) = &scene.run.stop_when
+        {
+            output.force_drop = Some((wall.clone(), *min_force, *fraction));
+        }
         if scene.output.vtk {
             output.vtk = Some(crate::vtk_output::write_snapshot);
         }

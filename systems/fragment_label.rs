@@ -55,7 +55,7 @@ pub fn build(spec: &Spec, ctx: &BuildCtx) -> Result<Box<dyn System>, String> {
         .output_interval
         .as_ref()
         .map(|s| crate::sim::Cadence::new(s, dt));
-    let stop = run.stop_when;
+    let stop = run.stop_when.clone();
     let log_every = crate::sim::log_cadence(ctx.scene, dt);
     Ok(Box::new(FragmentLabel {
         link: spec.link,

@@ -25,6 +25,9 @@ pub struct Output {
     pub index: u64,
     /// The ledger at the last log row.
     pub last_ledger: EnergyLedger,
+    /// `WallForceDrop` stop rule: (wall name, min force, fraction) and the peak so far.
+    pub force_drop: Option<(String, f64, f64)>,
+    peak_force: f64,
     /// Stream lengths to cut back to and append from (resuming a checkpoint).
     resume: Option<OutputState>,
     /// VTK snapshot writer, called with (dir, state, snapshot index) at each snapshot.
@@ -41,6 +44,7 @@ struct OutputState {
     energy_len: u64,
     walls_len: u64,
     breaks_len: u64,
+    peak_force: f64,
 }
 
 impl Output {
@@ -61,6 +65,8 @@ impl Output {
             last_ledger: EnergyLedger::default(),
             resume: None,
             vtk: None,
+            force_drop: None,
+            peak_force: 0.0,
         }
     }
 
@@ -89,6 +95,15 @@ impl Output {
             }
         }
         res.breaks_unflushed = res.breaks.len();
+        if let Some((wall, min_force, fraction)) = &self.force_drop
+            && let Some(k) = res.walls.name.iter().position(|n| n == wall)
+        {
+            let f = res.walls.force[k].length();
+            self.peak_force = self.peak_force.max(f);
+            if !res.priming && self.peak_force > *min_force && f < fraction * self.peak_force {
+                res.stop_requested = true;
+            }
+        }
         if let Some(w) = &mut self.walls {
             for k in 0..res.walls.len() {
                 let f = res.walls.force[k];
@@ -232,12 +247,14 @@ impl System for Output {
             energy_len: len(&self.energy),
             walls_len: len(&self.walls),
             breaks_len: len(&self.breaks),
+            peak_force: self.peak_force,
         };
         Some(postcard::to_stdvec(&st).expect("serialises"))
     }
     fn load(&mut self, state: &[u8]) -> Result<(), String> {
         let st: OutputState = postcard::from_bytes(state).map_err(|e| e.to_string())?;
         self.index = st.index;
+        self.peak_force = st.peak_force;
         self.resume = Some(st);
         Ok(())
     }

@@ -461,7 +461,7 @@ pub fn build(s: &Scene, src: &SceneSource, loc: &Locator) -> Result<Built, Scene
             }
             x *= 1.0 - b.contract;
             let pos = centre + x + b.offset;
-            let m = masses[k];
+            let m = masses[k] * b.mass_scale;
             let mut vel = r.velocity + b.velocity;
             let mut spin = r.angular_velocity + b.angular_velocity;
             if let Some(q) = rot {

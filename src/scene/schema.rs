@@ -82,6 +82,10 @@ fn yes() -> bool {
     true
 }
 
+fn one() -> f64 {
+    1.0
+}
+
 /// An amount of simulated time or a number of steps.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
 pub enum Span {
@@ -117,12 +121,19 @@ impl Default for DtSpec {
 }
 
 /// Early stop conditions.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub enum StopRule {
     /// Stop when no bond has broken for `quiet` seconds, no two target
     /// fragments are in contact, and at least `min_time` has passed.
     FragmentsSeparated { quiet: f64, min_time: f64 },
+    /// Stop once the force on wall `wall` has exceeded `min_force` \[N\] and then
+    /// fallen below `fraction` of its peak (a specimen that has failed).
+    WallForceDrop {
+        wall: String,
+        min_force: f64,
+        fraction: f64,
+    },
 }
 
 /// A material: one variant per contact-model slot (normal, damping,
@@ -357,6 +368,13 @@ pub struct BodySpec {
     /// Move every centre this fraction closer to the body's centroid before bonding (the paper uses 0.1). Default 0.
     #[serde(default)]
     pub contract: f64,
+    /// Multiply every mass (and moment of inertia) by this factor. Mass
+    /// scaling for quasi-static tests: collision times grow by its square
+    /// root, so a slow loading needs that many fewer steps; valid while the
+    /// loading stays far slower than the (scaled) wave speed — check by
+    /// comparing against an unscaled run at the fastest rate. Default 1.
+    #[serde(default = "one")]
+    pub mass_scale: f64,
 }
 
 /// Motion of a body's particles.

@@ -220,6 +220,27 @@ pub fn scene(s: &Scene, loc: &Locator) -> Result<(), SceneError> {
             span(&mut c, name, v);
         }
     }
+    if let Some(StopRule::WallForceDrop {
+        wall,
+        min_force,
+        fraction,
+    }) = &s.run.stop_when
+    {
+        c.positive("run.stop_when.min_force", *min_force, "N");
+        c.in_range("run.stop_when.fraction", *fraction, 0.0, 1.0, true);
+        let names: Vec<String> = s
+            .walls
+            .iter()
+            .enumerate()
+            .map(|(i, w)| w.name.clone().unwrap_or_else(|| format!("wall{i}")))
+            .collect();
+        if !names.contains(wall) {
+            c.fail(
+                "run.stop_when.wall",
+                format!("no wall named \"{wall}\"; walls are: {}", names.join(", ")),
+            );
+        }
+    }
     if let Some(StopRule::FragmentsSeparated { quiet, min_time }) = s.run.stop_when {
         c.positive("run.stop_when.quiet", quiet, "s");
         c.non_negative("run.stop_when.min_time", min_time, "s");
@@ -337,6 +358,7 @@ pub fn scene(s: &Scene, loc: &Locator) -> Result<(), SceneError> {
             c.finite(&format!("{p}.rotate"), angle);
         }
         c.in_range(&format!("{p}.contract"), b.contract, 0.0, 0.5, false);
+        c.in_range(&format!("{p}.mass_scale"), b.mass_scale, 0.0, 1e12, true);
         match b.motion {
             MotionSpec::Prescribed { velocity, spin } => {
                 c.vec(&format!("{p}.motion.velocity"), velocity);
