@@ -53,8 +53,11 @@ impl Geom {
             return None;
         }
         let dist = dist2.sqrt();
-        let n = d / dist;
-        let l_i = (si * si - sj * sj + dist2) / (2.0 * dist);
+        // One division for the whole geometry: divisions are the kernel's
+        // longest-latency operations.
+        let inv = 1.0 / dist;
+        let n = d * inv;
+        let l_i = 0.5 * (si * si - sj * sj + dist2) * inv;
         let l_j = dist - l_i;
         Some(Geom {
             n,
@@ -231,7 +234,7 @@ pub fn evaluate<const RT: bool>(
         let cap = t.mu_s * e.f_n;
         if !bonded && trial_mag > cap {
             // Slip: force at the cap along its own direction; spring restarts at b × cap.
-            let dir = trial / trial_mag;
+            let dir = trial * (1.0 / trial_mag);
             f_t = cap * dir;
             hist.s = (t.slip_reset * cap / t.k_t) * dir;
         } else {
