@@ -145,12 +145,12 @@ impl Ctx<'_> {
         }
         let (i, j) = (self.i[k] as usize, self.j[k] as usize);
         let rmin = self.radius[i].min(self.radius[j]);
-        let frac = if bonded {
-            (self.rho0[b as usize] - g.dist).max(0.0) / rmin
+        let over = if bonded {
+            (self.rho0[b as usize] - g.dist).max(0.0)
         } else {
-            g.x / rmin
+            g.x
         };
-        tally.guard(frac, (self.id[i], self.id[j]), self.guards);
+        tally.guard_scaled(over, rmin, (self.id[i], self.id[j]), self.guards);
         let shear = if bonded && p.tangential.is_some_and(|t| e.trial_t > t.mu_s * p.k_n * g.x) {
             e.trial_t
         } else {

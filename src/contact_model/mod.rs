@@ -351,6 +351,18 @@ impl Tally {
     /// Record an overlap of `frac` (fraction of the smaller radius).
     #[inline(always)]
     pub fn guard(&mut self, frac: f64, ids: (u64, u64), g: &crate::scene::schema::GuardSpec) {
+        self.guard_scaled(frac, 1.0, ids, g);
+    }
+
+    /// As `guard` for an overlap `x` on a length scale `r` (frac = x / r),
+    /// dividing only when the overlap matters: most pairs are below every
+    /// threshold and below the maximum seen.
+    #[inline(always)]
+    pub fn guard_scaled(&mut self, x: f64, r: f64, ids: (u64, u64), g: &crate::scene::schema::GuardSpec) {
+        if x <= g.warn * r && x <= self.max_frac * r {
+            return;
+        }
+        let frac = x / r;
         if frac > g.warn {
             self.warn += 1;
             if frac > g.severe {

@@ -111,8 +111,10 @@ pub fn apply_impulse(
         let wt = w - w.dot(n) * n;
         let m = wt.length();
         if m > 0.0 {
-            let j = (order.roll_cap * h).min(m / k);
-            let dl = -j / m * wt;
+            let cap = order.roll_cap * h;
+            // Full stop when the cap suffices (cap k ≥ m), else slide at the cap.
+            let j = if cap * k >= m { m / k } else { cap };
+            let dl = wt * (-j / m);
             *omega_i += dl * inv_i;
             if let Some(oj) = omega_j.as_deref_mut() {
                 *oj -= dl * inv_j;
