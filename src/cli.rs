@@ -94,6 +94,8 @@ pub enum Command {
     },
     /// Render a snapshot of a run as a PNG (or every snapshot, for an animation).
     Render(crate::render_cli::RenderArgs),
+    /// Accuracy against cost: reference problems at a range of settings; writes docs/accuracy-cost.md.
+    Accuracy(crate::accuracy::AccuracyArgs),
     /// Throughput benchmarks (particle-steps per second); see docs/performance.md.
     Bench {
         /// Smaller sizes and shorter runs.
@@ -137,6 +139,7 @@ pub fn main() -> ExitCode {
             crate::build_target::main(&recipe, out, quiet)
         }
         Command::Render(args) => crate::render_cli::main(&args),
+        Command::Accuracy(args) => crate::accuracy::main(&args),
         Command::Bench { quick, json } => crate::bench::main(quick, json.as_deref()),
     }
 }

@@ -27,6 +27,7 @@
 //! small scenes, a CSR gather for large ones — same numbers, same order);
 //! chunk sizes are constants; random draws are keyed by (ids, seed).
 
+pub mod accuracy;
 pub mod analysis;
 pub mod analyze;
 pub mod bench;
