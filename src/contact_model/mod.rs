@@ -358,7 +358,13 @@ impl Tally {
     /// dividing only when the overlap matters: most pairs are below every
     /// threshold and below the maximum seen.
     #[inline(always)]
-    pub fn guard_scaled(&mut self, x: f64, r: f64, ids: (u64, u64), g: &crate::scene::schema::GuardSpec) {
+    pub fn guard_scaled(
+        &mut self,
+        x: f64,
+        r: f64,
+        ids: (u64, u64),
+        g: &crate::scene::schema::GuardSpec,
+    ) {
         if x <= g.warn * r && x <= self.max_frac * r {
             return;
         }
