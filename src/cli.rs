@@ -94,6 +94,8 @@ pub enum Command {
     },
     /// Render a snapshot of a run as a PNG (or every snapshot, for an animation).
     Render(crate::render_cli::RenderArgs),
+    /// Tables and figures of a finished sweep, like the paper's (see docs/report.md).
+    Report(crate::report::ReportArgs),
     /// Accuracy against cost: reference problems at a range of settings; writes docs/accuracy-cost.md.
     Accuracy(crate::accuracy::AccuracyArgs),
     /// Throughput benchmarks (particle-steps per second); see docs/performance.md.
@@ -139,6 +141,7 @@ pub fn main() -> ExitCode {
             crate::build_target::main(&recipe, out, quiet)
         }
         Command::Render(args) => crate::render_cli::main(&args),
+        Command::Report(args) => crate::report::main(&args),
         Command::Accuracy(args) => crate::accuracy::main(&args),
         Command::Bench { quick, json } => crate::bench::main(quick, json.as_deref()),
     }

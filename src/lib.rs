@@ -46,6 +46,7 @@ pub mod pair_force;
 pub mod par;
 pub mod render;
 pub mod render_cli;
+pub mod report;
 pub mod resources;
 pub mod scene;
 pub mod schedule;

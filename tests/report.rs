@@ -1,0 +1,254 @@
+//! `sinter report`: the closed forms it rests on (σ_t = 2F/(πDL), Spearman's
+//! ρ), the paper's tables as embedded, and both reports end to end on real
+//! sweeps run by the binary: small ones, so the numbers are checked against
+//! the sweep's own `sweep.csv` and `walls.csv`, not against constants.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use sinter::report::{
+    self, PAPER_TABLE1, PAPER_TABLE2, WallHistory, fractional_ranks, paper_point, spearman,
+    tensile_strength,
+};
+
+fn sinter(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_sinter"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("sinter runs")
+}
+
+fn temp_dir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("sinter-report-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn scenes() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes")
+}
+
+fn ok(o: &std::process::Output) {
+    assert!(
+        o.status.success(),
+        "exit {:?}\n{}",
+        o.status.code(),
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+fn is_png(path: &Path) -> bool {
+    std::fs::read(path).is_ok_and(|b| b.starts_with(b"\x89PNG\r\n\x1a\n") && b.len() > 10_000)
+}
+
+#[test]
+fn tensile_strength_is_the_brazilian_closed_form() {
+    // 2F/(πDL) for F = 250 N, D = 25 mm, L = 10 mm: 636.6198 kPa.
+    let s = tensile_strength(250.0, 25e-3, 10e-3);
+    assert!((s - 636_619.772_367_581_4).abs() < 1e-6, "{s}");
+    // Linear in F, inverse in D and L.
+    assert!((tensile_strength(500.0, 25e-3, 10e-3) / s - 2.0).abs() < 1e-14);
+    assert!((tensile_strength(250.0, 50e-3, 10e-3) / s - 0.5).abs() < 1e-14);
+}
+
+#[test]
+fn spearman_matches_hand_values_with_ties() {
+    assert_eq!(
+        fractional_ranks(&[10.0, 30.0, 20.0, 20.0]),
+        vec![1.0, 4.0, 2.5, 2.5]
+    );
+    let rho = |a: &[f64], b: &[f64]| spearman(a, b).unwrap();
+    assert!((rho(&[1.0, 2.0, 3.0, 4.0], &[10.0, 20.0, 30.0, 40.0]) - 1.0).abs() < 1e-12);
+    assert!((rho(&[1.0, 2.0, 3.0, 4.0], &[4.0, 3.0, 2.0, 1.0]) + 1.0).abs() < 1e-12);
+    // d = (0, 1, -1, 0) without ties: ρ = 1 − 6·2/(4·15) = 0.8.
+    assert!((rho(&[1.0, 2.0, 3.0, 4.0], &[1.0, 3.0, 2.0, 4.0]) - 0.8).abs() < 1e-12);
+    // Constant data has no rank correlation.
+    assert!(spearman(&[1.0, 1.0, 1.0], &[1.0, 2.0, 3.0]).is_none());
+}
+
+#[test]
+fn embedded_paper_tables_are_consistent() {
+    // Table 1 is printed best first; the eight unbroken points tie at the top.
+    for w in PAPER_TABLE1.windows(2) {
+        assert!(w[0].mean_a <= w[1].mean_a);
+    }
+    assert_eq!(
+        PAPER_TABLE1.iter().filter(|p| p.mean_a == 0.714857).count(),
+        8
+    );
+    // Every Table 2 run is at a Table 1 point, best first, within the paper's friction grid.
+    for w in PAPER_TABLE2.windows(2) {
+        assert!(w[0].a <= w[1].a);
+    }
+    for b in PAPER_TABLE2 {
+        assert!(
+            paper_point(b.x_mm * 1e-3, b.y_mm * 1e-3).is_some(),
+            "{b:?} not in Table 1"
+        );
+        assert!((0.140..=0.148).contains(&b.mu_s));
+    }
+    // Lookup is by position within 1 µm, not by row order.
+    assert_eq!(paper_point(-6.75735e-3, -2.75084e-3), Some(6));
+    assert_eq!(paper_point(-6.75735e-3 + 2e-6, -2.75084e-3), None);
+}
+
+/// Two Table 1 points × two μ_s of the 78 m/s impact, shortened: a real sweep,
+/// scored against the experiment by the sweep itself.
+#[test]
+fn impact_report_tables_agree_with_the_sweep() {
+    let dir = temp_dir("impact");
+    let sweep = dir.join("sweep.ron");
+    std::fs::write(
+        &sweep,
+        format!(
+            r#"Sweep(
+    name: "report test",
+    base: "{base}",
+    experiment: "{exp}",
+    params: Product([
+        Param(path: "projectiles[0].aim", values: [(-6.75735e-3, -2.75084e-3), (-1.28281e-3, 0.0986582e-3)]),
+        Param(path: "materials.glass.tangential.mu_s", values: [0.02, 0.141]),
+    ]),
+)"#,
+            base = scenes().join("impact78.ron").display(),
+            exp = Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("data/experiment1_fragments.csv")
+                .display(),
+        ),
+    )
+    .unwrap();
+    let out = dir.join("out");
+    ok(&sinter(&[
+        "sweep",
+        sweep.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]));
+    let o = sinter(&["report", "impact", out.to_str().unwrap(), "--paper"]);
+    ok(&o);
+    let md = std::fs::read_to_string(out.join("report/report.md")).expect("report.md");
+    assert!(is_png(&out.join("report/fig7.png")), "fig7.png");
+    let svg = std::fs::read_to_string(out.join("report/fig7.svg")).expect("fig7.svg");
+    assert!(svg.contains("<svg") && svg.contains("</svg>"));
+
+    // The per-point mean of A in the report is the mean of sweep.csv's column.
+    let r = report::impact(&out, true).expect("report");
+    let csv = report::Csv::read(&out.join("sweep.csv")).expect("sweep.csv");
+    let ca = csv.require("fidelity_A").unwrap();
+    let a: Vec<f64> = (0..csv.rows.len())
+        .map(|r| csv.number(r, ca).unwrap().expect("scored"))
+        .collect();
+    assert_eq!(a.len(), 4);
+    for v in &a {
+        assert!((0.0..=1.0).contains(v), "A = {v}");
+    }
+    let means: Vec<f64> = r.points.iter().map(|p| p.mean_a).collect();
+    assert_eq!(means.len(), 2);
+    let mut expected = [(a[0] + a[1]) / 2.0, (a[2] + a[3]) / 2.0];
+    let mut got = [means[0], means[1]];
+    expected.sort_by(f64::total_cmp);
+    got.sort_by(f64::total_cmp);
+    for (e, g) in expected.iter().zip(got) {
+        assert!((e - g).abs() < 1e-12, "⟨A⟩ {g} vs sweep.csv {e}");
+    }
+    // Both points are paper points and the paper's values are set beside ours.
+    assert!(md.contains("0.131877") && md.contains("0.714857"), "{md}");
+    assert!(md.contains("Table 2"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Fast plate speeds of the Brazilian test with both tensile criteria: the
+/// report's F_max is the peak of each run's walls.csv, σ_t its closed form.
+#[test]
+fn brazilian_report_reads_the_plate_forces() {
+    let dir = temp_dir("brazilian");
+    let sweep = dir.join("sweep.ron");
+    let target = scenes().join("target");
+    std::fs::write(
+        &sweep,
+        format!(
+            r#"Sweep(
+    name: "fast brazilian",
+    base: "{base}",
+    params: Product([
+        List([
+            Param(path: "walls[0].velocity", values: [(0.0, 0.0, -1e-2), (0.0, 0.0, -2e-2)]),
+            Param(path: "walls[1].velocity", values: [(0.0, 0.0, 1e-2), (0.0, 0.0, 2e-2)]),
+            Param(path: "run.duration", values: [Time(0.05), Time(0.025)]),
+            Param(path: "run.log_interval", values: [Time(5e-5), Time(2.5e-5)]),
+        ]),
+        Param(path: "bodies[0].source",
+              values: [File("{strain}"), File("{stress}")]),
+    ]),
+)"#,
+            base = scenes().join("brazilian/brazilian.ron").display(),
+            strain = target.join("target.body.ron").display(),
+            stress = target.join("target_stress.body.ron").display(),
+        ),
+    )
+    .unwrap();
+    let out = dir.join("out");
+    ok(&sinter(&[
+        "sweep",
+        sweep.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]));
+    ok(&sinter(&["report", "brazilian", out.to_str().unwrap()]));
+    let md = std::fs::read_to_string(out.join("report/report.md")).expect("report.md");
+    for f in ["strength_vs_speed.png", "force_displacement.png"] {
+        assert!(is_png(&out.join("report").join(f)), "{f}");
+    }
+    assert!(
+        md.contains("| 20 | strain |") && md.contains("| 40 | stress |"),
+        "{md}"
+    );
+
+    let r = report::brazilian(&out, &Default::default()).expect("report");
+    assert_eq!(r.runs.len(), 4);
+    for run in &r.runs {
+        let walls = out.join("runs").join(&run.folder).join("walls.csv");
+        let hist = WallHistory::read(&walls).expect("walls.csv");
+        let peak = hist.rows.iter().map(|r| r.2).fold(0.0, f64::max);
+        assert!(
+            peak > 1.0,
+            "{}: the plates never loaded the target",
+            run.folder
+        );
+        assert!(
+            (run.f_max - peak).abs() <= 1e-12 * peak,
+            "{}: F_max {} vs walls.csv peak {peak}",
+            run.folder,
+            run.f_max
+        );
+        let d = run.diameter;
+        let l = run.thickness;
+        assert!((d - 28.34e-3).abs() < 0.05e-3 && (l - 12.13e-3).abs() < 0.05e-3);
+        assert!((run.sigma_t - tensile_strength(peak, d, l)).abs() <= 1e-9 * run.sigma_t);
+    }
+    // Bad overrides are refused before anything is read.
+    let o = sinter(&[
+        "report",
+        "brazilian",
+        out.to_str().unwrap(),
+        "--diameter",
+        "-1",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn report_on_a_missing_sweep_fails_cleanly() {
+    let dir = temp_dir("missing");
+    let o = sinter(&["report", "impact", dir.join("nothing").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("nothing"), "{err}");
+    assert!(!dir.join("nothing").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
