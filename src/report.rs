@@ -896,6 +896,9 @@ pub struct SetStats {
     /// Best per-point mean and its point.
     pub best_a: f64,
     pub best_point: usize,
+    /// Mean over the set's runs of the fragment count and of M_lr/M_t.
+    pub mean_fragments: Option<f64>,
+    pub mean_largest: Option<f64>,
 }
 
 /// Runs at the same nominal configuration (point and friction set): a
@@ -1244,6 +1247,13 @@ pub fn impact(dir: &Path, paper: bool) -> Result<ImpactReport, ReportError> {
                 sd_a: sample_sd(&m),
                 best_a,
                 best_point,
+                mean_fragments: mean(
+                    &in_set
+                        .iter()
+                        .filter_map(|r| r.fragments)
+                        .collect::<Vec<_>>(),
+                ),
+                mean_largest: mean(&in_set.iter().filter_map(|r| r.largest).collect::<Vec<_>>()),
             }
         })
         .collect();
@@ -1584,7 +1594,7 @@ pub fn impact_markdown(r: &ImpactReport) -> String {
     // Friction sets.
     let _ = writeln!(
         s,
-        "## ⟨A⟩ per friction set\n\nA friction set is one combination of the non-aim parameters (jittered ones by their centre; `run.seed` left out). ⟨A⟩ is the mean over impact points of each point's mean A; σ its spread over points.\n"
+        "## ⟨A⟩ per friction set\n\nA friction set is one combination of the non-aim parameters (jittered ones by their centre; `run.seed` left out). ⟨A⟩ is the mean over impact points of each point's mean A; σ its spread over points; fragments and M_lr/M_t are means over the set's runs.\n"
     );
     let set_shorts = short_names(&r.set_params);
     let mut head: Vec<String> = vec!["#".into()];
@@ -1595,6 +1605,8 @@ pub fn impact_markdown(r: &ImpactReport) -> String {
             "runs",
             "⟨A⟩",
             "σ over points",
+            "fragments",
+            "M_lr/M_t",
             "best point",
             "its ⟨A⟩",
         ]
@@ -1612,6 +1624,8 @@ pub fn impact_markdown(r: &ImpactReport) -> String {
                 st.runs.to_string(),
                 format!("{:.4}", st.mean_a),
                 opt(st.sd_a, |v| format!("{v:.4}")),
+                opt(st.mean_fragments, |v| format!("{v:.1}")),
+                opt(st.mean_largest, |v| format!("{v:.3}")),
                 point_label(&r.points[st.best_point]),
                 format!("{:.4}", st.best_a),
             ]);
