@@ -17,7 +17,7 @@
 //!   collision errors are means and worst cases over evenly spaced contact
 //!   phases at non-integer steps per collision, as in tests/contact_normal.rs.
 //! - The impact outcome can be chaotic, so every impact setting is an
-//!   ensemble over aim points jittered by 1 µm. Every setting uses the same
+//!   ensemble over aim points jittered by `--jitter` (1 µm). Every setting uses the same
 //!   seeded draws, so settings can be compared run by run (paired) as well as
 //!   in distribution.
 //! - Each part's text and numbers are kept in `OUT/accuracy-cost/results.json`;
@@ -84,6 +84,10 @@ pub struct AccuracyArgs {
     /// Runs per impact ensemble (at least 2). Default 64, or 8 with --quick.
     #[arg(long)]
     pub ensemble: Option<usize>,
+    /// Half-width of the uniform aim jitter of the ensembles, per axis [m].
+    /// 1 µm probes chaos; 1e-4 (±0.1 mm) is the scale of a real aiming error.
+    #[arg(long, value_name = "M", default_value_t = 1e-6)]
+    pub jitter: f64,
 }
 
 // ------------------------------------------------------------ constants
@@ -99,8 +103,7 @@ const BOND_Y: f64 = 4e6;
 /// fall at the same phase of a step as the onset (a whole number would
 /// correlate the two switching errors).
 const SPC_SCALE: f64 = 1.008;
-/// Aim jitter: half-width of the uniform draw on each axis \[m\], and its seed.
-const JITTER: f64 = 1e-6;
+/// Seed of the aim jitter draws (the half-width is `--jitter`).
 const JITTER_SEED: u64 = 78;
 /// A predicted projectile overlap above this fraction of its radius gets the
 /// stop guard raised (the default stop is 0.5; the estimate ignores damping).
@@ -187,7 +190,14 @@ fn run(args: &AccuracyArgs) -> Res<()> {
         ));
     }
     let scene = resolve_scene(args.scene.as_deref())?;
-    let imp = Impact::load(&scene)?;
+    if !(args.jitter.is_finite() && args.jitter > 0.0 && args.jitter <= 1e-3) {
+        return Err(bad(format!(
+            "--jitter must be a length in metres in (0, 1e-3], got {}",
+            args.jitter
+        )));
+    }
+    let mut imp = Impact::load(&scene)?;
+    imp.jitter = args.jitter;
     let plots = args.out.join(PLOT_DIR);
     std::fs::create_dir_all(&plots)
         .map_err(|e| io_fail(format!("cannot create {}: {e}", plots.display())))?;
@@ -910,6 +920,8 @@ struct Impact {
     m_proj: f64,
     m_bead: f64,
     speed: f64,
+    /// Half-width of the ensembles' aim jitter per axis [m].
+    jitter: f64,
 }
 
 impl Impact {
@@ -952,6 +964,7 @@ impl Impact {
             m_bead,
             speed: p.speed,
             text,
+            jitter: 1e-6,
         })
     }
 
@@ -1084,7 +1097,7 @@ impl Ctx {
         let (ax, ay) = self.imp.aim;
         let aims = crate::sweep::jitter(
             &[ax, ay],
-            &[JITTER, JITTER],
+            &[self.imp.jitter, self.imp.jitter],
             crate::sweep::Noise::Uniform,
             self.ensemble,
             JITTER_SEED,
@@ -1274,10 +1287,12 @@ fn ensemble_tables(cases: &[Case], reference: usize, imp: &Impact) -> String {
     md.push_str(&table(&head, &body));
     let _ = writeln!(
         md,
-        "\n**Outcome** (mean ± std over {} runs, aim jittered uniformly by ±1 µm on each axis, the same draws for every setting; \
+        "\n**Outcome** (mean ± std over {} runs, aim jittered uniformly by ±{} on each axis, the same draws for every setting; \
          reference: {}; ΔA is ⟨A⟩ minus the reference's, ΔA/SE the same in units of the standard error of the difference (±∞: neither ensemble has any spread); \
          “same fragments” and “same bonds broken” count runs that match the reference run at the same aim)\n",
-        rf.stats.n, rf.label
+        rf.stats.n,
+        length_text(imp.jitter),
+        rf.label
     );
     let head = [
         "setting",
@@ -1321,13 +1336,24 @@ fn ensemble_tables(cases: &[Case], reference: usize, imp: &Impact) -> String {
         "\nThe projectile comes in at {:.0} m/s; v_out is its speed when the run ends. Fragment sizes are bead counts, largest first.",
         imp.speed
     );
-    md.push_str(&spread_note(cases));
+    md.push_str(&spread_note(cases, imp.jitter));
     md
 }
 
 /// Say how much the jitter moved the outcome: whether the ensembles show
 /// the chaos the paper warns of, or a robust outcome at this aim point.
-fn spread_note(cases: &[Case]) -> String {
+/// A short length for prose: 1 µm, 0.1 mm.
+fn length_text(m: f64) -> String {
+    if m >= 1e-4 {
+        format!("{} mm", m * 1e3)
+    } else if m >= 1e-7 {
+        format!("{} µm", m * 1e6)
+    } else {
+        format!("{} nm", m * 1e9)
+    }
+}
+
+fn spread_note(cases: &[Case], jitter: f64) -> String {
     let fixed: Vec<&str> = cases
         .iter()
         .filter(|c| c.stats.distinct == 1)
@@ -1342,8 +1368,9 @@ fn spread_note(cases: &[Case]) -> String {
     if fixed.len() == cases.len() {
         let _ = writeln!(
             s,
-            "\nEvery run of every setting here broke into the same fragments as the other runs of its setting: at this aim point a 1 µm jitter does not change the fragments. \
+            "\nEvery run of every setting here broke into the same fragments as the other runs of its setting: at this aim point a {} jitter does not change the fragments. \
              It does move the continuous outcomes (relative spread of v_out up to {:.1e}, of the broken-bond count up to ±{bmax:.1}), so the ensembles still separate what a setting changes from what the jitter changes.",
+            length_text(jitter),
             vmax
         );
     } else {

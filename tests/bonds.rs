@@ -311,6 +311,11 @@ fn momentum_is_conserved_through_breaking() {
         s.step().unwrap();
         assert!((p(&s) - p0).length() < 1e-15 * scale, "{:?}", p(&s) - p0);
     }
+    eprintln!(
+        "through a break: final |dP| / (2 m v) = {:.2e} (bound 1e-15 every step), breaks {}",
+        (p(&s) - p0).length() / scale,
+        s.res.breaks.len()
+    );
     assert_eq!(s.res.breaks.len(), 1, "the bond must break");
 }
 

@@ -118,6 +118,10 @@ fn clamped_normal_law_is_less_dissipative() {
     let mu = bead_mass() / 2.0;
     let (_, tau) = closed_form(KN, CN, mu);
     let o = collide(tau / 200.3, 3.37 * tau / 200.3, true);
+    eprintln!(
+        "clamped: eps = {:.5} (target 0.471 +- 0.004)",
+        o.restitution
+    );
     assert!(
         (o.restitution - 0.471).abs() < 0.004,
         "clamped ε = {}",

@@ -67,6 +67,7 @@ fn an_unbroken_target_scores_the_closed_form_fidelity() {
     let g = sinter::analysis::read_experiment_fragments(&experiment()).unwrap();
     let want = g.iter().sum::<f64>() - g.iter().map(|x| x * x).sum::<f64>();
     let a = s["fidelity_A"].as_f64().unwrap();
+    eprintln!("unbroken target: A = {a:.9}, closed form sum(g) - sum(g^2) = {want:.9}");
     assert!((a - want).abs() < 1e-12, "A = {a}, closed form {want}");
     // The file's fractions are rounded to 6 digits and sum to 0.999997, so
     // Σg − Σg² = 0.719503 (its header quotes 1 − Σg² = 0.719506).

@@ -60,6 +60,10 @@ fn friction_slows_spheres_spinning_in_the_same_sense() {
         }
         slid += (w > 1.0) as usize;
     }
+    eprintln!(
+        "same sense: slid {slid} steps, spin+spring energy {e0:.3e} -> {e:.3e} J ({:.2e} of initial, bound 1e-3)",
+        e / e0
+    );
     assert!(slid > 3, "the spheres slid for {slid} steps");
     assert!(e < 1e-3 * e0, "spins did not stop: {e0} → {e}");
     assert!(spin_energy(&s) < 1e-3 * e0);
@@ -75,6 +79,11 @@ fn counter_rotating_equal_spheres_roll_without_slip() {
         s.step().unwrap();
     }
     let e = spin_energy(&s);
+    eprintln!(
+        "counter-rotating: |dE|/E = {:.2e} (bound 1e-12), |S| = {:.2e} m (bound 1e-15)",
+        ((e - e0) / e0).abs(),
+        s.res.pairs.hist[0].s.length()
+    );
     assert!(
         ((e - e0) / e0).abs() < 1e-12,
         "rolling contact lost energy: {e0} → {e}"
@@ -126,6 +135,11 @@ fn sliding_sphere_decelerates_at_mu_g_and_rolls_at_five_sevenths() {
     let va = samples.iter().find(|p| p.0 >= ta).unwrap();
     let vb = samples.iter().find(|p| p.0 >= tb).unwrap();
     let decel = (va.1 - vb.1) / (vb.0 - va.0);
+    eprintln!(
+        "sliding: decel/(mu g) - 1 = {:+.2e} (bound 1e-4); roll onset {stuck_at:?} s vs {t_roll:.6e} s (bound 2 %); final v/v_roll - 1 = {:+.2e} (bound 1e-4)",
+        decel / (mu_s * g) - 1.0,
+        samples.last().unwrap().1 / v_roll - 1.0
+    );
     assert!(
         (decel / (mu_s * g) - 1.0).abs() < 1e-4,
         "deceleration {decel} vs μ g = {}",

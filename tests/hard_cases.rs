@@ -179,11 +179,21 @@ fn stiff_bonds_get_a_stable_automatic_step() {
     }
     let period = (crossings[9] - crossings[1]) / 8.0;
     let want = 2.0 * tau;
+    eprintln!(
+        "stiff bond: dt {:.4e} s vs tau/50 {:.4e} s; period {period:.6e} s vs {want:.6e} s ({:+.2e}, bound 5e-3)",
+        s.res.params.dt,
+        tau / 50.0,
+        period / want - 1.0
+    );
     assert!(
         (period / want - 1.0).abs() < 5e-3,
         "stiff bond period {period} vs {want}"
     );
     let l = sinter::energy::report(&mut s.res);
+    eprintln!(
+        "stiff bond: ledger relative residual {:.2e} (bound 1e-3)",
+        l.relative_residual
+    );
     assert!(l.relative_residual.abs() < 1e-3);
 }
 

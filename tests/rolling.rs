@@ -74,6 +74,13 @@ fn rolling_sphere_slows_at_the_closed_form_rate_and_stays_stopped() {
     );
     // Stopped at the closed-form time (to 1 %) ...
     let stop = v.iter().find(|p| p.2 < 1e-6).expect("the sphere stops").0;
+    eprintln!(
+        "rolling: stopped at {stop:.6e} s vs {t_stop:.6e} s ({:+.2e}, bound 1 %); max spin after +2000 h {:.2e} rad/s (bound 1e-9)",
+        stop / t_stop - 1.0,
+        v.iter()
+            .filter(|p| p.0 >= t_stop + 2000.0 * h)
+            .fold(0.0f64, |m, p| m.max(p.2))
+    );
     assert!(
         ((stop - t_stop) / t_stop).abs() < 0.01,
         "stopped at {stop} s, closed form {t_stop} s"
@@ -124,6 +131,10 @@ fn rolling_friction_never_adds_energy_for_unequal_radii() {
             );
             e = now;
         }
+        eprintln!(
+            "{law}: rotational+rolling-spring energy {e0:.4e} -> {e:.4e} J, ratio {:.5} (never rose by > 1e-13 per step; end < 0.999)",
+            e / e0
+        );
         assert!(
             e < 0.999 * e0,
             "{law}: rolling friction did nothing ({e0} → {e})"
@@ -168,6 +179,10 @@ fn twisting_friction_stops_a_spinning_sphere_in_the_implied_time() {
         }
     }
     let stop = stop.expect("stops");
+    eprintln!(
+        "twisting: stopped at {stop:.6e} s vs implied {t_stop:.6e} s ({:+.2e}, bound 1 %)",
+        stop / t_stop - 1.0
+    );
     assert!(
         ((stop - t_stop) / t_stop).abs() < 0.01,
         "stopped at {stop} s, implied {t_stop} s"
@@ -282,6 +297,10 @@ fn beta_rolling_above_the_cap_slides_at_the_cap_torque() {
     let at = |t: f64| v.iter().find(|p| p.0 >= t).unwrap();
     let (a, b) = (at(0.2 * t_stop), at(0.7 * t_stop));
     let rate = (a.1 - b.1) / (b.0 - a.0);
+    eprintln!(
+        "beta above cap: decel {rate:.5e} vs cap-torque {decel:.5e} ({:+.2e}, bound 1 %)",
+        rate / decel - 1.0
+    );
     assert!(
         (rate / decel - 1.0).abs() < 0.01,
         "deceleration {rate} vs cap-torque closed form {decel}"

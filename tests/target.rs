@@ -172,6 +172,10 @@ fn the_stages_settle_and_the_tethered_ones_keep_the_ledger_closed() {
                 "the tethers stored energy: {e}"
             );
             let rel = e["relative_residual"].as_f64().unwrap();
+            eprintln!(
+                "{}: ledger relative residual {rel:.2e} (bound 1e-2), max overlap {:.4} (bound 0.03)",
+                s.scene, s.max_overlap_fraction
+            );
             assert!(rel.abs() < 1e-2, "{}: ledger residual {rel}", s.scene);
         }
     }
@@ -217,6 +221,11 @@ fn the_built_target_sits_at_rest_without_gravity() {
         // An absolute path: body files resolve relative to the scene only when relative.
         let mut sim = at_rest_scene(&out.join(file).to_string_lossy(), 10_000);
         let v = max_speed_over(&mut sim);
+        eprintln!(
+            "{file}: max speed over 10^4 steps {v:.2e} m/s (bound 1e-9), {} bonds, {} breaks",
+            sim.res.bonds.len(),
+            sim.res.breaks.len()
+        );
         assert!(
             v < 1e-9,
             "{file}: a bead reached {v:e} m/s; every bond should sit at equilibrium"
@@ -235,6 +244,7 @@ fn the_shipped_targets_load_and_match_the_recipe() {
     for file in ["target.body.ron", "target_stress.body.ron"] {
         let mut sim = at_rest_scene(file, 1000);
         let v = max_speed_over(&mut sim);
+        eprintln!("shipped {file}: max speed over 10^3 steps {v:.2e} m/s (bound 1e-9)");
         assert!(v < 1e-9, "shipped {file}: {v:e} m/s");
         assert_eq!(sim.res.state.len(), 90);
         let body: sinter::scene::body_file::BodyFile = sinter::scene::parse(
