@@ -51,6 +51,19 @@ pub fn pairs_within(pos: &[DVec3], radius: &[f64], gap: f64) -> Vec<(usize, usiz
     out
 }
 
+/// The projectile's aim frame: unit flight direction d and the in-plane axes
+/// (ex, ey) of the aim offsets (X, Y). ex is `x_axis` made normal to d; if
+/// `x_axis` is along d, +y is used instead, so the frame always exists.
+pub fn aim_frame(direction: DVec3, x_axis: DVec3) -> (DVec3, DVec3, DVec3) {
+    let d = direction.normalize();
+    let mut ex = x_axis - x_axis.dot(d) * d;
+    if ex.length() < 1e-9 {
+        ex = DVec3::Y - DVec3::Y.dot(d) * d;
+    }
+    let ex = ex.normalize();
+    (ex, ex.cross(d), d)
+}
+
 /// Mass-weighted centre.
 pub fn centre_of_mass(pos: &[DVec3], mass: &[f64]) -> DVec3 {
     let m: f64 = mass.iter().sum();

@@ -20,6 +20,9 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 use serde_json::Value;
 
 use crate::analysis::{AxisOpts, PlotError, Series, Style, plot_xy};
+// Every column of `sweep.csv` after `index` and `folder` that is not one of
+// these (docs/sweeps.md §6) is a parameter.
+use crate::sweep::RESULT_COLUMNS;
 
 // ---------------------------------------------------------------------------
 // Command line.
@@ -458,19 +461,6 @@ pub fn parse_tuple(s: &str) -> Option<Vec<f64>> {
 
 // ---------------------------------------------------------------------------
 // A sweep folder.
-
-/// Result columns of `sweep.csv` (docs/sweeps.md §6); every other column
-/// after `index` and `folder` is a parameter.
-const RESULT_COLUMNS: [&str; 8] = [
-    "status",
-    "steps",
-    "simulated_time",
-    "wall_seconds",
-    "fragments",
-    "largest_remnant_fraction",
-    "fidelity_A",
-    "detail",
-];
 
 /// One run of a sweep, as `sweep.csv` lists it.
 #[derive(Debug, Clone)]
@@ -1374,14 +1364,8 @@ fn top_layer_outline(sweep: &SweepDir) -> Result<Vec<(f64, f64, f64)>, String> {
     let pos: Vec<DVec3> = members.iter().map(|q| q.position).collect();
     let ms: Vec<f64> = members.iter().map(|q| q.mass).collect();
     let c = crate::geom::centre_of_mass(&pos, &ms);
-    // The same aim frame as scene/build.rs, so offsets line up with the beads.
-    let d = pr.direction.normalize();
-    let mut ex = pr.x_axis - pr.x_axis.dot(d) * d;
-    if ex.length() < 1e-9 {
-        ex = DVec3::Y - DVec3::Y.dot(d) * d;
-    }
-    let ex = ex.normalize();
-    let ey = ex.cross(d);
+    // The aim frame of scene/build.rs, so offsets line up with the beads.
+    let (ex, ey, d) = crate::geom::aim_frame(pr.direction, pr.x_axis);
     let height = |p: DVec3| -(p - c).dot(d);
     let top = pos
         .iter()

@@ -1223,7 +1223,7 @@ fn json_cell(v: &Value) -> String {
 }
 
 /// Result columns of `sweep.csv`, after the parameters.
-const RESULT_COLUMNS: [&str; 8] = [
+pub const RESULT_COLUMNS: [&str; 8] = [
     "status",
     "steps",
     "simulated_time",

@@ -582,13 +582,7 @@ pub fn build(s: &Scene, src: &SceneSource, loc: &Locator) -> Result<Built, Scene
         let pos: Vec<DVec3> = members.iter().map(|q| q.position).collect();
         let ms: Vec<f64> = members.iter().map(|q| q.mass).collect();
         let centre = crate::geom::centre_of_mass(&pos, &ms);
-        let d = pr.direction.normalize();
-        let mut ex = pr.x_axis - pr.x_axis.dot(d) * d;
-        if ex.length() < 1e-9 {
-            ex = DVec3::Y - DVec3::Y.dot(d) * d;
-        }
-        let ex = ex.normalize();
-        let ey = ex.cross(d);
+        let (ex, ey, d) = crate::geom::aim_frame(pr.direction, pr.x_axis);
         let aim = centre + ex * pr.aim.0 + ey * pr.aim.1;
         // Entry parameter along the line of flight for each member.
         let mut first: Option<f64> = None;
