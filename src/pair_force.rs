@@ -157,37 +157,17 @@ impl<L: PairLaw> System for PairForceSystem<L> {
             PairSource::Neighbours { .. } => (&res.pairs.i, &res.pairs.j, &res.pairs.incidence),
         };
         let st = &mut res.state;
-        let materials = &res.params.materials;
-        let bonds = &res.bonds;
-        let h = res.h;
-        let law = &self.law;
-        let mass = &st.mass;
-        let radius = &st.radius;
-        let mat_of = &st.material;
-        let eval = |k: usize, di: &Dyn, dj: &Dyn, s: &mut L::State| -> PairResult {
-            let (i, j) = (is[k] as usize, js[k] as usize);
-            let (mi, mj) = (mass[i], mass[j]);
-            let params = materials.params(mat_of[i], mat_of[j]);
-            let c_n = match source {
-                PairSource::Bonds => bonds.c_n[k],
-                PairSource::Neighbours { .. } => params.c_n(mi * mj / (mi + mj)),
-            };
-            law.compute(
-                &PairCtx {
-                    index: k,
-                    di,
-                    dj,
-                    ri: radius[i],
-                    rj: radius[j],
-                    mi,
-                    mj,
-                    params,
-                    c_n,
-                    bonds,
-                    h,
-                },
-                s,
-            )
+        let env = Env {
+            is,
+            js,
+            mass: &st.mass,
+            radius: &st.radius,
+            mat_of: &st.material,
+            materials: &res.params.materials,
+            bonds: &res.bonds,
+            law: &self.law,
+            source,
+            h: res.h,
         };
         let mut energy = 0.0;
         let mut dissipation = 0.0;
@@ -203,7 +183,7 @@ impl<L: PairLaw> System for PairForceSystem<L> {
                     let (mut e, mut d) = (0.0, 0.0);
                     for q in 0..s.len() {
                         let k = c * CHUNK + q;
-                        let r = eval(k, &dy[is[k] as usize], &dy[js[k] as usize], &mut s[q]);
+                        let r = env.eval(k, &dy[is[k] as usize], &dy[js[k] as usize], &mut s[q]);
                         o[q] = PairOut {
                             f: r.f,
                             m_i: r.m_i,
@@ -224,7 +204,7 @@ impl<L: PairLaw> System for PairForceSystem<L> {
         } else {
             for k in 0..n {
                 let (i, j) = (is[k] as usize, js[k] as usize);
-                let r = eval(k, &st.dy[i], &st.dy[j], &mut self.states[k]);
+                let r = env.eval(k, &st.dy[i], &st.dy[j], &mut self.states[k]);
                 self.flags[k] = (r.flag, r.value);
                 energy += r.energy;
                 dissipation += r.dissipation;
@@ -252,6 +232,52 @@ impl<L: PairLaw> System for PairForceSystem<L> {
             }
         }
         Ok(())
+    }
+}
+
+/// What evaluating one pair reads besides the two particles' dynamics.
+struct Env<'a, L: PairLaw> {
+    is: &'a [u32],
+    js: &'a [u32],
+    mass: &'a [f64],
+    radius: &'a [f64],
+    mat_of: &'a [u16],
+    materials: &'a crate::materials::MaterialTable,
+    bonds: &'a BondTable,
+    law: &'a L,
+    source: PairSource,
+    h: f64,
+}
+
+impl<L: PairLaw> Env<'_, L> {
+    // Inlined into both loops: as a call (what the closure this replaces
+    // compiled to), its 72-byte result goes through memory for every pair,
+    // at about the cost of the bond law itself.
+    #[inline(always)]
+    fn eval(&self, k: usize, di: &Dyn, dj: &Dyn, s: &mut L::State) -> PairResult {
+        let (i, j) = (self.is[k] as usize, self.js[k] as usize);
+        let (mi, mj) = (self.mass[i], self.mass[j]);
+        let params = self.materials.params(self.mat_of[i], self.mat_of[j]);
+        let c_n = match self.source {
+            PairSource::Bonds => self.bonds.c_n[k],
+            PairSource::Neighbours { .. } => params.c_n(mi * mj / (mi + mj)),
+        };
+        self.law.compute(
+            &PairCtx {
+                index: k,
+                di,
+                dj,
+                ri: self.radius[i],
+                rj: self.radius[j],
+                mi,
+                mj,
+                params,
+                c_n,
+                bonds: self.bonds,
+                h: self.h,
+            },
+            s,
+        )
     }
 }
 

@@ -41,7 +41,7 @@ impl PairLaw for BondLaw {
         PairSource::Bonds
     }
 
-    #[inline]
+    #[inline(always)]
     fn compute(&self, c: &PairCtx, _: &mut ()) -> PairResult {
         let b = c.bonds;
         let k = c.index;

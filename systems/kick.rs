@@ -138,20 +138,37 @@ fn friction_impulses(res: &mut Resources, h: f64) {
     let mut removed = (0.0, 0.0);
     let st = &mut res.state;
     let pl = &res.pairs;
+    // Pairs come in runs sharing i (the list is sorted by key), so i's spin
+    // stays in a register across its run instead of going through memory on
+    // every impulse: each impulse waits on the previous one, and the
+    // store-to-load round trip is part of that chain. j ≠ i within a pair,
+    // so no impulse of the run touches the cached spin through j.
+    let mut cur = usize::MAX;
+    let mut wi = glam::DVec3::ZERO;
+    let mut ii = 0.0;
     for k in 0..pl.friction.len() {
         let o = &pl.friction[k];
         if o.roll_cap == 0.0 && o.twist_cap == 0.0 {
             continue;
         }
         let (i, j) = (pl.i[k] as usize, pl.j[k] as usize);
-        let (ii, ij) = (st.inv_inertia[i], st.inv_inertia[j]);
-        let mut wi = st.dy[i].omega;
+        if i != cur {
+            if cur != usize::MAX {
+                st.dy[cur].omega = wi;
+            }
+            cur = i;
+            wi = st.dy[i].omega;
+            ii = st.inv_inertia[i];
+        }
+        let ij = st.inv_inertia[j];
         let mut wj = st.dy[j].omega;
         let r = apply_impulse(o, &mut wi, Some(&mut wj), ii, ij, h);
-        st.dy[i].omega = wi;
         st.dy[j].omega = wj;
         removed.0 += r.0;
         removed.1 += r.1;
+    }
+    if cur != usize::MAX {
+        st.dy[cur].omega = wi;
     }
     let wl = &res.wall_pairs;
     for k in 0..wl.friction.len() {

@@ -302,22 +302,36 @@ fn merge_pairs(new: Vec<(u32, u32)>, old: PairList, res: &Resources) -> PairList
     let mut b = 0usize;
     let bonds = &res.bonds;
     let mut radii_iter = res.contact_radii.iter().peekable();
+    // Consecutive pairs mostly share materials and masses (a packing of one
+    // bead size), and the coefficients of the previous pair are then reused:
+    // computing them (divisions and square roots) was most of a rebuild.
+    // They are the same functions of the same inputs, so no number changes.
+    let mut memo: Option<((usize, u64, u64), [f64; 4])> = None;
     for &(i, j) in &new {
         let (iu, ju) = (i as usize, j as usize);
         let key = pair_key(st.id[iu], st.id[ju]);
         let mi = st.mass[iu];
         let mj = st.mass[ju];
-        let mu = mi * mj / (mi + mj);
         let mat = m.pair_index(st.material[iu], st.material[ju]);
-        let pp = m.by_index(mat);
+        let memo_key = (mat, mi.to_bits(), mj.to_bits());
+        let [mu, c_n, c_t, tau] = match memo {
+            Some((k, v)) if k == memo_key => v,
+            _ => {
+                let mu = mi * mj / (mi + mj);
+                let pp = m.by_index(mat);
+                let v = [mu, pp.c_n(mu), pp.c_t(mu), pp.collision_time(mu)];
+                memo = Some((memo_key, v));
+                v
+            }
+        };
         out.key.push(key);
         out.i.push(i);
         out.j.push(j);
         out.mat.push(mat as u32);
         out.mu.push(mu);
-        out.c_n.push(pp.c_n(mu));
-        out.c_t.push(pp.c_t(mu));
-        out.tau.push(pp.collision_time(mu));
+        out.c_n.push(c_n);
+        out.c_t.push(c_t);
+        out.tau.push(tau);
         while o < old.key.len() && old.key[o] < key {
             o += 1;
         }

@@ -91,7 +91,10 @@ pub fn beta_twisting(
 /// Apply one contact's constant-torque rolling and twisting impulses to the
 /// spins of i and (unless it is a wall, `inv_j = 0` and `omega_j = None`) j.
 /// Returns the kinetic energy removed by (rolling, twisting), computed exactly.
-#[inline]
+// Always inlined: the kick calls it once per contact in a serial
+// Gauss–Seidel sweep whose time is the latency of this body; a call, the
+// `Option` test and the spills around it sit on that dependency chain.
+#[inline(always)]
 pub fn apply_impulse(
     order: &FrictionOrder,
     omega_i: &mut DVec3,
