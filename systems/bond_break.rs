@@ -128,8 +128,9 @@ pub fn apply_break(
                 dj.omega,
             );
             let u_t = kin.u - kin.u.dot(n) * n;
-            let w_t = kin.w - kin.w.dot(n) * n;
-            let r_star = g.r_star;
+            let w = kin.w();
+            let w_t = w - w.dot(n) * n;
+            let r_star = g.r_star();
             if let Some(t) = params.tangential {
                 e_t = 0.5 * t.k_t * h.s.length_squared();
                 p_cons -= t.k_t * h.s.dot(u_t);
@@ -139,7 +140,7 @@ pub fn apply_break(
                 if let Twisting::Beta { beta, .. } = params.twisting {
                     let k_q = 2.0 * t.k_t * (beta * r_star).powi(2);
                     e_q = 0.5 * k_q * h.twist * h.twist;
-                    p_cons -= k_q * h.twist * kin.w.dot(n);
+                    p_cons -= k_q * h.twist * w.dot(n);
                 }
             }
             if let Rolling::Beta { beta, .. } = params.rolling {

@@ -95,7 +95,24 @@ struct Hit {
     order: FrictionOrder,
 }
 
-impl Ctx<'_> {
+impl<'a> Ctx<'a> {
+    /// The per-pair inputs of pairs `base..base + n`, every slice exactly n
+    /// long, so indexing them with `q < n` needs no checks.
+    #[inline(always)]
+    fn sub(&self, base: usize, n: usize) -> Ctx<'a> {
+        Ctx {
+            i: &self.i[base..][..n],
+            j: &self.j[base..][..n],
+            radii: &self.radii[base..][..n],
+            mat: &self.mat[base..][..n],
+            c_n: &self.c_n[base..][..n],
+            c_t: &self.c_t[base..][..n],
+            tau: &self.tau[base..][..n],
+            bond: &self.bond[base..][..n],
+            ..*self
+        }
+    }
+
     /// Evaluate pair k. Returns None when it does not overlap.
     #[inline(always)]
     fn eval<const RT: bool, const LEDGER: bool>(
@@ -132,7 +149,8 @@ impl Ctx<'_> {
             &Coeffs {
                 c_n: self.c_n[k],
                 c_t: self.c_t[k],
-                tau: self.tau[k],
+                // Only the rolling/twisting laws read τ.
+                tau: if RT { self.tau[k] } else { 0.0 },
             },
             &g,
             &kin,
@@ -150,7 +168,7 @@ impl Ctx<'_> {
         } else {
             g.x
         };
-        tally.guard_scaled(over, rmin, (self.id[i], self.id[j]), self.guards);
+        tally.guard_scaled(over, rmin, || (self.id[i], self.id[j]), self.guards);
         let shear = if bonded && p.tangential.is_some_and(|t| e.trial_t > t.mu_s * p.k_n * g.x) {
             e.trial_t
         } else {
@@ -205,7 +223,10 @@ macro_rules! split_ctx {
 fn serial<const RT: bool, const LEDGER: bool>(res: &mut Resources) -> Tally {
     let mut tally = Tally::default();
     let (ctx, hist, _out, shear, friction, dy, want_orders) = split_ctx!(res);
-    for k in 0..hist.len() {
+    let n = hist.len();
+    let ctx = ctx.sub(0, n);
+    let shear = &mut shear[..n];
+    for k in 0..n {
         let (i, j) = (ctx.i[k] as usize, ctx.j[k] as usize);
         // Shared borrows end with the call, so the scatter below needs no copies.
         let hit = ctx.eval::<RT, LEDGER>(k, &dy[i], &dy[j], &mut hist[k], &mut tally);
@@ -250,10 +271,12 @@ fn parallel<const RT: bool, const LEDGER: bool>(res: &mut Resources) -> Tally {
             .enumerate()
             .map(|(c, (((h, o), s), mut fr))| {
                 let mut t = Tally::default();
-                for q in 0..h.len() {
-                    let k = c * CHUNK + q;
-                    let (i, j) = (ctx.i[k] as usize, ctx.j[k] as usize);
-                    let hit = ctx.eval::<RT, LEDGER>(k, &dy[i], &dy[j], &mut h[q], &mut t);
+                let n = h.len();
+                let ctx = ctx.sub(c * CHUNK, n);
+                let (o, s) = (&mut o[..n], &mut s[..n]);
+                for q in 0..n {
+                    let (i, j) = (ctx.i[q] as usize, ctx.j[q] as usize);
+                    let hit = ctx.eval::<RT, LEDGER>(q, &dy[i], &dy[j], &mut h[q], &mut t);
                     let (po, sb, order) = match hit {
                         Some(hit) => (hit.out, hit.shear, hit.order),
                         None => (PairOut::default(), 0.0, FrictionOrder::default()),

@@ -107,7 +107,7 @@ fn run<const RT: bool, const LEDGER: bool>(res: &mut Resources) -> Tally {
             t.add_eval(&e);
             t.powers.walls += e.f.dot(vw);
         }
-        t.guard_scaled(g.x, r, (st.id[s], u64::MAX - w as u64), guards);
+        t.guard_scaled(g.x, r, || (st.id[s], u64::MAX - w as u64), guards);
         Some((
             PairOut {
                 f: e.f,

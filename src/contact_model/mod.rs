@@ -30,13 +30,23 @@ pub struct Geom {
     pub l_j: f64,
     /// Contact radius of particle i (the contact-circle radius is derived from it on demand).
     pub s_i: f64,
-    /// R* = s_i s_j / (s_i + s_j), or s_i at a wall \[m\].
-    pub r_star: f64,
+    /// R* = s_i · r_star_num / r_star_den (s_j / (s_i + s_j), or 1 / 1 at a
+    /// wall, where the product and quotient are exact): kept as its operands
+    /// because only the β laws read it, and a division eagerly computed for
+    /// every pair costs more than the rest of the geometry.
+    r_star_num: f64,
+    r_star_den: f64,
     /// Lever arm of the constant-torque rolling law: min(l_i, l_j), or l_i at a wall \[m\].
     pub l_roll: f64,
 }
 
 impl Geom {
+    /// R* = s_i s_j / (s_i + s_j), or s_i at a wall \[m\].
+    #[inline(always)]
+    pub fn r_star(&self) -> f64 {
+        self.s_i * self.r_star_num / self.r_star_den
+    }
+
     /// Contact-circle radius r_c = sqrt(s_i² − l_i²) \[m\] (only the twisting law needs it).
     #[inline(always)]
     pub fn r_c(&self) -> f64 {
@@ -66,7 +76,8 @@ impl Geom {
             l_i,
             l_j,
             s_i: si,
-            r_star: si * sj / sum,
+            r_star_num: sj,
+            r_star_den: sum,
             l_roll: l_i.min(l_j).max(0.0),
         })
     }
@@ -87,7 +98,8 @@ impl Geom {
             l_i,
             l_j: 0.0,
             s_i: s,
-            r_star: s,
+            r_star_num: 1.0,
+            r_star_den: 1.0,
             l_roll: l_i.max(0.0),
         })
     }
@@ -100,9 +112,13 @@ pub struct Kin {
     pub u: DVec3,
     /// The same from the half-step (drift) velocities; the spring accumulates it.
     pub u_half: DVec3,
-    /// ω_i − ω_j, predicted and half-step.
-    pub w: DVec3,
-    pub w_half: DVec3,
+    /// The spins, predicted and half-step: ω_i − ω_j is formed on demand
+    /// because only the β laws and the bond check read it, and computed
+    /// eagerly it costs every pair of a constant-torque scene.
+    pub wi: DVec3,
+    pub wj: DVec3,
+    pub wi_h: DVec3,
+    pub wj_h: DVec3,
 }
 
 impl Kin {
@@ -125,9 +141,23 @@ impl Kin {
         Kin {
             u: vj - vi + g.l_j * n.cross(wj) + g.l_i * n.cross(wi),
             u_half: vj_h - vi_h + g.l_j * n.cross(wj_h) + g.l_i * n.cross(wi_h),
-            w: wi - wj,
-            w_half: wi_h - wj_h,
+            wi,
+            wj,
+            wi_h,
+            wj_h,
         }
+    }
+
+    /// ω_i − ω_j at the predicted spins.
+    #[inline(always)]
+    pub fn w(&self) -> DVec3 {
+        self.wi - self.wj
+    }
+
+    /// ω_i − ω_j at the half-step spins.
+    #[inline(always)]
+    pub fn w_half(&self) -> DVec3 {
+        self.wi_h - self.wj_h
     }
 }
 
@@ -260,13 +290,13 @@ pub fn evaluate<const RT: bool>(
                 }
             }
             Rolling::Beta { mu_r, beta } => {
-                let r = beta * g.r_star;
+                let r = beta * g.r_star();
                 let (m, p_tot, p_damp, en) = rolling::beta_rolling(
                     &mut hist.roll,
                     hist.n_prev,
                     n,
-                    k.w,
-                    k.w_half,
+                    k.w(),
+                    k.w_half(),
                     p.k_n * r * r,
                     c.c_n * r * r,
                     mu_r * r * f_cap,
@@ -288,15 +318,15 @@ pub fn evaluate<const RT: bool>(
                 }
             }
             Twisting::Beta { mu_t, beta } => {
-                let r = beta * g.r_star;
+                let r = beta * g.r_star();
                 let t = p
                     .tangential
                     .expect("validated: β twisting needs a tangential spring");
                 let (m, p_tot, p_damp, en) = rolling::beta_twisting(
                     &mut hist.twist,
                     n,
-                    k.w,
-                    k.w_half,
+                    k.w(),
+                    k.w_half(),
                     2.0 * t.k_t * r * r,
                     2.0 * c.c_t * r * r,
                     mu_t * r * t.mu_s * f_cap,
@@ -351,23 +381,27 @@ impl Tally {
     /// Record an overlap of `frac` (fraction of the smaller radius).
     #[inline(always)]
     pub fn guard(&mut self, frac: f64, ids: (u64, u64), g: &crate::scene::schema::GuardSpec) {
-        self.guard_scaled(frac, 1.0, ids, g);
+        self.guard_scaled(frac, 1.0, || ids, g);
     }
 
     /// As `guard` for an overlap `x` on a length scale `r` (frac = x / r),
     /// dividing only when the overlap matters: most pairs are below every
     /// threshold and below the maximum seen.
     #[inline(always)]
+    ///
+    /// `ids` is only called past that test: looking the ids up for every pair
+    /// costs two loads and two index checks it almost never needs.
     pub fn guard_scaled(
         &mut self,
         x: f64,
         r: f64,
-        ids: (u64, u64),
+        ids: impl FnOnce() -> (u64, u64),
         g: &crate::scene::schema::GuardSpec,
     ) {
         if x <= g.warn * r && x <= self.max_frac * r {
             return;
         }
+        let ids = ids();
         let frac = x / r;
         if frac > g.warn {
             self.warn += 1;
@@ -479,8 +513,10 @@ mod tests {
             let zero = Kin {
                 u: DVec3::ZERO,
                 u_half: DVec3::ZERO,
-                w: DVec3::ZERO,
-                w_half: DVec3::ZERO,
+                wi: DVec3::ZERO,
+                wj: DVec3::ZERO,
+                wi_h: DVec3::ZERO,
+                wj_h: DVec3::ZERO,
             };
             for k in 1..=200 {
                 let n = DQuat::from_axis_angle(axis, 0.005 * k as f64) * n0;
