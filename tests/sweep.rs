@@ -662,3 +662,66 @@ fn the_documented_sweeps_expand() {
     }
     assert!(count >= 3, "only {count} sweep examples found");
 }
+
+/// Every sweep shipped in `scenes/` plans, and every one of its runs loads
+/// and validates — with the run counts docs/reproduction.md quotes.
+#[test]
+fn every_shipped_sweep_plans_and_every_run_loads() {
+    let expected = [
+        ("scenes/paper_sweep.ron", 1008),
+        ("scenes/recalibrated_sweep.ron", 1008),
+        ("scenes/mu_s_scan.ron", 224),
+        ("scenes/stiffness_sweep.ron", 140),
+        ("scenes/chaos_paper.ron", 50),
+        ("scenes/chaos_recalibrated.ron", 50),
+        ("scenes/aim_spread_recalibrated.ron", 400),
+        ("scenes/impact56_scan.ron", 56),
+        ("scenes/brazilian/brazilian_sweep.ron", 20),
+        ("scenes/brazilian/brazilian_mu_s.ron", 4),
+        ("scenes/sweep_example.ron", 1008),
+    ];
+    let mut seen = 0;
+    for entry in walk_ron(&root().join("scenes")) {
+        let text = std::fs::read_to_string(&entry).unwrap();
+        let root_node = sinter::scene::ron_cst::parse(&text).unwrap();
+        let is_sweep = matches!(
+            &root_node.kind,
+            sinter::scene::ron_cst::NodeKind::Struct { name: Some(n), .. } if n == "Sweep"
+        );
+        if !is_sweep {
+            continue;
+        }
+        let rel = entry
+            .strip_prefix(root())
+            .unwrap()
+            .to_string_lossy()
+            .into_owned();
+        let p = sinter::sweep::plan(&entry).unwrap_or_else(|e| panic!("{rel}: {e}"));
+        let want = expected
+            .iter()
+            .find(|(n, _)| *n == rel)
+            .unwrap_or_else(|| panic!("{rel}: a shipped sweep without an expected run count here"));
+        assert_eq!(p.runs.len(), want.1, "{rel}");
+        p.validate().unwrap_or_else(|e| panic!("{rel}: {e}"));
+        seen += 1;
+    }
+    assert_eq!(
+        seen,
+        expected.len(),
+        "a listed sweep is missing from scenes/"
+    );
+}
+
+fn walk_ron(dir: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            out.extend(walk_ron(&p));
+        } else if p.extension().is_some_and(|x| x == "ron") {
+            out.push(p);
+        }
+    }
+    out.sort();
+    out
+}
