@@ -384,7 +384,7 @@ def run_lmp(template, data, steps, np=1, omp=0, variables=None, logdir=None):
 # ================================================================= the beds
 
 def bed_geometry(n):
-    """Same box as `sinter bench` (src/bench.rs bed_scene)."""
+    """Same box as `sinter bench` (src/tools/bench.rs bed_scene)."""
     vol = n * 4.0 / 3.0 * math.pi * R ** 3
     side = max(math.sqrt(vol / (0.6 * 10.0 * 2.0 * R)), 8.0 * R)
     height = vol / (0.25 * side * side)
@@ -1039,7 +1039,7 @@ def workload_sweep(work, quick, results):
 # ========================================================= sinter's own bench
 
 def workload_bench(work, quick, results):
-    """`sinter bench` (src/bench.rs: freshly generated RandomPacking beds, 1 and 2 threads)."""
+    """`sinter bench` (src/tools/bench.rs: freshly generated RandomPacking beds, 1 and 2 threads)."""
     js = os.path.join(work, "sinter_bench.json")
     tf = os.path.join(work, "sinter_bench.time.txt")
     cmd = [TIME, "-v", "-o", tf, SINTER, "bench", "--json", js] + (["--quick"] if quick else [])
@@ -1226,7 +1226,7 @@ def tables(results):
         L.append("")
     sb = results.get("sinter_bench")
     if sb:
-        L.append(f"### `sinter bench{' --quick' if sb['quick'] else ''}` (generated loose beds, src/bench.rs)\n")
+        L.append(f"### `sinter bench{' --quick' if sb['quick'] else ''}` (generated loose beds, src/tools/bench.rs)\n")
         L.append("| workload | particles | threads | steps | seconds | particle-steps/s |")
         L.append("|---|---|---|---|---|---|")
         for r in sb["rows"]:

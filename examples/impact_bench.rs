@@ -11,7 +11,7 @@ fn main() {
     let mut steps = 0;
     for _ in 0..reps {
         let loaded = sinter::scene::load(std::path::Path::new("scenes/impact78.ron"), &[]).unwrap();
-        let mut sim = sinter::sim::Simulation::new(loaded, &Default::default()).unwrap();
+        let mut sim = sinter::engine::sim::Simulation::new(loaded, &Default::default()).unwrap();
         sim.prime().unwrap();
         let t0 = Instant::now();
         if std::env::var("DIAG").is_ok() {

@@ -10,8 +10,8 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
-use crate::error::{SceneError, SimError};
-use crate::sim::{RunOptions, Simulation};
+use crate::engine::error::{SceneError, SimError};
+use crate::engine::sim::{RunOptions, Simulation};
 
 #[derive(Parser, Debug)]
 #[command(name = "sinter", version, about = "Soft-sphere DEM with cohesive bonds", long_about = None)]
@@ -93,11 +93,11 @@ pub enum Command {
         quiet: bool,
     },
     /// Render a snapshot of a run as a PNG (or every snapshot, for an animation).
-    Render(crate::render_cli::RenderArgs),
+    Render(crate::tools::render_cli::RenderArgs),
     /// Tables and figures of a finished sweep, like the paper's (see docs/report.md).
-    Report(crate::report::ReportArgs),
+    Report(crate::tools::report::ReportArgs),
     /// Accuracy against cost: reference problems at a range of settings; writes docs/accuracy-cost.md.
-    Accuracy(crate::accuracy::AccuracyArgs),
+    Accuracy(crate::tools::accuracy::AccuracyArgs),
     /// Throughput benchmarks (particle-steps per second); see docs/performance.md.
     Bench {
         /// Smaller sizes and shorter runs.
@@ -136,14 +136,14 @@ pub fn main() -> ExitCode {
             out,
             threads,
             quiet,
-        } => crate::sweep::main(&sweep, out, threads, quiet),
+        } => crate::tools::sweep::main(&sweep, out, threads, quiet),
         Command::BuildTarget { recipe, out, quiet } => {
-            crate::build_target::main(&recipe, out, quiet)
+            crate::tools::build_target::main(&recipe, out, quiet)
         }
-        Command::Render(args) => crate::render_cli::main(&args),
-        Command::Report(args) => crate::report::main(&args),
-        Command::Accuracy(args) => crate::accuracy::main(&args),
-        Command::Bench { quick, json } => crate::bench::main(quick, json.as_deref()),
+        Command::Render(args) => crate::tools::render_cli::main(&args),
+        Command::Report(args) => crate::tools::report::main(&args),
+        Command::Accuracy(args) => crate::tools::accuracy::main(&args),
+        Command::Bench { quick, json } => crate::tools::bench::main(quick, json.as_deref()),
     }
 }
 
@@ -213,7 +213,7 @@ fn resume(
     let cp = checkpoint.to_path_buf();
     let dir = out.clone();
     drive(threads, quiet, &out, move || {
-        crate::checkpoint::restore(&cp, Some(dir)).map_err(|e| {
+        crate::engine::checkpoint::restore(&cp, Some(dir)).map_err(|e| {
             eprintln!("error: {e}");
             ExitCode::from(2)
         })
@@ -234,7 +234,7 @@ fn drive(
         for w in &sim.dt.warnings {
             eprintln!("warning: {w}");
         }
-        crate::signals::install();
+        crate::engine::signals::install();
         // A staged run's end is a time; show progress in thousandths of it.
         let end_time = sim.end_time;
         let len = if end_time.is_some() {
@@ -272,13 +272,13 @@ fn drive(
         Err(SimError::Interrupted { .. }) => ("interrupted".to_string(), ExitCode::from(130)),
         Err(e) => (format!("failed: {e}"), ExitCode::from(4)),
     };
-    let mut doc = crate::summary::summary(&mut sim, &status, nthreads);
+    let mut doc = crate::io::summary::summary(&mut sim, &status, nthreads);
     if sim.resumed {
         doc["resumed"] = serde_json::json!(true);
     }
     if let Some(exp) = &sim.loaded.scene.output.experiment {
-        let path = crate::analyze::scene_relative(&sim.loaded.source.path, exp);
-        match crate::analyze::analyze(out, Some(&path), None) {
+        let path = crate::tools::analyze::scene_relative(&sim.loaded.source.path, exp);
+        match crate::tools::analyze::analyze(out, Some(&path), None) {
             Ok(a) => {
                 doc["fidelity_A"] = serde_json::json!(a.fidelity);
                 doc["experiment"] = serde_json::json!(path.display().to_string());
@@ -287,7 +287,7 @@ fn drive(
         }
     }
     let text = serde_json::to_string_pretty(&doc).expect("summary serialises");
-    if let Err(e) = crate::output::atomic_write(&out.join("summary.json"), text.as_bytes()) {
+    if let Err(e) = crate::io::output::atomic_write(&out.join("summary.json"), text.as_bytes()) {
         eprintln!("error: writing {}: {e}", out.join("summary.json").display());
         return ExitCode::from(4);
     }
@@ -333,7 +333,7 @@ fn check(scene: &Path, sets: &[String]) -> ExitCode {
         Ok(l) => l,
         Err(e) => return scene_error(&e),
     };
-    let dt = crate::timestep::analyse(&loaded.scene, &loaded.built);
+    let dt = crate::engine::timestep::analyse(&loaded.scene, &loaded.built);
     say!("scene: {}", scene.display());
     say!(
         "particles: {} ({} projectiles), bonds: {}, walls: {}",
@@ -416,7 +416,7 @@ fn analyze(dir: &Path, experiment: Option<&Path>, touching: Option<f64>) -> Exit
         eprintln!("error: --touching must be in [1, 3], got {l}");
         return ExitCode::from(2);
     }
-    match crate::analyze::analyze(dir, experiment, touching) {
+    match crate::tools::analyze::analyze(dir, experiment, touching) {
         Ok(a) => {
             say!(
                 "fragments: {} ({} single particles)",

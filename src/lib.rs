@@ -27,37 +27,13 @@
 //! small scenes, a CSR gather for large ones — same numbers, same order);
 //! chunk sizes are constants; random draws are keyed by (ids, seed).
 
-pub mod accuracy;
 pub mod analysis;
-pub mod analyze;
-pub mod bench;
-pub mod bonds;
-pub mod build_target;
-pub mod checkpoint;
 pub mod cli;
-pub mod components;
-pub mod contact_model;
-pub mod energy;
-pub mod error;
-pub mod geom;
-pub mod materials;
-pub mod output;
-pub mod pair_force;
-pub mod par;
-pub mod render;
-pub mod render_cli;
-pub mod report;
-pub mod resources;
+pub mod engine;
+pub mod io;
+pub mod laws;
 pub mod scene;
-pub mod schedule;
-pub mod signals;
-pub mod sim;
-pub mod summary;
-pub mod sweep;
-pub mod testkit;
-pub mod timestep;
-pub mod vtk;
-pub mod vtk_output;
+pub mod tools;
 
 // `systems/` is a top-level folder of the same crate: a separate crate would
 // form a cycle (the CLI in src/ needs systems, systems need the core).

@@ -11,11 +11,11 @@
 //! stored energy that vanishes — bond spring, the pair's SSDEM springs — is
 //! booked as released and logged with the event.
 
-use crate::components::Bond;
-use crate::error::SimError;
-use crate::materials::{NormalLaw, Rolling, Twisting};
-use crate::resources::{BreakEvent, BreakMode, ContactHistory, NO_BOND, Resources};
-use crate::schedule::{Stage, System};
+use crate::engine::components::Bond;
+use crate::engine::error::SimError;
+use crate::engine::resources::{BreakEvent, BreakMode, ContactHistory, NO_BOND, Resources};
+use crate::engine::schedule::{Stage, System};
+use crate::laws::materials::{NormalLaw, Rolling, Twisting};
 
 #[derive(Default)]
 pub struct BondBreak {
@@ -115,8 +115,8 @@ pub fn apply_break(
         if h.active && x > 0.0 {
             e_n = 0.5 * params.k_n * x * x;
             p_cons += params.k_n * x * un;
-            let g = crate::contact_model::Geom::spheres(d, ri, rj).expect("overlapping");
-            let kin = crate::contact_model::Kin::spheres(
+            let g = crate::laws::contact::Geom::spheres(d, ri, rj).expect("overlapping");
+            let kin = crate::laws::contact::Kin::spheres(
                 &g,
                 di.vel_pred,
                 dj.vel_pred,

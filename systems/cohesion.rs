@@ -16,10 +16,10 @@
 use serde::{Deserialize, Serialize};
 
 use super::BuildCtx;
-use crate::components::TensileLimit;
-use crate::materials::NormalLaw;
-use crate::pair_force::{LedgerKind, PairCtx, PairForceSystem, PairLaw, PairResult, PairSource};
-use crate::schedule::System;
+use crate::engine::components::TensileLimit;
+use crate::laws::materials::NormalLaw;
+use crate::laws::pair_force::{LedgerKind, PairCtx, PairForceSystem, PairLaw, PairResult, PairSource};
+use crate::engine::schedule::System;
 
 /// `Cohesion` takes no parameters: each bond carries its own.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]

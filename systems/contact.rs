@@ -15,11 +15,11 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::BuildCtx;
-use crate::contact_model::{Coeffs, Geom, Kin, Tally, evaluate};
-use crate::error::SimError;
-use crate::par::CHUNK;
-use crate::resources::{ContactHistory, Dyn, FrictionOrder, NO_BOND, PairOut, Resources};
-use crate::schedule::{Stage, System};
+use crate::laws::contact::{Coeffs, Geom, Kin, Tally, evaluate};
+use crate::engine::error::SimError;
+use crate::engine::par::CHUNK;
+use crate::engine::resources::{ContactHistory, Dyn, FrictionOrder, NO_BOND, PairOut, Resources};
+use crate::engine::schedule::{Stage, System};
 
 /// `Contact` takes no parameters: the laws come from the material pairs.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
@@ -82,7 +82,7 @@ struct Ctx<'a> {
     rho0: &'a [f64],
     radius: &'a [f64],
     id: &'a [u64],
-    materials: &'a crate::materials::MaterialTable,
+    materials: &'a crate::laws::materials::MaterialTable,
     guards: &'a crate::scene::schema::GuardSpec,
     h: f64,
 }
@@ -291,7 +291,7 @@ fn parallel<const RT: bool, const LEDGER: bool>(res: &mut Resources) -> Tally {
             })
             .collect()
     };
-    crate::par::gather(&mut res.state.dy, &res.pairs.incidence, &res.pairs.out);
+    crate::engine::par::gather(&mut res.state.dy, &res.pairs.incidence, &res.pairs.out);
     tallies.into_iter().fold(Tally::default(), Tally::merge)
 }
 
@@ -301,7 +301,7 @@ mod tests {
 
     use super::*;
     use crate::systems::{drift::Drift, neighbour_search::NeighbourSearch};
-    use crate::testkit;
+    use crate::engine::testkit;
 
     #[test]
     fn two_overlapping_beads_repel_with_k_n_x_and_nothing_else() {

@@ -20,11 +20,11 @@
 use glam::DVec3;
 use rayon::prelude::*;
 
-use crate::components::*;
-use crate::error::SimError;
-use crate::par::CHUNK;
-use crate::resources::{Dyn, ParticleState, Resources};
-use crate::schedule::{Stage, System};
+use crate::engine::components::*;
+use crate::engine::error::SimError;
+use crate::engine::par::CHUNK;
+use crate::engine::resources::{Dyn, ParticleState, Resources};
+use crate::engine::schedule::{Stage, System};
 
 #[derive(Default)]
 pub struct Drift;
@@ -50,7 +50,7 @@ impl System for Drift {
             res.world_dirty = false;
         }
         if res.bonds_dirty {
-            crate::bonds::refresh(world, res);
+            crate::engine::bonds::refresh(world, res);
             res.bonds_dirty = false;
             res.rebuild_neighbours = true;
         }

@@ -12,10 +12,10 @@ use serde::{Deserialize, Serialize};
 
 use super::BuildCtx;
 use crate::analysis::{FragmentSummary, UnionFind, fragments_from_labels};
-use crate::error::SimError;
-use crate::resources::{FragmentState, Resources};
+use crate::engine::error::SimError;
+use crate::engine::resources::{FragmentState, Resources};
 use crate::scene::schema::StopRule;
-use crate::schedule::{Stage, System};
+use crate::engine::schedule::{Stage, System};
 
 /// `FragmentLabel()` (bonds only) or `FragmentLabel(link: BondsAndTouching(factor: 1.1))`.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
@@ -54,9 +54,9 @@ pub fn build(spec: &Spec, ctx: &BuildCtx) -> Result<Box<dyn System>, String> {
     let every = run
         .output_interval
         .as_ref()
-        .map(|s| crate::sim::Cadence::new(s, dt));
+        .map(|s| crate::engine::sim::Cadence::new(s, dt));
     let stop = run.stop_when.clone();
-    let log_every = crate::sim::log_cadence(ctx.scene, dt);
+    let log_every = crate::engine::sim::log_cadence(ctx.scene, dt);
     Ok(Box::new(FragmentLabel {
         link: spec.link,
         every,
@@ -69,8 +69,8 @@ pub fn build(spec: &Spec, ctx: &BuildCtx) -> Result<Box<dyn System>, String> {
 
 pub struct FragmentLabel {
     pub link: Link,
-    every: Option<crate::sim::Cadence>,
-    log_every: crate::sim::Cadence,
+    every: Option<crate::engine::sim::Cadence>,
+    log_every: crate::engine::sim::Cadence,
     stop: Option<StopRule>,
     last_break_time: f64,
     seen_breaks: usize,
@@ -163,8 +163,8 @@ mod tests {
     use glam::DVec3;
 
     use super::*;
-    use crate::resources::pair_key;
-    use crate::testkit;
+    use crate::engine::resources::pair_key;
+    use crate::engine::testkit;
 
     /// Resources over `n` beads with the given bonds (slot pairs) put in the table directly.
     fn with_bonds(n: u64, bonds: &[(u32, u32)]) -> Resources {

@@ -5,9 +5,9 @@ use glam::{DQuat, DVec3};
 use serde::{Deserialize, Serialize};
 
 use super::BuildCtx;
-use crate::error::SimError;
-use crate::resources::Resources;
-use crate::schedule::{Stage, System};
+use crate::engine::error::SimError;
+use crate::engine::resources::Resources;
+use crate::engine::schedule::{Stage, System};
 
 /// `Gravity(g: (0.0, 0.0, -9.81))`, optionally `tilt: (axis: (0, 1, 0), angle: 0.3, duration: 0.01)`.
 #[derive(Debug, Clone, Serialize, Deserialize)]

@@ -8,11 +8,11 @@
 
 use rayon::prelude::*;
 
-use crate::contact_model::rolling::apply_impulse;
-use crate::error::SimError;
-use crate::par::CHUNK;
-use crate::resources::{Dyn, Resources};
-use crate::schedule::{Stage, System};
+use crate::engine::error::SimError;
+use crate::engine::par::CHUNK;
+use crate::engine::resources::{Dyn, Resources};
+use crate::engine::schedule::{Stage, System};
+use crate::laws::rolling::apply_impulse;
 
 #[derive(Default)]
 pub struct Kick;
@@ -195,7 +195,7 @@ fn update_ledger(res: &mut Resources, h: f64) {
     if res.priming || !l.initialised {
         l.last = now;
         l.initialised = true;
-        crate::energy::initialise(res);
+        crate::engine::ledger::initialise(res);
         return;
     }
     let half = 0.5 * h;
@@ -226,8 +226,8 @@ mod tests {
     use glam::DVec3;
 
     use super::*;
+    use crate::engine::testkit;
     use crate::systems::{drift::Drift, gravity};
-    use crate::testkit;
 
     #[test]
     fn free_fall_is_exact_for_the_leapfrog() {
@@ -258,7 +258,7 @@ mod tests {
         assert!((d.vel - DVec3::new(1.0, 0.0, g.z * t)).length() < 1e-12);
         assert_eq!(res.step, 1000);
         // The ledger books gravity's work as the kinetic energy gained.
-        let l = crate::energy::report(&mut res);
+        let l = crate::engine::ledger::report(&mut res);
         assert!(
             (l.work_gravity - (l.kinetic_translational - l.initial_total)).abs()
                 < 1e-12 * l.work_gravity

@@ -22,14 +22,14 @@ pub mod kick;
 pub mod neighbour_search;
 pub mod output;
 
-use crate::schedule::System;
+use crate::engine::schedule::System;
 
 /// What a system builder may look at.
 pub struct BuildCtx<'a> {
     pub scene: &'a crate::scene::schema::Scene,
-    pub res: &'a crate::resources::Resources,
+    pub res: &'a crate::engine::resources::Resources,
     /// The resolved time step(s).
-    pub dt: &'a crate::timestep::DtAnalysis,
+    pub dt: &'a crate::engine::timestep::DtAnalysis,
 }
 
 macro_rules! registry {

@@ -16,14 +16,14 @@
 use glam::DVec3;
 use rayon::prelude::*;
 
-use crate::components::Motion;
-use crate::error::SimError;
-use crate::par::CHUNK;
-use crate::resources::{
+use crate::engine::components::Motion;
+use crate::engine::error::SimError;
+use crate::engine::par::CHUNK;
+use crate::engine::resources::{
     ContactHistory, FrictionOrder, Incidence, NO_BOND, PairList, PairOut, Resources, WallPairList,
     pair_key,
 };
-use crate::schedule::{Stage, System};
+use crate::engine::schedule::{Stage, System};
 
 pub struct NeighbourSearch {
     /// Positions and wall points at the last rebuild.
@@ -449,8 +449,8 @@ mod tests {
     use glam::DVec3;
 
     use super::*;
+    use crate::engine::testkit;
     use crate::systems::drift::Drift;
-    use crate::testkit;
 
     fn cloud(n: u64) -> Vec<crate::scene::BuiltParticle> {
         // A deterministic jumble (no RNG needed): a Lissajous-like curve.
@@ -478,7 +478,7 @@ mod tests {
         for i in 0..ps.len() {
             for j in i + 1..ps.len() {
                 if (ps[i].position - ps[j].position).length() < cut {
-                    want.push(crate::resources::pair_key(i as u64, j as u64));
+                    want.push(crate::engine::resources::pair_key(i as u64, j as u64));
                 }
             }
         }

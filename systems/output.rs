@@ -5,19 +5,19 @@
 
 use std::path::PathBuf;
 
-use crate::error::SimError;
-use crate::output::{
+use crate::engine::error::SimError;
+use crate::engine::resources::{EnergyLedger, Resources};
+use crate::engine::schedule::{Stage, System};
+use crate::io::output::{
     ParticleExtras, Stream, atomic_write, energy_header, energy_row, particles_csv,
 };
-use crate::resources::{EnergyLedger, Resources};
-use crate::schedule::{Stage, System};
 
 pub struct Output {
     pub dir: Option<PathBuf>,
     /// Write the final state as a body file of this name (in `dir`).
     pub body_file: Option<String>,
-    pub output_every: Option<crate::sim::Cadence>,
-    pub log_every: crate::sim::Cadence,
+    pub output_every: Option<crate::engine::sim::Cadence>,
+    pub log_every: crate::engine::sim::Cadence,
     energy: Option<Stream>,
     walls: Option<Stream>,
     breaks: Option<Stream>,
@@ -34,7 +34,7 @@ pub struct Output {
     pub vtk: Option<VtkHook>,
 }
 
-/// Writes one VTK snapshot (see `crate::vtk_output`).
+/// Writes one VTK snapshot (see `crate::io::vtk_output`).
 pub type VtkHook = fn(&std::path::Path, &Resources, u64) -> std::io::Result<()>;
 
 /// What a checkpoint keeps of the output system.
@@ -50,8 +50,8 @@ struct OutputState {
 impl Output {
     pub fn new(
         dir: Option<PathBuf>,
-        output_every: Option<crate::sim::Cadence>,
-        log_every: crate::sim::Cadence,
+        output_every: Option<crate::engine::sim::Cadence>,
+        log_every: crate::engine::sim::Cadence,
     ) -> Output {
         Output {
             dir,
@@ -72,7 +72,7 @@ impl Output {
 
     fn log(&mut self, res: &mut Resources) -> Result<(), SimError> {
         if res.params.energy_ledger {
-            self.last_ledger = crate::energy::report(res);
+            self.last_ledger = crate::engine::ledger::report(res);
         }
         let (t, step) = (res.time, res.step);
         if let Some(e) = &mut self.energy {
@@ -121,7 +121,7 @@ impl Output {
     /// Particles (and bonds, when the scene has any) as `particles{suffix}.csv`.
     fn snapshot(&mut self, res: &Resources, suffix: &str) -> Result<(), SimError> {
         if let Some(dir) = &self.dir {
-            let counts = crate::bonds::counts(res);
+            let counts = crate::engine::bonds::counts(res);
             // Labels only when they describe this very step.
             let frag = res.fragments.as_ref().filter(|f| f.step == res.step);
             let extra = ParticleExtras {
@@ -131,7 +131,7 @@ impl Output {
             if let Some(f) = frag {
                 atomic_write(
                     &dir.join(format!("fragments{suffix}.csv")),
-                    crate::output::fragments_csv(&f.list).as_bytes(),
+                    crate::io::output::fragments_csv(&f.list).as_bytes(),
                 )?;
             }
             atomic_write(
@@ -141,7 +141,7 @@ impl Output {
             if !res.bonds.is_empty() {
                 atomic_write(
                     &dir.join(format!("bonds{suffix}.csv")),
-                    crate::output::bonds_csv(res).as_bytes(),
+                    crate::io::output::bonds_csv(res).as_bytes(),
                 )?;
             }
         }
@@ -290,7 +290,7 @@ impl System for Output {
         }
         self.snapshot(res, "")?;
         if let (Some(dir), Some(name)) = (&self.dir, &self.body_file) {
-            let text = crate::output::body_file_text(world, res, name);
+            let text = crate::io::output::body_file_text(world, res, name);
             atomic_write(&dir.join(name), text.as_bytes())?;
         }
         if let Some(e) = &mut self.energy {

@@ -24,9 +24,9 @@ use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
 use super::BuildCtx;
-use crate::error::SimError;
-use crate::resources::Resources;
-use crate::schedule::{Stage, System};
+use crate::engine::error::SimError;
+use crate::engine::resources::Resources;
+use crate::engine::schedule::{Stage, System};
 
 /// `Tether(stiffness: 20.0, damping: 0.02, bodies: ["layer1", "ring2"])`.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -243,8 +243,8 @@ mod tests {
     use super::*;
     use crate::scene::schema::Scene;
     use crate::systems::{drift::Drift, kick::Kick};
-    use crate::testkit;
-    use crate::timestep::DtAnalysis;
+    use crate::engine::testkit;
+    use crate::engine::timestep::DtAnalysis;
 
     fn scene(bodies: &str) -> Scene {
         let text = format!(
@@ -384,7 +384,7 @@ mod tests {
         let mut worst = 0.0f64;
         let mut max_el = 0.0f64;
         run(&mut world, &mut res, t.as_mut(), 20_000, |r| {
-            let (kt, _) = crate::energy::kinetic(r);
+            let (kt, _) = crate::engine::ledger::kinetic(r);
             worst = worst.max((kt + r.elastic.other - e0).abs() / e0);
             max_el = max_el.max(r.elastic.other);
         });
@@ -394,7 +394,7 @@ mod tests {
             max_el > 0.9 * e0,
             "the spring did store the energy: {max_el:e} of {e0:e}"
         );
-        let l = crate::energy::report(&mut res);
+        let l = crate::engine::ledger::report(&mut res);
         assert!(l.relative_residual.abs() < 1e-4, "{l:?}");
         assert_eq!(l.dissipated_other, 0.0);
     }
@@ -415,7 +415,7 @@ mod tests {
             &res,
         );
         run(&mut world, &mut res, t.as_mut(), 20_000, |_| {});
-        let l = crate::energy::report(&mut res);
+        let l = crate::engine::ledger::report(&mut res);
         let e0 = l.initial_total;
         // c/2m ≈ 17 /s over 0.4 s: the motion has decayed by e^-7.
         assert!(l.total() < 1e-2 * e0, "{l:?}");

@@ -13,8 +13,8 @@
 use serde::{Deserialize, Serialize};
 
 use super::BuildCtx;
-use crate::pair_force::{LedgerKind, PairCtx, PairForceSystem, PairLaw, PairResult, PairSource};
-use crate::schedule::System;
+use crate::laws::pair_force::{LedgerKind, PairCtx, PairForceSystem, PairLaw, PairResult, PairSource};
+use crate::engine::schedule::System;
 
 /// `VanDerWaals(hamaker: 6.5e-20, d_min: 4e-10, d_max: 1e-6)`.
 #[derive(Debug, Clone, Serialize, Deserialize)]

@@ -10,11 +10,11 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::BuildCtx;
-use crate::contact_model::{Coeffs, Geom, Kin, Tally, evaluate};
-use crate::error::SimError;
-use crate::par::CHUNK;
-use crate::resources::{ContactHistory, FrictionOrder, PairOut, Resources};
-use crate::schedule::{Stage, System};
+use crate::laws::contact::{Coeffs, Geom, Kin, Tally, evaluate};
+use crate::engine::error::SimError;
+use crate::engine::par::CHUNK;
+use crate::engine::resources::{ContactHistory, FrictionOrder, PairOut, Resources};
+use crate::engine::schedule::{Stage, System};
 
 /// `WallContact` takes no parameters: the laws come from the material pairs.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]

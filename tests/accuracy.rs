@@ -51,7 +51,7 @@ fn quick_study_writes_a_sane_report_and_its_plots() {
     );
 
     let md = std::fs::read_to_string(out.join("accuracy-cost.md")).expect("report written");
-    for (name, title) in sinter::accuracy::PARTS {
+    for (name, title) in sinter::tools::accuracy::PARTS {
         assert!(
             md.contains(&format!("## {title}")),
             "section {title} missing"
@@ -89,7 +89,7 @@ fn quick_study_writes_a_sane_report_and_its_plots() {
     )
     .expect("results.json parses");
     let parts = &doc["parts"];
-    for (name, _) in sinter::accuracy::PARTS {
+    for (name, _) in sinter::tools::accuracy::PARTS {
         assert!(
             num(&parts[name]["wall_seconds"]) > 0.0,
             "{name}: no wall time"
@@ -242,7 +242,7 @@ fn quick_study_writes_a_sane_report_and_its_plots() {
     .unwrap();
     assert_eq!(num(&doc["parts"]["steps"]["wall_seconds"]), before);
     let md = std::fs::read_to_string(out.join("accuracy-cost.md")).unwrap();
-    for (_, title) in sinter::accuracy::PARTS {
+    for (_, title) in sinter::tools::accuracy::PARTS {
         assert!(md.contains(&format!("## {title}")));
     }
     assert!(

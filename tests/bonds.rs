@@ -5,7 +5,7 @@
 mod common;
 use common::*;
 use glam::DVec3;
-use sinter::resources::BreakMode;
+use sinter::engine::resources::BreakMode;
 
 /// Two beads at centre distance `rho0`, bonded with Young's modulus `y`.
 fn bonded_pair(
@@ -300,7 +300,7 @@ fn momentum_is_conserved_through_breaking() {
         ("Free", "Free"),
     ));
     s.prime().unwrap();
-    let p = |s: &sinter::sim::Simulation| -> DVec3 {
+    let p = |s: &sinter::engine::sim::Simulation| -> DVec3 {
         (0..2)
             .map(|k| s.res.state.mass[k] * s.res.state.dy[k].vel)
             .sum()
@@ -346,7 +346,7 @@ fn ledger_of_a_breaking_pull_test_closes() {
                 after += 1;
             }
         }
-        let l = sinter::energy::report(&mut s.res);
+        let l = sinter::engine::ledger::report(&mut s.res);
         eprintln!(
             "{limit}: work {:.6e} J, released {:.6e} J, residual {:.3e} (relative {:.3e})",
             l.work_prescribed, l.released_at_breaks, l.residual, l.relative_residual
@@ -376,7 +376,7 @@ fn pre_stressed_body_ledger_closes_through_an_impact() {
     for _ in 0..6000 {
         s.step().unwrap();
     }
-    let l = sinter::energy::report(&mut s.res);
+    let l = sinter::engine::ledger::report(&mut s.res);
     eprintln!(
         "impact: {} breaks, initial {:.4e} J, released {:.4e} J, residual rel {:.3e}",
         s.res.breaks.len(),
@@ -431,7 +431,7 @@ fn bond_draws_are_the_same_on_one_and_two_threads() {
 /// b = 1). Rolling and twisting friction as in the paper's targets: without
 /// them the bonded beads can counter-rotate like gears (bonds carry no
 /// torque) and the block creeps down by rolling on alternate beads.
-fn incline(theta: f64, mu_s: f64) -> sinter::sim::Simulation {
+fn incline(theta: f64, mu_s: f64) -> sinter::engine::sim::Simulation {
     let m = bead_mass();
     let z = R - m * 9.81 / KN;
     sim(&format!(
@@ -450,7 +450,7 @@ fn incline(theta: f64, mu_s: f64) -> sinter::sim::Simulation {
     ))
 }
 
-fn block_velocity(s: &sinter::sim::Simulation) -> f64 {
+fn block_velocity(s: &sinter::engine::sim::Simulation) -> f64 {
     let st = &s.res.state;
     let m: f64 = st.mass.iter().sum();
     (0..st.len())
@@ -504,9 +504,9 @@ fn a_bonded_body_round_trips_through_a_body_file() {
         "output: (body_file: \"block.body.ron\"),\n        run: (duration: Steps(10)",
     );
     let loaded = sinter::scene::load_str(&dir.join("build.ron"), &text, &[]).unwrap();
-    let mut s = sinter::sim::Simulation::new(
+    let mut s = sinter::engine::sim::Simulation::new(
         loaded,
-        &sinter::sim::RunOptions {
+        &sinter::engine::sim::RunOptions {
             out_dir: Some(dir.clone()),
         },
     )
@@ -543,10 +543,11 @@ fn a_bonded_body_round_trips_through_a_body_file() {
     // Without `Cohesion` the bonds would be inert: that is an error.
     let inert = reuse.replace("effects: [Contact, Cohesion]", "effects: [Contact]");
     let loaded = sinter::scene::load_str(&dir.join("inert.ron"), &inert, &[]).unwrap();
-    let err = sinter::sim::Simulation::new(loaded, &sinter::sim::RunOptions::default())
-        .err()
-        .expect("must fail")
-        .to_string();
+    let err =
+        sinter::engine::sim::Simulation::new(loaded, &sinter::engine::sim::RunOptions::default())
+            .err()
+            .expect("must fail")
+            .to_string();
     assert!(err.contains("Cohesion"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -580,10 +581,10 @@ fn van_der_waals_attraction_follows_the_hamaker_law_and_conserves_energy() {
     let mut worst: f64 = 0.0;
     for _ in 0..20_000 {
         s.step().unwrap();
-        let l = sinter::energy::report(&mut s.res);
+        let l = sinter::engine::ledger::report(&mut s.res);
         worst = worst.max((l.total() - l.initial_total).abs());
     }
-    let l = sinter::energy::report(&mut s.res);
+    let l = sinter::engine::ledger::report(&mut s.res);
     // Energy error relative to the energy exchanged (the kinetic energy gained).
     let worst = worst / l.kinetic_translational;
     eprintln!(

@@ -86,9 +86,9 @@ fn resumed_run_is_bit_identical_to_an_uninterrupted_one() {
     // Run the first 1500 steps, checkpoint there, drop everything, resume.
     let part = d.join("part");
     let loaded = sinter::scene::load(&s, &[]).unwrap();
-    let mut sim = sinter::sim::Simulation::new(
+    let mut sim = sinter::engine::sim::Simulation::new(
         loaded,
-        &sinter::sim::RunOptions {
+        &sinter::engine::sim::RunOptions {
             out_dir: Some(part.clone()),
         },
     )
@@ -99,7 +99,7 @@ fn resumed_run_is_bit_identical_to_an_uninterrupted_one() {
         !sim.res.breaks.is_empty(),
         "the checkpoint should fall after bonds broke"
     );
-    sinter::checkpoint::write(&mut sim, &part.join("at1500.bin")).unwrap();
+    sinter::engine::checkpoint::write(&mut sim, &part.join("at1500.bin")).unwrap();
     drop(sim);
     let o = Command::new(exe())
         .args(["resume", "--quiet"])
@@ -161,7 +161,7 @@ fn sigkill_leaves_a_valid_checkpoint_and_no_half_written_outputs() {
     }
     // The checkpoint decodes and the run resumes to completion.
     let bytes = std::fs::read(out.join("checkpoint.bin")).unwrap();
-    let c = sinter::checkpoint::decode(&out.join("checkpoint.bin"), &bytes).unwrap();
+    let c = sinter::engine::checkpoint::decode(&out.join("checkpoint.bin"), &bytes).unwrap();
     assert!(c.step >= 2000 && c.step.is_multiple_of(2000));
     let o = Command::new(exe())
         .args(["resume", "--quiet"])

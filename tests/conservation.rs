@@ -47,7 +47,7 @@ fn energy_error(text: &str, steps: u64, every: u64) -> Vec<f64> {
     for k in 1..=steps {
         s.step().unwrap();
         if k % every == 0 {
-            let l = sinter::energy::report(&mut s.res);
+            let l = sinter::engine::ledger::report(&mut s.res);
             assert_eq!(l.dissipated(), 0.0);
             errs.push(((l.total() - l.initial_total) / l.initial_total).abs());
         }
@@ -86,7 +86,7 @@ fn gas_energy_has_no_secular_growth_over_1e5_steps() {
     );
 }
 
-fn momentum(s: &sinter::sim::Simulation) -> (DVec3, f64) {
+fn momentum(s: &sinter::engine::sim::Simulation) -> (DVec3, f64) {
     let st = &s.res.state;
     let mut p = DVec3::ZERO;
     let mut scale = 0.0;
@@ -112,7 +112,7 @@ fn linear_momentum_conserved_to_round_off_without_walls() {
     assert!(s.res.neighbour_rebuilds > 1);
 }
 
-fn angular_momentum(s: &sinter::sim::Simulation) -> DVec3 {
+fn angular_momentum(s: &sinter::engine::sim::Simulation) -> DVec3 {
     let st = &s.res.state;
     (0..st.len())
         .map(|k| st.dy[k].pos.cross(st.mass[k] * st.dy[k].vel) + st.inertia[k] * st.dy[k].omega)

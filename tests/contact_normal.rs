@@ -30,7 +30,7 @@ fn collide(h: f64, gap: f64, clamped: bool) -> Outcome {
     );
     let mut s = sim(&text);
     s.prime().unwrap();
-    let overlap = |s: &sinter::sim::Simulation| {
+    let overlap = |s: &sinter::engine::sim::Simulation| {
         let d = s.res.state.dy[1].pos - s.res.state.dy[0].pos;
         2.0 * R - d.length()
     };

@@ -3,12 +3,12 @@
 //! kernels (≥ 10⁴ particles, many chunks).
 
 mod common;
-use sinter::output::{ParticleExtras, particles_csv};
+use sinter::io::output::{ParticleExtras, particles_csv};
 
 fn run_bed(n: u64, threads: usize, steps: u64, force_parallel: Option<bool>) -> String {
     sinter::cli::with_threads(Some(threads), || {
         let mut s = common::sim_with(
-            &sinter::bench::bed_scene(n, false),
+            &sinter::tools::bench::bed_scene(n, false),
             &["bodies[0].source.speed=2.0"],
         );
         if let Some(p) = force_parallel {

@@ -21,7 +21,7 @@ fn pressed_pair(w_left: f64, w_right: f64) -> String {
     )
 }
 
-fn spin_energy(s: &sinter::sim::Simulation) -> f64 {
+fn spin_energy(s: &sinter::engine::sim::Simulation) -> f64 {
     let st = &s.res.state;
     (0..st.len())
         .map(|k| 0.5 * st.inertia[k] * st.dy[k].omega.length_squared())
@@ -36,8 +36,8 @@ fn friction_slows_spheres_spinning_in_the_same_sense() {
     // the monotone quantity is spin + spring energy.
     let mut s = sim(&pressed_pair(100.0, 100.0));
     s.prime().unwrap();
-    let total = |s: &mut sinter::sim::Simulation| {
-        let l = sinter::energy::report(&mut s.res);
+    let total = |s: &mut sinter::engine::sim::Simulation| {
+        let l = sinter::engine::ledger::report(&mut s.res);
         l.kinetic_rotational + l.elastic_tangential
     };
     let e0 = total(&mut s);

@@ -21,7 +21,7 @@ use proptest::prelude::*;
 use proptest::sample::Index;
 use proptest::test_runner::{Config, RngSeed};
 
-use sinter::sim::{RunOptions, Simulation};
+use sinter::engine::sim::{RunOptions, Simulation};
 
 const FILE: &str = "fuzz.ron";
 /// Mutants with more particles than this are loaded but not stepped (a

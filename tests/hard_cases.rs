@@ -17,9 +17,9 @@ fn scenes() -> std::path::PathBuf {
 #[test]
 fn the_78_m_per_s_impact_stays_finite_within_guards_and_closes_its_ledger() {
     let loaded = sinter::scene::load(&scenes().join("impact78.ron"), &[]).unwrap();
-    let mut s = sinter::sim::Simulation::new(loaded, &Default::default()).unwrap();
+    let mut s = sinter::engine::sim::Simulation::new(loaded, &Default::default()).unwrap();
     s.run(|_| {}).expect("no numerical failure");
-    let l = sinter::energy::report(&mut s.res);
+    let l = sinter::engine::ledger::report(&mut s.res);
     let g = s.res.guards;
     eprintln!(
         "impact78: {} steps ({} fine), max overlap {:.3} of the smaller radius (severe events {}), ledger residual {:.2e} of {:.3} J",
@@ -72,12 +72,12 @@ fn a_bad_packing_started_thirty_percent_overlapping_relaxes_without_blowing_up()
     );
     let mut s = sim(&text);
     s.prime().unwrap();
-    let e0 = sinter::energy::report(&mut s.res);
+    let e0 = sinter::engine::ledger::report(&mut s.res);
     assert!(e0.elastic_normal > 0.0 && e0.kinetic_translational == 0.0);
     let mut peak: f64 = 0.0;
     for _ in 0..20_000 {
         s.step().unwrap();
-        let l = sinter::energy::report(&mut s.res);
+        let l = sinter::engine::ledger::report(&mut s.res);
         peak = peak.max(l.kinetic_translational + l.kinetic_rotational);
     }
     eprintln!(
@@ -123,7 +123,7 @@ fn a_thousandfold_mass_ratio_and_tenfold_radius_ratio_collide_stably() {
         }
     }
     assert!(touched);
-    let l = sinter::energy::report(&mut s.res);
+    let l = sinter::engine::ledger::report(&mut s.res);
     let v = s.res.state.dy[1].vel.x;
     eprintln!(
         "light bead rebounds at {v:.5} m/s; energy error {:.2e}",
@@ -189,7 +189,7 @@ fn stiff_bonds_get_a_stable_automatic_step() {
         (period / want - 1.0).abs() < 5e-3,
         "stiff bond period {period} vs {want}"
     );
-    let l = sinter::energy::report(&mut s.res);
+    let l = sinter::engine::ledger::report(&mut s.res);
     eprintln!(
         "stiff bond: ledger relative residual {:.2e} (bound 1e-3)",
         l.relative_residual
@@ -226,7 +226,7 @@ fn a_million_frictionless_undamped_steps_keep_energy_bounded() {
     for k in 0..1_000_000u64 {
         s.step().unwrap();
         if k % 1000 == 0 {
-            let l = sinter::energy::report(&mut s.res);
+            let l = sinter::engine::ledger::report(&mut s.res);
             let e = (l.total() - l.initial_total).abs() / l.initial_total;
             let q = (k / 250_000) as usize;
             quarters[q] = quarters[q].max(e);

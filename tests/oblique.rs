@@ -43,7 +43,7 @@ fn wall_scene(angle_deg: f64, h: f64, gap: f64, material: &str) -> String {
 }
 
 /// Run until every contact has ended; return the ledger.
-fn run_collision(text: &str) -> sinter::resources::EnergyLedger {
+fn run_collision(text: &str) -> sinter::engine::resources::EnergyLedger {
     let mut s = sim(text);
     s.prime().unwrap();
     let mut touched = false;
@@ -62,7 +62,7 @@ fn run_collision(text: &str) -> sinter::resources::EnergyLedger {
         }
     }
     assert!(touched, "no contact happened");
-    sinter::energy::report(&mut s.res)
+    sinter::engine::ledger::report(&mut s.res)
 }
 
 const ELASTIC_STICKY: &str =
@@ -292,7 +292,7 @@ fn cluster_with_rolling_and_twisting_conserves_angular_momentum() {
         let mut s = sim(&text);
         s.prime().unwrap();
         // L and the sum of the magnitudes of its terms (the round-off scale).
-        let lmom = |s: &sinter::sim::Simulation| -> (DVec3, f64) {
+        let lmom = |s: &sinter::engine::sim::Simulation| -> (DVec3, f64) {
             let st = &s.res.state;
             let mut l = DVec3::ZERO;
             let mut scale = 0.0;
@@ -320,7 +320,7 @@ fn cluster_with_rolling_and_twisting_conserves_angular_momentum() {
             );
         }
         eprintln!("persistent contacts with constant-torque orders: up to {roll_active}");
-        let l = sinter::energy::report(&mut s.res);
+        let l = sinter::engine::ledger::report(&mut s.res);
         eprintln!(
             "{roll}/{twist}: worst |ΔL|/|L| = {worst:.2e}; rolling {:.2e} J, twisting {:.2e} J dissipated",
             l.dissipated_rolling, l.dissipated_twisting

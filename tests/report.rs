@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use sinter::report::{
+use sinter::tools::report::{
     self, PAPER_TABLE1, PAPER_TABLE2, WallHistory, fractional_ranks, paper_point, spearman,
     tensile_strength,
 };

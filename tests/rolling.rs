@@ -116,8 +116,8 @@ fn rolling_friction_never_adds_energy_for_unequal_radii() {
         );
         let mut s = sim(&text);
         s.prime().unwrap();
-        let total = |s: &mut sinter::sim::Simulation| {
-            let l = sinter::energy::report(&mut s.res);
+        let total = |s: &mut sinter::engine::sim::Simulation| {
+            let l = sinter::engine::ledger::report(&mut s.res);
             l.kinetic_rotational + l.elastic_rolling
         };
         let e0 = total(&mut s);
@@ -236,8 +236,8 @@ fn beta_rolling_oscillates_at_the_coupled_mode_frequencies_below_the_cap() {
         {
             let w = s.world_mut();
             for (v, spin) in w.query_mut::<(
-                &mut sinter::components::Velocity,
-                &mut sinter::components::AngularVelocity,
+                &mut sinter::engine::components::Velocity,
+                &mut sinter::engine::components::AngularVelocity,
             )>() {
                 v.0 = DVec3::new(mode.x * amp * omega, 0.0, 0.0);
                 spin.0 = DVec3::new(0.0, mode.y * amp * omega, 0.0);

@@ -66,8 +66,11 @@ fn every_scene_passes_check() {
 fn every_scene_runs_a_short_stretch() {
     for f in scene_files() {
         let loaded = sinter::scene::load(&f, &[]).unwrap_or_else(|e| panic!("{e}"));
-        let mut s =
-            sinter::sim::Simulation::new(loaded, &sinter::sim::RunOptions::default()).unwrap();
+        let mut s = sinter::engine::sim::Simulation::new(
+            loaded,
+            &sinter::engine::sim::RunOptions::default(),
+        )
+        .unwrap();
         s.prime().unwrap();
         for _ in 0..200.min(s.end_step) {
             s.step().unwrap_or_else(|e| panic!("{}: {e}", f.display()));

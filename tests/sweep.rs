@@ -519,7 +519,7 @@ fn mean_std(v: &[f64]) -> (f64, f64) {
 
 #[test]
 fn jitter_is_deterministic_with_the_requested_spread() {
-    use sinter::sweep::{Noise, jitter};
+    use sinter::tools::sweep::{Noise, jitter};
     let n = 20_000;
     let c = [1e-3, -2e-3];
     let s = [1e-9, 3e-9];
@@ -568,8 +568,8 @@ fn jitter_is_deterministic_with_the_requested_spread() {
     ]),
 )"#;
     let file = write(&d, "jitter.ron", sweep_text);
-    let a = sinter::sweep::plan(&file).unwrap_or_else(|e| panic!("{e}"));
-    let b = sinter::sweep::plan(&file).unwrap();
+    let a = sinter::tools::sweep::plan(&file).unwrap_or_else(|e| panic!("{e}"));
+    let b = sinter::tools::sweep::plan(&file).unwrap();
     assert_eq!(a.runs.len(), 20);
     assert_eq!(a.hash, b.hash);
     let names: Vec<&str> = a.columns.iter().map(|c| c.name.as_str()).collect();
@@ -616,7 +616,7 @@ fn jitter_is_deterministic_with_the_requested_spread() {
 
 #[test]
 fn the_example_is_the_paper_s_1008_runs_and_every_one_loads() {
-    let p = sinter::sweep::plan(&root().join("scenes/sweep_example.ron"))
+    let p = sinter::tools::sweep::plan(&root().join("scenes/sweep_example.ron"))
         .unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(p.runs.len(), 28 * 9 * 4);
     let first = &p.runs[0];
@@ -655,7 +655,7 @@ fn the_documented_sweeps_expand() {
             continue;
         }
         count += 1;
-        let p = sinter::sweep::plan_str(&root().join("scenes/doc_example.ron"), body)
+        let p = sinter::tools::sweep::plan_str(&root().join("scenes/doc_example.ron"), body)
             .unwrap_or_else(|e| panic!("{e}\n{body}"));
         assert!(!p.runs.is_empty());
         p.validate().unwrap_or_else(|e| panic!("{e}\n{body}"));
@@ -696,7 +696,7 @@ fn every_shipped_sweep_plans_and_every_run_loads() {
             .unwrap()
             .to_string_lossy()
             .into_owned();
-        let p = sinter::sweep::plan(&entry).unwrap_or_else(|e| panic!("{rel}: {e}"));
+        let p = sinter::tools::sweep::plan(&entry).unwrap_or_else(|e| panic!("{rel}: {e}"));
         let want = expected
             .iter()
             .find(|(n, _)| *n == rel)

@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;
 
-use sinter::build_target::{BuildReport, TargetProperties};
-use sinter::sim::{RunOptions, Simulation};
+use sinter::engine::sim::{RunOptions, Simulation};
+use sinter::tools::build_target::{BuildReport, TargetProperties};
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -20,9 +20,12 @@ fn built() -> &'static (BuildReport, PathBuf) {
         let out = Path::new(env!("CARGO_TARGET_TMPDIR")).join("target_build");
         let _ = std::fs::remove_dir_all(&out);
         let t0 = std::time::Instant::now();
-        let report =
-            sinter::build_target::build(&root().join("scenes/target/recipe.ron"), &out, true)
-                .unwrap_or_else(|e| panic!("the recipe does not build:\n{e}"));
+        let report = sinter::tools::build_target::build(
+            &root().join("scenes/target/recipe.ron"),
+            &out,
+            true,
+        )
+        .unwrap_or_else(|e| panic!("the recipe does not build:\n{e}"));
         let secs = t0.elapsed().as_secs_f64();
         assert!(
             secs < 60.0,
@@ -252,7 +255,7 @@ fn the_shipped_targets_load_and_match_the_recipe() {
             &std::fs::read_to_string(root().join("scenes/target").join(file)).unwrap(),
         )
         .unwrap();
-        let shipped = sinter::build_target::properties(&body, 0.1);
+        let shipped = sinter::tools::build_target::properties(&body, 0.1);
         // Not bit for bit (an engine change moves beads by micrometres and
         // the shipped file is not rebuilt by CI), but the same target.
         let fresh = target(file);

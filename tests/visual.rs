@@ -499,9 +499,9 @@ fn a_resumed_run_ends_with_the_same_vtk_files() {
     let scene = write_scene(&d);
     let out = d.join("out");
     let loaded = sinter::scene::load(&scene, &[]).unwrap();
-    let mut sim = sinter::sim::Simulation::new(
+    let mut sim = sinter::engine::sim::Simulation::new(
         loaded,
-        &sinter::sim::RunOptions {
+        &sinter::engine::sim::RunOptions {
             out_dir: Some(out.clone()),
         },
     )

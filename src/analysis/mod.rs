@@ -6,14 +6,11 @@
 //!   mass and velocity, plus summary statistics.
 //! - [`fidelity`](mod@fidelity): cumulative mass distributions G(m), the
 //!   fidelity parameter A = ∫₀¹ |F − G| dm, and the experiment-table reader.
-//! - [`plot`]: PNG/SVG figures (cumulative distributions like the paper's
-//!   Fig. 6, and general x–y plots).
 //!
 //! All results are deterministic: no hashing, fixed summation orders.
 
 pub mod fidelity;
 pub mod fragments;
-pub mod plot;
 
 pub use fidelity::{
     ExperimentError, FractionError, cumulative_at, cumulative_steps, fidelity,
@@ -23,4 +20,3 @@ pub use fragments::{
     Fragment, FragmentError, FragmentSummary, UnionFind, fragments_from_labels, label_components,
     largest_fraction, mass_fractions, single_particle_count, sum_squared_fractions,
 };
-pub use plot::{AxisOpts, PlotError, Series, Style, plot_cumulative, plot_xy};

@@ -17,7 +17,7 @@
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
-use crate::components::TensileLimit;
+use crate::engine::components::TensileLimit;
 
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(rename = "Body", deny_unknown_fields)]

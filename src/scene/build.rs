@@ -13,9 +13,9 @@ use rand_chacha::ChaCha8Rng;
 use super::body_file::BodyFile;
 use super::schema::*;
 use super::{Locator, SceneSource};
-use crate::components::{Motion, TensileLimit};
-use crate::error::{SceneError, SceneIssue};
-use crate::materials::MaterialTable;
+use crate::engine::components::{Motion, TensileLimit};
+use crate::engine::error::{SceneError, SceneIssue};
+use crate::laws::materials::MaterialTable;
 
 /// A particle ready to spawn.
 #[derive(Debug, Clone, PartialEq)]
@@ -448,7 +448,7 @@ pub fn build(s: &Scene, src: &SceneSource, loc: &Locator) -> Result<Built, Scene
             })
             .collect();
         let pos: Vec<DVec3> = raw.iter().map(|r| r.position).collect();
-        let centre = crate::geom::centre_of_mass(&pos, &masses);
+        let centre = crate::engine::geom::centre_of_mass(&pos, &masses);
         let rot = b
             .rotate
             .map(|(axis, angle)| DQuat::from_axis_angle(axis.normalize(), angle));
@@ -581,8 +581,8 @@ pub fn build(s: &Scene, src: &SceneSource, loc: &Locator) -> Result<Built, Scene
         }
         let pos: Vec<DVec3> = members.iter().map(|q| q.position).collect();
         let ms: Vec<f64> = members.iter().map(|q| q.mass).collect();
-        let centre = crate::geom::centre_of_mass(&pos, &ms);
-        let (ex, ey, d) = crate::geom::aim_frame(pr.direction, pr.x_axis);
+        let centre = crate::engine::geom::centre_of_mass(&pos, &ms);
+        let (ex, ey, d) = crate::engine::geom::aim_frame(pr.direction, pr.x_axis);
         let aim = centre + ex * pr.aim.0 + ey * pr.aim.1;
         // Entry parameter along the line of flight for each member.
         let mut first: Option<f64> = None;
@@ -728,7 +728,7 @@ fn check_built(
     let pos: Vec<DVec3> = ps.iter().map(|p| p.position).collect();
     let rad: Vec<f64> = ps.iter().map(|p| p.radius).collect();
     let bonded: std::collections::BTreeSet<(u64, u64)> = bonds.iter().map(|b| (b.a, b.b)).collect();
-    for (i, j) in crate::geom::pairs_within(&pos, &rad, 0.0) {
+    for (i, j) in crate::engine::geom::pairs_within(&pos, &rad, 0.0) {
         let (a, b) = (&ps[i], &ps[j]);
         if bonded.contains(&(a.id.min(b.id), a.id.max(b.id))) {
             continue;
@@ -869,9 +869,9 @@ pub fn make_bonds(
     let pos: Vec<DVec3> = members.iter().map(|p| p.position).collect();
     let rad: Vec<f64> = members.iter().map(|p| p.radius).collect();
     let mut out = Vec::new();
-    for (i, j) in crate::geom::pairs_within(&pos, &rad, gap) {
+    for (i, j) in crate::engine::geom::pairs_within(&pos, &rad, gap) {
         let (a, b) = (&members[i], &members[j]);
-        let key = crate::resources::pair_key(a.id, b.id);
+        let key = crate::engine::resources::pair_key(a.id, b.id);
         let mut rng = keyed_rng(seed, 3, key);
         let youngs = draw(&spec.youngs, &mut rng);
         let s_eff = 0.5 * (a.radius + b.radius);

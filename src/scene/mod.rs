@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 
 use serde::de::DeserializeOwned;
 
-use crate::error::{SceneError, SceneIssue};
+use crate::engine::error::{SceneError, SceneIssue};
 pub use build::{Built, BuiltBond, BuiltParticle, BuiltWall};
 use schema::Scene;
 

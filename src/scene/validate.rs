@@ -4,7 +4,7 @@
 
 use super::Locator;
 use super::schema::*;
-use crate::error::{SceneError, SceneIssue};
+use crate::engine::error::{SceneError, SceneIssue};
 
 /// Largest length accepted anywhere \[m\]: r³ and r² of it stay finite.
 pub const MAX_LENGTH: f64 = 1e100;

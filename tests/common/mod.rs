@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use sinter::sim::{RunOptions, Simulation};
+use sinter::engine::sim::{RunOptions, Simulation};
 
 /// Build a simulation from scene text (no output files).
 pub fn sim(text: &str) -> Simulation {

@@ -4,7 +4,7 @@
 use serde_json::{Value, json};
 use sha2::{Digest, Sha256};
 
-use crate::sim::Simulation;
+use crate::engine::sim::Simulation;
 
 /// The git commit sinter was built from (set by build.rs; "unknown" outside a checkout).
 pub const GIT_COMMIT: &str = env!("SINTER_GIT_COMMIT");
@@ -18,7 +18,7 @@ pub fn content_hash(text: &str) -> String {
 pub fn summary(sim: &mut Simulation, status: &str, threads: usize) -> Value {
     let res = &mut sim.res;
     let ledger = if res.params.energy_ledger {
-        crate::energy::report(res)
+        crate::engine::ledger::report(res)
     } else {
         Default::default()
     };

@@ -16,8 +16,8 @@
 
 use glam::DVec3;
 
-use super::frame;
-use crate::resources::FrictionOrder;
+use crate::engine::resources::FrictionOrder;
+use crate::laws::frame;
 use crate::scene::schema::FrameMethod;
 
 /// β rolling. Returns (torque on i, power taken from the relative rotation,

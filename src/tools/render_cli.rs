@@ -30,7 +30,7 @@ use std::process::ExitCode;
 
 use glam::DVec3;
 
-use crate::render::{
+use crate::tools::render::{
     self, Image, LineGlyph, PlaneGlyph, RenderOpts, SphereGlyph, UNITS_PER_MM, View,
 };
 
@@ -651,7 +651,7 @@ fn normals_from_scene(dir: &Path) -> Result<BTreeMap<String, DVec3>, String> {
     let loaded = crate::scene::load(Path::new(scene), &sets)
         .map_err(|e| format!("cannot load the scene {scene} for the wall normals: {e}"))?;
     if let Some(want) = v["provenance"]["scene_sha256"].as_str()
-        && crate::summary::content_hash(&loaded.source.text) != want
+        && crate::io::summary::content_hash(&loaded.source.text) != want
     {
         eprintln!(
             "note: {scene} changed since the run; wall normals are taken from it as it is now"

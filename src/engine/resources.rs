@@ -11,8 +11,8 @@ use std::collections::BTreeMap;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
-use crate::components::{Motion, TensileLimit};
-use crate::materials::MaterialTable;
+use crate::engine::components::{Motion, TensileLimit};
+use crate::laws::materials::MaterialTable;
 use crate::scene::schema::GuardSpec;
 
 /// Marker for "this contact pair has no bond".
@@ -484,7 +484,7 @@ pub struct LedgerIntegrals {
     pub twisting_impulse: f64,
     pub released_at_breaks: f64,
     /// Stored energy of each history-spring kind removed by breaks.
-    pub removed: crate::energy::Removed,
+    pub removed: crate::engine::ledger::Removed,
     pub initial_total: f64,
     pub initial_elastic: ElasticSums,
     pub max_kinetic: f64,

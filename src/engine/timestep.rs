@@ -80,7 +80,7 @@ fn rows_for(scene: &Scene, built: &Built) -> Vec<PairReport> {
         min_mass[k] = min_mass[k].min(p.mass);
         min_r[k] = min_r[k].min(p.radius);
         let v = match p.motion {
-            crate::components::Motion::Prescribed { velocity, .. } => velocity.length(),
+            crate::engine::components::Motion::Prescribed { velocity, .. } => velocity.length(),
             _ => p.velocity.length(),
         };
         max_v[k] = max_v[k].max(v);

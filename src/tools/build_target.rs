@@ -42,11 +42,11 @@ use std::time::Instant;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
-use crate::error::{SceneError, SceneIssue, SimError};
+use crate::engine::error::{SceneError, SceneIssue, SimError};
+use crate::engine::sim::{RunOptions, Simulation};
 use crate::scene::Locator;
 use crate::scene::body_file::BodyFile;
 use crate::scene::schema::{BodySource, Scene};
-use crate::sim::{RunOptions, Simulation};
 
 /// A recipe file.
 #[derive(Debug, Clone, Deserialize, Serialize)]
@@ -417,7 +417,7 @@ fn finish_product(
             .iter()
             .map(|p| p.mass.unwrap_or(p.radius.powi(3)))
             .collect();
-        let c = crate::geom::centre_of_mass(&pos, &mass);
+        let c = crate::engine::geom::centre_of_mass(&pos, &mass);
         for p in &mut body.particles {
             p.position -= c;
         }
@@ -469,11 +469,11 @@ fn run_stage(
     std::fs::create_dir_all(&dir).map_err(|e| io_err(&dir, e))?;
     for name in &st.inputs {
         let p = dir.join(name);
-        crate::output::atomic_write(&p, carried[name].as_bytes()).map_err(|e| io_err(&p, e))?;
+        crate::io::output::atomic_write(&p, carried[name].as_bytes()).map_err(|e| io_err(&p, e))?;
     }
     let file_name = st.path.file_name().expect("checked: a .ron file name");
     let copy = dir.join(file_name);
-    crate::output::atomic_write(&copy, st.text.as_bytes()).map_err(|e| io_err(&copy, e))?;
+    crate::io::output::atomic_write(&copy, st.text.as_bytes()).map_err(|e| io_err(&copy, e))?;
     let loaded = crate::scene::load_str(&copy, &st.text, &[])
         .map_err(|e| blame_original(e, &copy, &st.path))?;
     let mut sim = Simulation::new(
@@ -507,9 +507,9 @@ fn run_stage(
         Ok(()) => "completed".to_string(),
         Err(e) => format!("stopped: {e}"),
     };
-    let doc = crate::summary::summary(&mut sim, &status, rayon::current_num_threads());
+    let doc = crate::io::summary::summary(&mut sim, &status, rayon::current_num_threads());
     let summary_path = dir.join("summary.json");
-    crate::output::atomic_write(
+    crate::io::output::atomic_write(
         &summary_path,
         serde_json::to_string_pretty(&doc)
             .expect("summary serialises")
@@ -578,7 +578,7 @@ pub fn build(recipe: &Path, out: &Path, quiet: bool) -> Result<BuildReport, Buil
         let product_path = out.join(&st.stem).join(&st.product);
         let text = finish_product(&product_path, &text, &st.spec, &st.stem, recipe)?;
         let top = out.join(&st.product);
-        crate::output::atomic_write(&top, text.as_bytes()).map_err(|e| io_err(&top, e))?;
+        crate::io::output::atomic_write(&top, text.as_bytes()).map_err(|e| io_err(&top, e))?;
         if st.spec.result {
             let body: BodyFile = crate::scene::parse(&top, &text)?;
             targets.push(TargetReport {
@@ -594,13 +594,13 @@ pub fn build(recipe: &Path, out: &Path, quiet: bool) -> Result<BuildReport, Buil
         recipe: recipe.display().to_string(),
         name: r.name.clone(),
         sinter_version: env!("CARGO_PKG_VERSION").to_string(),
-        git_commit: crate::summary::GIT_COMMIT.to_string(),
+        git_commit: crate::io::summary::GIT_COMMIT.to_string(),
         wall_seconds: t0.elapsed().as_secs_f64(),
         stages: reports,
         targets,
     };
     let json_path = out.join("target.json");
-    crate::output::atomic_write(
+    crate::io::output::atomic_write(
         &json_path,
         serde_json::to_string_pretty(&report)
             .expect("report serialises")
@@ -613,7 +613,7 @@ pub fn build(recipe: &Path, out: &Path, quiet: bool) -> Result<BuildReport, Buil
 /// The `build-target` subcommand.
 pub fn main(recipe: &Path, out: Option<PathBuf>, quiet: bool) -> ExitCode {
     let out = out.unwrap_or_else(|| default_out(recipe));
-    crate::signals::install();
+    crate::engine::signals::install();
     match build(recipe, &out, quiet) {
         Ok(rep) => {
             if !quiet {
@@ -668,7 +668,7 @@ fn union_volume(pos: &[DVec3], rad: &[f64]) -> (f64, bool) {
         .iter()
         .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r * r * r)
         .sum();
-    let pairs = crate::geom::pairs_within(pos, rad, 0.0);
+    let pairs = crate::engine::geom::pairs_within(pos, rad, 0.0);
     let mut nbr: Vec<Vec<usize>> = vec![Vec::new(); pos.len()];
     for &(i, j) in &pairs {
         nbr[i].push(j);
@@ -724,7 +724,7 @@ pub fn properties(body: &BodyFile, contraction: f64) -> TargetProperties {
         .iter()
         .map(|p| p.mass.unwrap_or(p.radius.powi(3)))
         .collect();
-    let c = crate::geom::centre_of_mass(&pos, &mass);
+    let c = crate::engine::geom::centre_of_mass(&pos, &mass);
     let (diameter, thickness, bulk) = caliper(&pos, &rad, c);
     let (solid, exact) = union_volume(&pos, &rad);
     // A contraction outside [0, 1) cannot have been applied (the scene checks); treat it as none.
@@ -768,11 +768,11 @@ pub fn properties(body: &BodyFile, contraction: f64) -> TargetProperties {
         rho_ratio += b.rho0 / s_eff;
         ys.push(b.youngs);
         match b.limit {
-            crate::components::TensileLimit::Strain(v) => {
+            crate::engine::components::TensileLimit::Strain(v) => {
                 strain += 1;
                 lims.push(v);
             }
-            crate::components::TensileLimit::Stress(v) => {
+            crate::engine::components::TensileLimit::Stress(v) => {
                 stress += 1;
                 lims.push(v);
             }

@@ -35,9 +35,9 @@ use std::path::Path;
 
 use glam::DVec3;
 
-use crate::output::atomic_write;
-use crate::resources::Resources;
-use crate::vtk::{DataArray, PolyData, plane_quad, pvd_bytes, vtp_bytes};
+use crate::engine::resources::Resources;
+use crate::io::output::atomic_write;
+use crate::io::vtk::{DataArray, PolyData, plane_quad, pvd_bytes, vtp_bytes};
 
 /// Subdirectory of the run directory that holds the `.vtp` frames.
 pub const VTK_DIR: &str = "vtk";
@@ -105,7 +105,7 @@ fn snapshot_times(dir: &Path, index: u64, now: f64) -> Vec<(u64, f64)> {
 pub fn particles_polydata(res: &Resources) -> PolyData {
     let st = &res.state;
     let n = st.len();
-    let counts = crate::bonds::counts(res);
+    let counts = crate::engine::bonds::counts(res);
     let labels = res
         .fragments
         .as_ref()

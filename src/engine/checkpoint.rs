@@ -31,9 +31,9 @@ use glam::DVec3;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
-use crate::components::*;
-use crate::resources::{BreakEvent, ContactHistory, GuardCounters, LedgerIntegrals};
-use crate::sim::Simulation;
+use crate::engine::components::*;
+use crate::engine::resources::{BreakEvent, ContactHistory, GuardCounters, LedgerIntegrals};
+use crate::engine::sim::Simulation;
 
 pub const MAGIC: &[u8; 8] = b"SINTERCK";
 pub const VERSION: u32 = 1;
@@ -115,7 +115,7 @@ pub fn capture(sim: &mut Simulation) -> Checkpoint {
         .collect();
     let bonds = (0..res.bonds.len())
         .map(|k| {
-            let (a, b) = crate::resources::key_ids(res.bonds.key[k]);
+            let (a, b) = crate::engine::resources::key_ids(res.bonds.key[k]);
             (a, b, res.bonds.intact[k])
         })
         .collect();
@@ -190,7 +190,7 @@ pub fn write(sim: &mut Simulation, path: &Path) -> std::io::Result<()> {
     // Streams first, so the recorded lengths cover every row written so far.
     sim.flush_streams()?;
     let c = capture(sim);
-    crate::output::atomic_write(path, &encode(&c))
+    crate::io::output::atomic_write(path, &encode(&c))
 }
 
 /// Rebuild a simulation from a checkpoint.
@@ -207,8 +207,8 @@ pub fn restore(path: &Path, out_dir: Option<PathBuf>) -> Result<Simulation, Stri
     }
     let mut loaded = loaded;
     loaded.source.sets = c.sets.clone();
-    let mut sim =
-        Simulation::new(loaded, &crate::sim::RunOptions { out_dir }).map_err(|e| e.to_string())?;
+    let mut sim = Simulation::new(loaded, &crate::engine::sim::RunOptions { out_dir })
+        .map_err(|e| e.to_string())?;
     if sim.res.params.dt.to_bits() != c.dt.to_bits() {
         return Err(format!(
             "{}: the time step resolves differently now ({} vs {} s)",

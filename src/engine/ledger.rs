@@ -13,7 +13,7 @@
 //! the work done on them minus the change of their stored energy; a spring
 //! reset by a break is counted once, as released energy.
 
-use crate::resources::{EnergyLedger, Resources};
+use crate::engine::resources::{EnergyLedger, Resources};
 
 /// Energy that vanished with broken bonds, per stored-energy kind, so the
 /// history-spring dissipation does not count it a second time.

@@ -8,7 +8,7 @@ use std::fs::{File, OpenOptions};
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
-use crate::resources::{EnergyLedger, Resources};
+use crate::engine::resources::{EnergyLedger, Resources};
 
 /// Write `bytes` to `path` atomically: temp file in the same directory, fsync, rename.
 pub fn atomic_write(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
@@ -158,8 +158,8 @@ pub fn bonds_csv(res: &Resources) -> String {
     s.push_str("a,b,z,rho0,youngs,area,damping,limit_kind,limit,strain,intact\n");
     for k in 0..b.len() {
         let (kind, v) = match b.limit[k] {
-            crate::components::TensileLimit::Strain(v) => ("strain", v),
-            crate::components::TensileLimit::Stress(v) => ("stress", v),
+            crate::engine::components::TensileLimit::Strain(v) => ("strain", v),
+            crate::engine::components::TensileLimit::Stress(v) => ("stress", v),
         };
         let _ = writeln!(
             s,
@@ -221,7 +221,7 @@ pub fn body_file_text(world: &hecs::World, res: &Resources, name: &str) -> Strin
         provenance: format!(
             "written by sinter {} (git {}) at step {}, t = {} s",
             env!("CARGO_PKG_VERSION"),
-            crate::summary::GIT_COMMIT,
+            crate::io::summary::GIT_COMMIT,
             res.step,
             res.time
         ),

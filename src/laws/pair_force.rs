@@ -12,11 +12,11 @@
 use glam::DVec3;
 use rayon::prelude::*;
 
-use crate::error::SimError;
-use crate::materials::PairParams;
-use crate::par::CHUNK;
-use crate::resources::{BondTable, Dyn, Incidence, PairOut, Resources};
-use crate::schedule::{Stage, System};
+use crate::engine::error::SimError;
+use crate::engine::par::CHUNK;
+use crate::engine::resources::{BondTable, Dyn, Incidence, PairOut, Resources};
+use crate::engine::schedule::{Stage, System};
+use crate::laws::materials::PairParams;
 
 /// Where a law's pairs come from.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -200,7 +200,7 @@ impl<L: PairLaw> System for PairForceSystem<L> {
                 energy += e;
                 dissipation += d;
             }
-            crate::par::gather(&mut st.dy, inc, &self.outs);
+            crate::engine::par::gather(&mut st.dy, inc, &self.outs);
         } else {
             for k in 0..n {
                 let (i, j) = (is[k] as usize, js[k] as usize);
@@ -242,7 +242,7 @@ struct Env<'a, L: PairLaw> {
     mass: &'a [f64],
     radius: &'a [f64],
     mat_of: &'a [u16],
-    materials: &'a crate::materials::MaterialTable,
+    materials: &'a crate::laws::materials::MaterialTable,
     bonds: &'a BondTable,
     law: &'a L,
     source: PairSource,

@@ -1,7 +1,7 @@
 //! Plain-data ECS components. SI units throughout; every field says its unit.
 //!
 //! Entities are the truth between steps: the `drift` system gathers these
-//! components into the dense [`crate::resources::ParticleState`] at the start of a
+//! components into the dense [`crate::engine::resources::ParticleState`] at the start of a
 //! step and the `kick` system writes them back at its end, so a test (or a
 //! user system) that edits a component between steps is always seen.
 

@@ -14,7 +14,7 @@ use std::time::Instant;
 
 use serde_json::json;
 
-use crate::sim::{RunOptions, Simulation};
+use crate::engine::sim::{RunOptions, Simulation};
 
 /// Scene text of a settling bed of `n` beads (radius 2.4 mm, the paper's glass).
 pub fn bed_scene(n: u64, rolling: bool) -> String {
@@ -52,7 +52,7 @@ pub fn bed_scene(n: u64, rolling: bool) -> String {
 }
 
 /// Load generated scene text (no file involved).
-pub fn load_text(text: &str) -> Result<crate::scene::Loaded, crate::error::SceneError> {
+pub fn load_text(text: &str) -> Result<crate::scene::Loaded, crate::engine::error::SceneError> {
     crate::scene::load_str(Path::new("<generated>.ron"), text, &[])
 }
 

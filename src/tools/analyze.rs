@@ -114,7 +114,7 @@ pub fn fragments_of(dir: &Path, touching: Option<f64>) -> Result<Vec<Fragment>, 
     if let Some(l) = touching {
         let p: Vec<glam::DVec3> = pos.iter().map(|a| glam::DVec3::from_array(*a)).collect();
         let scaled: Vec<f64> = radius.iter().map(|r| r * l).collect();
-        for (i, j) in crate::geom::pairs_within(&p, &scaled, 0.0) {
+        for (i, j) in crate::engine::geom::pairs_within(&p, &scaled, 0.0) {
             if proj[i] == 0.0 && proj[j] == 0.0 {
                 let _ = uf.union(i, j);
             }
@@ -144,13 +144,13 @@ pub fn analyze(
         Some(e) => Some(analysis::fidelity(&sim, e).map_err(|e| e.to_string())?),
         None => None,
     };
-    crate::output::atomic_write(
+    crate::io::output::atomic_write(
         &dir.join("fragments.csv"),
-        crate::output::fragments_csv(&fragments).as_bytes(),
+        crate::io::output::fragments_csv(&fragments).as_bytes(),
     )
     .map_err(|e| e.to_string())?;
     if let Some(e) = &exp {
-        analysis::plot_cumulative(
+        crate::tools::plot::plot_cumulative(
             &dir.join("cumulative"),
             "Cumulative mass distribution of fragments",
             &sim,
@@ -171,7 +171,7 @@ pub fn analyze(
         "experiment": experiment.map(|p| p.display().to_string()),
         "link": match touching { Some(l) => format!("bonds and touching (L = {l})"), None => "bonds".into() },
     });
-    crate::output::atomic_write(
+    crate::io::output::atomic_write(
         &dir.join("analysis.json"),
         serde_json::to_string_pretty(&doc).expect("json").as_bytes(),
     )

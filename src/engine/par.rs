@@ -43,9 +43,9 @@ where
 /// whatever the particle already holds, so the additions are exactly those
 /// of a serial scatter in pair order.
 pub fn gather(
-    dy: &mut [crate::resources::Dyn],
-    inc: &crate::resources::Incidence,
-    outs: &[crate::resources::PairOut],
+    dy: &mut [crate::engine::resources::Dyn],
+    inc: &crate::engine::resources::Incidence,
+    outs: &[crate::engine::resources::PairOut],
 ) {
     dy.par_chunks_mut(CHUNK).enumerate().for_each(|(c, dys)| {
         for (q, d) in dys.iter_mut().enumerate() {

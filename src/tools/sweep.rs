@@ -28,10 +28,10 @@ use serde::Deserialize;
 use serde::de::IgnoredAny;
 use serde_json::{Value, json};
 
-use crate::error::{SceneError, SceneIssue, SimError};
+use crate::engine::error::{SceneError, SceneIssue, SimError};
+use crate::engine::sim::{RunOptions, Simulation};
 use crate::scene::Locator;
 use crate::scene::ron_cst::{self, Node, NodeKind, PathSeg};
-use crate::sim::{RunOptions, Simulation};
 
 /// Most runs one sweep may expand to (a guard against a product typo).
 pub const MAX_RUNS: usize = 1_000_000;
@@ -741,7 +741,7 @@ fn plan_hash(
     runs: &[Run],
 ) -> String {
     let mut s = String::from("sinter sweep v1\n");
-    let _ = writeln!(s, "base {}", crate::summary::content_hash(base_text));
+    let _ = writeln!(s, "base {}", crate::io::summary::content_hash(base_text));
     for f in fixed {
         let _ = writeln!(s, "set {f}");
     }
@@ -751,13 +751,13 @@ fn plan_hash(
         let _ = writeln!(
             s,
             "experiment {e} {}",
-            crate::summary::content_hash(experiment_text)
+            crate::io::summary::content_hash(experiment_text)
         );
     }
     for r in runs {
         let _ = writeln!(s, "run {} {} {}", r.index, r.folder, r.sets.join("\u{1f}"));
     }
-    crate::summary::content_hash(&s)
+    crate::io::summary::content_hash(&s)
 }
 
 // ---------------------------------------------------------------- validation
@@ -1057,7 +1057,7 @@ fn check(base: &Path, text: &str, sets: &[String]) -> Verdict {
         .output
         .experiment
         .as_ref()
-        .map(|e| crate::analyze::scene_relative(base, e));
+        .map(|e| crate::tools::analyze::scene_relative(base, e));
     let sim = Simulation::new(loaded, &RunOptions::default())?;
     Ok((sim.dt.warnings.clone(), exp))
 }
@@ -1151,7 +1151,7 @@ fn execute(plan: &Plan, i: usize, out: &Path) -> Option<State> {
             .output
             .experiment
             .as_ref()
-            .map(|e| crate::analyze::scene_relative(&plan.base, e))
+            .map(|e| crate::tools::analyze::scene_relative(&plan.base, e))
     });
     let mut sim = match Simulation::new(
         loaded,
@@ -1172,9 +1172,9 @@ fn execute(plan: &Plan, i: usize, out: &Path) -> Option<State> {
         Err(e @ SimError::Numerical { .. }) => format!("stopped: {e}"),
         Err(e) => format!("failed: {e}"),
     };
-    let mut doc = crate::summary::summary(&mut sim, &status, 1);
+    let mut doc = crate::io::summary::summary(&mut sim, &status, 1);
     if let Some(exp) = &experiment {
-        match crate::analyze::analyze(&dir, Some(exp), None) {
+        match crate::tools::analyze::analyze(&dir, Some(exp), None) {
             Ok(a) => {
                 doc["fidelity_A"] = json!(a.fidelity);
                 doc["experiment"] = json!(exp.display().to_string());
@@ -1198,7 +1198,7 @@ fn execute(plan: &Plan, i: usize, out: &Path) -> Option<State> {
         "wall_seconds": t0.elapsed().as_secs_f64(),
     });
     let text = serde_json::to_string_pretty(&doc).expect("summary serialises");
-    if let Err(e) = crate::output::atomic_write(&dir.join("summary.json"), text.as_bytes()) {
+    if let Err(e) = crate::io::output::atomic_write(&dir.join("summary.json"), text.as_bytes()) {
         return Some(State::Failed(format!("writing summary.json: {e}")));
     }
     Some(State::Done(Row::of(&doc)))
@@ -1284,7 +1284,7 @@ impl Book {
             return Ok(());
         }
         self.written = Some(Instant::now());
-        crate::output::atomic_write(
+        crate::io::output::atomic_write(
             &out.join("sweep.csv"),
             csv_text(plan, &self.states).as_bytes(),
         )
@@ -1353,11 +1353,11 @@ fn open_out(out: &Path, plan: &Plan) -> Result<(), (String, u8)> {
         "set": plan.fixed,
         "experiment": plan.experiment.as_ref().map(|e| e.display().to_string()),
         "sinter_version": env!("CARGO_PKG_VERSION"),
-        "git_commit": crate::summary::GIT_COMMIT,
+        "git_commit": crate::io::summary::GIT_COMMIT,
         "list": plan.runs.iter().map(|r| json!({"index": r.index, "folder": r.folder, "sets": r.sets})).collect::<Vec<_>>(),
     });
     let text = serde_json::to_string_pretty(&doc).expect("json");
-    crate::output::atomic_write(&record, text.as_bytes()).map_err(io)
+    crate::io::output::atomic_write(&record, text.as_bytes()).map_err(io)
 }
 
 fn default_out(sweep: &Path) -> PathBuf {
@@ -1447,7 +1447,7 @@ pub fn main(sweep: &Path, out: Option<PathBuf>, threads: Option<usize>, quiet: b
         eprintln!("error: writing {}: {e}", out.join("sweep.csv").display());
         return ExitCode::from(4);
     }
-    crate::signals::install();
+    crate::engine::signals::install();
     let bar = progress_bar(n as u64, quiet);
     bar.set_position(skipped as u64);
     bar.reset_eta();
@@ -1460,7 +1460,7 @@ pub fn main(sweep: &Path, out: Option<PathBuf>, threads: Option<usize>, quiet: b
     pool.scope(|s| {
         for _ in 0..nthreads.min(todo.len()) {
             s.spawn(|_| {
-                while !crate::signals::stop_requested() {
+                while !crate::engine::signals::stop_requested() {
                     let Some(&i) = todo.get(next.fetch_add(1, Ordering::Relaxed)) else {
                         break;
                     };

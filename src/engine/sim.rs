@@ -7,14 +7,14 @@ use std::time::Instant;
 
 use glam::DVec3;
 
-use crate::components::*;
-use crate::error::{SceneError, SimError};
-use crate::resources::*;
+use crate::engine::components::*;
+use crate::engine::error::{SceneError, SimError};
+use crate::engine::resources::*;
+use crate::engine::schedule::{Schedule, System};
+use crate::engine::timestep::DtAnalysis;
 use crate::scene::Loaded;
 use crate::scene::schema::Span;
-use crate::schedule::{Schedule, System};
 use crate::systems::{self, BuildCtx};
-use crate::timestep::DtAnalysis;
 
 /// How a run writes and reports.
 #[derive(Debug, Clone, Default)]
@@ -126,7 +126,7 @@ pub fn span_steps(s: &Span, dt: f64) -> u64 {
 impl Simulation {
     /// Spawn the scene and build its schedule.
     pub fn new(loaded: Loaded, opts: &RunOptions) -> Result<Simulation, SceneError> {
-        let dt = crate::timestep::analyse(&loaded.scene, &loaded.built);
+        let dt = crate::engine::timestep::analyse(&loaded.scene, &loaded.built);
         if !(dt.dt.is_finite() && dt.dt > 0.0) {
             return Err(SceneError::single(crate::scene::Locator::new(&loaded.source).issue(
                 "run.dt",
@@ -185,11 +185,13 @@ impl Simulation {
             .fold(f64::INFINITY, f64::min);
         let materials = built.materials.clone();
         let friction_orders = materials.any(|p| {
-            matches!(p.rolling, crate::materials::Rolling::ConstantTorque { .. })
-                || matches!(
-                    p.twisting,
-                    crate::materials::Twisting::ConstantTorque { .. }
-                )
+            matches!(
+                p.rolling,
+                crate::laws::materials::Rolling::ConstantTorque { .. }
+            ) || matches!(
+                p.twisting,
+                crate::laws::materials::Twisting::ConstantTorque { .. }
+            )
         });
         let mut res = Resources::new(Params {
             dt: dt.dt,
@@ -199,7 +201,7 @@ impl Simulation {
             extra_range: 0.0,
             energy_ledger: scene.run.energy_ledger,
             seed: scene.run.seed,
-            parallel: built.particles.len() >= crate::par::PARALLEL_MIN_PARTICLES,
+            parallel: built.particles.len() >= crate::engine::par::PARALLEL_MIN_PARTICLES,
         });
         res.friction_orders = friction_orders;
         // Effects become systems; their needs decide the engine systems.
@@ -275,7 +277,7 @@ impl Simulation {
             output.force_drop = Some((wall.clone(), *min_force, *fraction));
         }
         if scene.output.vtk {
-            output.vtk = Some(crate::vtk_output::write_snapshot);
+            output.vtk = Some(crate::io::vtk_output::write_snapshot);
         }
         list.push(Box::new(output));
         let schedule =
@@ -463,15 +465,15 @@ impl Simulation {
             }
             if let (Some(every), Some(path)) = (self.checkpoint_every, self.checkpoint_path())
                 && self.res.step.is_multiple_of(every)
-                && let Err(e) = crate::checkpoint::write(self, &path)
+                && let Err(e) = crate::engine::checkpoint::write(self, &path)
             {
                 result = Err(SimError::Io(e));
                 break;
             }
-            if crate::signals::stop_requested() {
+            if crate::engine::signals::stop_requested() {
                 // Finish cleanly: the step is done; checkpoint so the run can be resumed.
                 if let Some(path) = self.checkpoint_path()
-                    && let Err(e) = crate::checkpoint::write(self, &path)
+                    && let Err(e) = crate::engine::checkpoint::write(self, &path)
                 {
                     result = Err(SimError::Io(e));
                     break;

@@ -2,8 +2,8 @@
 //! set or the particle set changes (bonds are entities; this is their
 //! per-run working copy, in pair-key order).
 
-use crate::components::Bond;
-use crate::resources::{BondTable, Incidence, Resources, pair_key};
+use crate::engine::components::Bond;
+use crate::engine::resources::{BondTable, Incidence, Resources, pair_key};
 
 /// Rebuild `res.bonds` from the world. Bonds whose particles no longer exist are skipped.
 pub fn refresh(world: &hecs::World, res: &mut Resources) {

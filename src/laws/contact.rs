@@ -8,13 +8,12 @@
 //! lower-id particle, PHYSICS.md's p); j (n, or the wall) gets the opposite
 //! force and the torque `m_j`.
 
-pub mod frame;
-pub mod rolling;
-
 use glam::DVec3;
 
-use crate::materials::{NormalLaw, PairParams, Rolling, Twisting};
-use crate::resources::ContactHistory;
+use crate::laws::{frame, rolling};
+
+use crate::engine::resources::ContactHistory;
+use crate::laws::materials::{NormalLaw, PairParams, Rolling, Twisting};
 
 /// Geometry of an overlapping contact (PHYSICS.md §1).
 #[derive(Debug, Clone, Copy)]
@@ -350,8 +349,8 @@ pub fn evaluate<const RT: bool>(
 /// the ledger, and the overlap guard statistics.
 #[derive(Debug, Default, Clone, Copy)]
 pub struct Tally {
-    pub powers: crate::resources::PowerSums,
-    pub elastic: crate::resources::ElasticSums,
+    pub powers: crate::engine::resources::PowerSums,
+    pub elastic: crate::engine::resources::ElasticSums,
     pub warn: u64,
     pub severe: u64,
     pub max_frac: f64,
@@ -437,9 +436,9 @@ impl Tally {
     /// Fold into the shared resources; an overlap past the stop guard is an error.
     pub fn commit(
         self,
-        res: &mut crate::resources::Resources,
+        res: &mut crate::engine::resources::Resources,
         what: &str,
-    ) -> Result<(), crate::error::SimError> {
+    ) -> Result<(), crate::engine::error::SimError> {
         res.powers.add(&self.powers);
         res.elastic.add(&self.elastic);
         let gc = &mut res.guards;
@@ -451,7 +450,7 @@ impl Tally {
             gc.max_ids = self.max_ids;
         }
         if let Some((frac, a, b)) = self.stop {
-            return Err(crate::error::SimError::Numerical {
+            return Err(crate::engine::error::SimError::Numerical {
                 step: res.step + 1,
                 time: res.time,
                 last_good_step: res.step,
@@ -473,7 +472,7 @@ mod tests {
     use glam::{DQuat, DVec3};
 
     use super::*;
-    use crate::materials::{Damping, PairParams, Tangential};
+    use crate::laws::materials::{Damping, PairParams, Tangential};
     use crate::scene::schema::FrameMethod;
 
     /// A contact whose normal turns about an axis tilted out of the plane

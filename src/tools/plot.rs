@@ -25,7 +25,7 @@ use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 use thiserror::Error;
 
-use super::fidelity::{FractionError, cumulative_steps};
+use crate::analysis::fidelity::{FractionError, cumulative_steps};
 
 /// Pixel size of every figure (the SVG uses the same nominal size).
 pub const FIGURE_SIZE: (u32, u32) = (1200, 800);
@@ -1305,7 +1305,7 @@ mod tests {
         let stem = dir.join("fig6.run1");
         let exp = [0.511111, 0.1, 0.077778, 0.055556, 0.044444, 0.011111];
         let sim = [0.6, 0.2, 0.1, 0.05, 0.05];
-        let a = super::super::fidelity::fidelity(&sim, &exp).unwrap();
+        let a = crate::analysis::fidelity::fidelity(&sim, &exp).unwrap();
         plot_cumulative(&stem, "Experiment 1", &sim, &exp, "sim", "exp", Some(a)).unwrap();
         // A dotted stem keeps its dot: files are fig6.run1.png / .svg.
         check_outputs(&stem);

@@ -7,8 +7,8 @@
 
 use std::time::Instant;
 
-use crate::error::SimError;
-use crate::resources::Resources;
+use crate::engine::error::SimError;
+use crate::engine::resources::Resources;
 
 /// Where a system runs within a step. The step is:
 /// `drift` → `neighbour_search` → force stage → `bond_break` → `kick` → post-step → `output`.

@@ -3,9 +3,9 @@
 
 use glam::DVec3;
 
-use crate::components::Motion;
-use crate::materials::MaterialTable;
-use crate::resources::{Params, Resources};
+use crate::engine::components::Motion;
+use crate::engine::resources::{Params, Resources};
+use crate::laws::materials::MaterialTable;
 use crate::scene::BuiltParticle;
 use crate::scene::schema::{DampingSpec, GuardSpec, MaterialSpec, NormalSpec, TangentialSpec};
 
@@ -66,7 +66,7 @@ pub fn bead(id: u64, position: DVec3, velocity: DVec3) -> BuiltParticle {
 pub fn world(particles: &[BuiltParticle]) -> hecs::World {
     let mut w = hecs::World::new();
     for p in particles {
-        crate::sim::spawn_particle(&mut w, p);
+        crate::engine::sim::spawn_particle(&mut w, p);
     }
     w
 }

@@ -34,10 +34,10 @@ use glam::DVec3;
 use serde::Serialize;
 use serde_json::{Value, json};
 
-use crate::analysis::{AxisOpts, Series, Style, plot_xy};
+use crate::engine::sim::{RunOptions, Simulation};
 use crate::scene::ron_cst::{self, NodeKind, PathSeg};
-use crate::sim::{RunOptions, Simulation};
 use crate::systems::fragment_label::{Link, label};
+use crate::tools::plot::{AxisOpts, Series, Style, plot_xy};
 
 /// The parts of the study, in report order: `--only` name and section title.
 pub const PARTS: [(&str, &str); 7] = [
@@ -262,7 +262,7 @@ fn run(args: &AccuracyArgs) -> Res<()> {
     }
     let report = render(&stored, &ctx);
     let md = args.out.join("accuracy-cost.md");
-    crate::output::atomic_write(&md, report.as_bytes())
+    crate::io::output::atomic_write(&md, report.as_bytes())
         .map_err(|e| io_fail(format!("writing {}: {e}", md.display())))?;
     eprintln!(
         "accuracy: wrote {} and {}/ in {:.1} s",
@@ -290,13 +290,13 @@ fn cpu_seconds() -> Option<f64> {
 fn write_results(path: &Path, stored: &BTreeMap<String, Value>, ctx: &Ctx) -> Res<()> {
     let doc = json!({
         "scene": ctx.imp.path.display().to_string(),
-        "scene_sha256": crate::summary::content_hash(&ctx.imp.text),
+        "scene_sha256": crate::io::summary::content_hash(&ctx.imp.text),
         "sinter_version": env!("CARGO_PKG_VERSION"),
-        "git_commit": crate::summary::GIT_COMMIT,
+        "git_commit": crate::io::summary::GIT_COMMIT,
         "parts": stored,
     });
     let text = serde_json::to_string_pretty(&doc).expect("results serialise");
-    crate::output::atomic_write(path, text.as_bytes())
+    crate::io::output::atomic_write(path, text.as_bytes())
         .map_err(|e| io_fail(format!("writing {}: {e}", path.display())))
 }
 
@@ -620,7 +620,7 @@ fn gas_energy(n: usize, spc: f64, taus: f64) -> Res<GasEnergy> {
     for k in 1..=steps {
         timed_step(&mut s, &mut times)?;
         if k % every == 0 || k == steps {
-            let l = crate::energy::report(&mut s.res);
+            let l = crate::engine::ledger::report(&mut s.res);
             worst = worst.max(((l.total() - l.initial_total) / l.initial_total).abs());
         }
     }
@@ -939,7 +939,7 @@ impl Impact {
                 path.display()
             ))
         })?;
-        let exp_path = crate::analyze::scene_relative(path, exp);
+        let exp_path = crate::tools::analyze::scene_relative(path, exp);
         let experiment = crate::analysis::read_experiment_fragments(&exp_path)
             .map_err(|e| bad(format!("{}: {e}", exp_path.display())))?;
         let proj = loaded
@@ -1095,10 +1095,10 @@ impl Ctx {
             return Ok(r.clone());
         }
         let (ax, ay) = self.imp.aim;
-        let aims = crate::sweep::jitter(
+        let aims = crate::tools::sweep::jitter(
             &[ax, ay],
             &[self.imp.jitter, self.imp.jitter],
-            crate::sweep::Noise::Uniform,
+            crate::tools::sweep::Noise::Uniform,
             self.ensemble,
             JITTER_SEED,
             0,
@@ -1964,7 +1964,7 @@ fn part_frame(ctx: &mut Ctx) -> Res<PartOut> {
         md,
         "**(a) Oblique collision.** Two of the paper's beads, no slip (μ_s = 10⁶), c_t = 0.2 kg/s (underdamped, so the closed form ε_t = {eps_t:.5} of tests/oblique.rs applies), \
          approach 0.1 m/s along the normal and 0.5 m/s across it, the moving bead spinning at 0.5 m/s / r about the axis that makes its contact point slide out of the plane the normal turns in: \
-         S is then loaded both in and out of that plane, the only case where the two methods differ (src/contact_model/frame.rs). \
+         S is then loaded both in and out of that plane, the only case where the two methods differ (src/laws/frame.rs). \
          ε_t is the tangential contact-point velocity after separation along the incoming one, over {phases} contact phases; \
          “perpendicular” is the part of it turned away from the incoming direction; “Rotate − Project” is the largest difference of the outgoing tangential velocity vectors (relative to the incoming speed).\n"
     );
@@ -2003,7 +2003,7 @@ fn part_frame(ctx: &mut Ctx) -> Res<PartOut> {
     let _ = writeln!(
         md,
         "\nThe errors against the closed form are those of the closed form's assumptions as much as the integrator's (it takes a fixed normal and lever arms r, while here the normal turns and the spin carries the contact point), \
-         and they are the same for both methods to {same:.1e}: the methods differ only at second order in the per-step turn of the normal (src/contact_model/frame.rs), far below every other error.\n"
+         and they are the same for both methods to {same:.1e}: the methods differ only at second order in the per-step turn of the normal (src/laws/frame.rs), far below every other error.\n"
     );
     let series = vec![
         Series::new(
@@ -2224,7 +2224,7 @@ fn render(stored: &BTreeMap<String, Value>, ctx: &Ctx) -> String {
         .map(|(n, _)| *n)
         .collect();
     md.push_str("# Accuracy versus cost\n\n");
-    md.push_str("<!-- Generated by `sinter accuracy` (src/accuracy.rs); edits here are overwritten. -->\n\n");
+    md.push_str("<!-- Generated by `sinter accuracy` (src/tools/accuracy.rs); edits here are overwritten. -->\n\n");
     if !quick_parts.is_empty() {
         let _ = writeln!(
             md,
@@ -2250,7 +2250,7 @@ fn render(stored: &BTreeMap<String, Value>, ctx: &Ctx) -> String {
          (where a table says “as measured” it is one run's plain wall time). sinter {} (commit {}).\n",
         ctx.imp.path.display(),
         env!("CARGO_PKG_VERSION"),
-        crate::summary::GIT_COMMIT
+        crate::io::summary::GIT_COMMIT
     );
     md.push_str("Regenerate everything with `cargo run --release -- accuracy` (writes `docs/accuracy-cost.md` and `docs/accuracy-cost/`), or one part with `cargo run --release -- accuracy --only NAME`.\n\n");
     let mut total = 0.0;

@@ -19,10 +19,10 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use serde_json::Value;
 
-use crate::analysis::{AxisOpts, PlotError, Series, Style, plot_xy};
+use crate::tools::plot::{AxisOpts, PlotError, Series, Style, plot_xy};
 // Every column of `sweep.csv` after `index` and `folder` that is not one of
 // these (docs/sweeps.md §6) is a parameter.
-use crate::sweep::RESULT_COLUMNS;
+use crate::tools::sweep::RESULT_COLUMNS;
 
 // ---------------------------------------------------------------------------
 // Command line.
@@ -827,7 +827,7 @@ fn ensure_out(out: &Path) -> Result<(), ReportError> {
 }
 
 fn write_file(path: &Path, bytes: &[u8]) -> Result<(), ReportError> {
-    crate::output::atomic_write(path, bytes).map_err(|source| ReportError::Write {
+    crate::io::output::atomic_write(path, bytes).map_err(|source| ReportError::Write {
         path: path.to_path_buf(),
         source,
     })
@@ -1363,9 +1363,9 @@ fn top_layer_outline(sweep: &SweepDir) -> Result<Vec<(f64, f64, f64)>, String> {
     }
     let pos: Vec<DVec3> = members.iter().map(|q| q.position).collect();
     let ms: Vec<f64> = members.iter().map(|q| q.mass).collect();
-    let c = crate::geom::centre_of_mass(&pos, &ms);
+    let c = crate::engine::geom::centre_of_mass(&pos, &ms);
     // The aim frame of scene/build.rs, so offsets line up with the beads.
-    let (ex, ey, d) = crate::geom::aim_frame(pr.direction, pr.x_axis);
+    let (ex, ey, d) = crate::engine::geom::aim_frame(pr.direction, pr.x_axis);
     let height = |p: DVec3| -(p - c).dot(d);
     let top = pos
         .iter()
@@ -1942,7 +1942,7 @@ fn body_dims(sweep: &SweepDir, index: usize) -> Result<Dims, String> {
     let crate::scene::schema::BodySource::File(file) = &body.source else {
         return Err("bodies[0] is not read from a body file".into());
     };
-    let path = crate::analyze::scene_relative(&base, file);
+    let path = crate::tools::analyze::scene_relative(&base, file);
     let text = crate::scene::read_text(&path).map_err(|e| e.to_string())?;
     let bf: crate::scene::body_file::BodyFile =
         crate::scene::parse(&path, &text).map_err(|e| e.to_string())?;
@@ -1952,7 +1952,7 @@ fn body_dims(sweep: &SweepDir, index: usize) -> Result<Dims, String> {
             path.display()
         ));
     }
-    let p = crate::build_target::properties(&bf, 0.0);
+    let p = crate::tools::build_target::properties(&bf, 0.0);
     Ok(Dims {
         diameter: p.diameter,
         thickness: p.thickness,
@@ -2451,7 +2451,7 @@ impl Figure for ForceDisplacement<'_> {
 
 /// Draw `fig` into `stem.svg` and `stem.png`, each written atomically.
 fn write_custom_figure(stem: &Path, fig: &impl Figure) -> Result<(), ReportError> {
-    let size = crate::analysis::plot::FIGURE_SIZE;
+    let size = crate::tools::plot::FIGURE_SIZE;
     let svg_path = stem.with_extension("svg");
     let png_path = stem.with_extension("png");
     let fail = |path: &Path, message: String| ReportError::Plot {

@@ -1,0 +1,17 @@
+//! The engine: components, the dense state and the resources systems
+//! share, the ordered schedule, the simulation loop, checkpoints and the
+//! energy ledger.
+
+pub mod bonds;
+pub mod checkpoint;
+pub mod components;
+pub mod error;
+pub mod geom;
+pub mod ledger;
+pub mod par;
+pub mod resources;
+pub mod schedule;
+pub mod signals;
+pub mod sim;
+pub mod testkit;
+pub mod timestep;
