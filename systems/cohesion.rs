@@ -11,7 +11,7 @@
 //!   SSDEM normal force — over A_eff exceeds σ. The cohesive term alone
 //!   already carries k_n x₀ / A_eff ≈ 1.57 MPa at rest for the paper's
 //!   beads, so judging it alone would break ~35 % of bonds at t = 0
-//!   (PHYSICS.md §5); the net force is ≈ 0 at rest, as it should be.
+//!   (docs/physics.md §5); the net force is ≈ 0 at rest, as it should be.
 
 use serde::{Deserialize, Serialize};
 

@@ -1,6 +1,6 @@
 //! `kick`: the second half-kick v_{n+1} = v_{n+½} + (h/2) a_{n+1}, then the
 //! velocity-level constant-torque rolling/twisting impulses (the clamp after
-//! the kick, PHYSICS.md §3), the non-finite guard, the energy-ledger update,
+//! the kick, docs/physics.md §3), the non-finite guard, the energy-ledger update,
 //! and the write-back of the new state to the entities.
 //!
 //! The guard runs before anything is written back, so when it fires the

@@ -1,7 +1,7 @@
 //! `wall_contact`: the same SSDEM laws between particles and plane walls.
 //!
 //! A wall has infinite mass (μ = m_p), its velocity enters the relative
-//! velocity, and the geometry is PHYSICS.md §1's: l_p = s_p − x, l_n = 0.
+//! velocity, and the geometry is docs/physics.md §1's: l_p = s_p − x, l_n = 0.
 //! Each wall's received force (the opposite of what it exerts) is summed in
 //! (particle id, wall) order — the Brazilian test reads it from `walls.csv`.
 

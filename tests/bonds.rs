@@ -1,4 +1,4 @@
-//! Cohesive bonds (PHYSICS.md §5): oscillation about the built equilibrium,
+//! Cohesive bonds (docs/physics.md §5): oscillation about the built equilibrium,
 //! rest, tensile and shear failure where predicted, friction of a bonded
 //! block on an incline, per-bond draws, and the ledger through breaks.
 
@@ -86,7 +86,7 @@ fn bonded_pair_oscillates_with_the_effective_stiffness() {
     );
     assert!(
         (k_eff(rho0, y) - 8.24e4).abs() < 0.01e4,
-        "PHYSICS.md quotes 8.24e4 N/m for the paper's beads"
+        "docs/physics.md quotes 8.24e4 N/m for the paper's beads"
     );
 }
 

@@ -1,5 +1,5 @@
 //! Head-on collisions of two of the paper's glass beads against the closed
-//! forms of the linear spring–dashpot (PHYSICS.md §3–4).
+//! forms of the linear spring–dashpot (docs/physics.md §3–4).
 //!
 //! The error of one collision depends on where inside a step the contact
 //! starts (the dashpot force jumps on at onset and off at release), so each
@@ -114,7 +114,7 @@ fn restitution_and_duration_over_contact_phases() {
 fn clamped_normal_law_is_less_dissipative() {
     // Clamping the total normal force at zero (LAMMPS `limit_damping`) stops the
     // dashpot pulling at the end of the contact: ε_n = 0.471 instead of 0.40
-    // for the paper's beads (PHYSICS.md §3).
+    // for the paper's beads (docs/physics.md §3).
     let mu = bead_mass() / 2.0;
     let (_, tau) = closed_form(KN, CN, mu);
     let o = collide(tau / 200.3, 3.37 * tau / 200.3, true);

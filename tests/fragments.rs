@@ -63,7 +63,7 @@ fn an_unbroken_target_scores_the_closed_form_fidelity() {
     let s = run(&d, 0.5);
     assert_eq!(s["fragments"]["count"], 1);
     assert_eq!(s["fragments"]["largest_remnant_fraction"], 1.0);
-    // A = Σg − Σg² of the experiment (PHYSICS.md §6).
+    // A = Σg − Σg² of the experiment (docs/physics.md §6).
     let g = sinter::analysis::read_experiment_fragments(&experiment()).unwrap();
     let want = g.iter().sum::<f64>() - g.iter().map(|x| x * x).sum::<f64>();
     let a = s["fidelity_A"].as_f64().unwrap();

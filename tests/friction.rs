@@ -1,5 +1,5 @@
 //! Tangential friction: it removes energy, it leaves rolling alone, and a
-//! sliding sphere obeys the Coulomb closed forms (PHYSICS.md §2–3).
+//! sliding sphere obeys the Coulomb closed forms (docs/physics.md §2–3).
 
 mod common;
 use common::*;
@@ -31,7 +31,7 @@ fn spin_energy(s: &sinter::engine::sim::Simulation) -> f64 {
 #[test]
 fn friction_slows_spheres_spinning_in_the_same_sense() {
     // Same sense: the surfaces slide past each other at 2 l ω, so friction
-    // must take energy out (with the wrong sign of PHYSICS.md §2 it adds spin).
+    // must take energy out (with the wrong sign of docs/physics.md §2 it adds spin).
     // Spin energy is traded with the tangential spring once sliding stops, so
     // the monotone quantity is spin + spring energy.
     let mut s = sim(&pressed_pair(100.0, 100.0));

@@ -1,4 +1,4 @@
-//! Rolling and twisting resistance (PHYSICS.md §3): the 2012 constant-torque
+//! Rolling and twisting resistance (docs/physics.md §3): the 2012 constant-torque
 //! laws against their closed forms, the no-energy-gain property, and the β
 //! spring–dashpot–slider laws against the coupled-mode frequencies.
 

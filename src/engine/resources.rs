@@ -1,7 +1,7 @@
 //! What systems share: the dense per-step particle arrays, the pair lists
 //! with their contact history, walls, bonds, the energy ledger, counters.
 //!
-//! Layout rules (DESIGN.md "Data layout for speed"): particles sit in slots
+//! Layout rules (docs/architecture.md "Data layout"): particles sit in slots
 //! ordered by `ParticleId`, so a pair list sorted by pair key is also sorted
 //! by (lower slot, higher slot) and every per-particle sum runs over partners
 //! in ascending id order — the same order whichever thread computed a pair.
@@ -40,7 +40,7 @@ pub struct Dyn {
     pub pos: DVec3,
     /// v \[m/s\]: synchronised between steps, v_{n+½} between drift and kick.
     pub vel: DVec3,
-    /// Predicted v_{n+1} = v_{n+½} + (h/2) a_n, used by every velocity-dependent force (PHYSICS.md §4).
+    /// Predicted v_{n+1} = v_{n+½} + (h/2) a_n, used by every velocity-dependent force (docs/physics.md §4).
     pub vel_pred: DVec3,
     /// ω \[rad/s\], like `vel`.
     pub omega: DVec3,
@@ -491,7 +491,7 @@ pub struct LedgerIntegrals {
     pub initialised: bool,
 }
 
-/// Overlap guard counters (PHYSICS.md §4).
+/// Overlap guard counters (docs/physics.md §4).
 #[derive(Debug, Default, Clone, Copy, Serialize, Deserialize, PartialEq)]
 pub struct GuardCounters {
     /// Pair-evaluations whose overlap exceeded the warn / severe fraction.

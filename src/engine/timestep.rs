@@ -1,6 +1,6 @@
 //! Time-step analysis: for every material pair that can meet (and every
 //! bond), the collision time, the steps per collision at the chosen step and
-//! the predicted maximum overlap against the guards (PHYSICS.md §4).
+//! the predicted maximum overlap against the guards (docs/physics.md §4).
 
 use serde::Serialize;
 

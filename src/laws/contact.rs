@@ -5,7 +5,7 @@
 //! Each slot is a pure function over the contact geometry [`Geom`] and
 //! kinematics [`Kin`]; the particle–particle and the wall kernels both call
 //! [`evaluate`], so walls get exactly the same laws. Forces are "on i" (the
-//! lower-id particle, PHYSICS.md's p); j (n, or the wall) gets the opposite
+//! lower-id particle, docs/physics.md's p); j (n, or the wall) gets the opposite
 //! force and the torque `m_j`.
 
 use glam::DVec3;
@@ -15,7 +15,7 @@ use crate::laws::{frame, rolling};
 use crate::engine::resources::ContactHistory;
 use crate::laws::materials::{NormalLaw, PairParams, Rolling, Twisting};
 
-/// Geometry of an overlapping contact (PHYSICS.md §1).
+/// Geometry of an overlapping contact (docs/physics.md §1).
 #[derive(Debug, Clone, Copy)]
 pub struct Geom {
     /// Unit normal from i towards j.
@@ -121,7 +121,7 @@ pub struct Kin {
 }
 
 impl Kin {
-    /// Kinematics of a sphere pair. PHYSICS.md §2: the l_i term has a PLUS sign
+    /// Kinematics of a sphere pair. docs/physics.md §2: the l_i term has a PLUS sign
     /// (the 2012 paper's Eq. 8 prints a minus, which makes friction add spin).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
@@ -252,7 +252,7 @@ pub fn evaluate<const RT: bool>(
     let mut f_t = DVec3::ZERO;
     if let Some(t) = p.tangential {
         // Keep S in the current tangent plane as n̂ turns, then accumulate
-        // the half-step tangential displacement (PHYSICS.md §3).
+        // the half-step tangential displacement (docs/physics.md §3).
         hist.s = frame::follow(hist.s, hist.n_prev, n, t.frame);
         let u_t = k.u - un * n;
         let uh_t = k.u_half - k.u_half.dot(n) * n;

@@ -92,7 +92,7 @@ impl PairParams {
     }
 
     /// Collision time τ \[s\] of a two-body collision with reduced mass `mu`
-    /// (PHYSICS.md §4). For an overdamped pair the undamped half-period is
+    /// (docs/physics.md §4). For an overdamped pair the undamped half-period is
     /// returned: it is still the time scale the step must resolve.
     pub fn collision_time(&self, mu: f64) -> f64 {
         let c = self.c_n(mu);

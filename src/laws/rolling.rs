@@ -1,6 +1,6 @@
 //! Rolling and twisting resistance.
 //!
-//! Two families (PHYSICS.md §3):
+//! Two families (docs/physics.md §3):
 //! - the constant-torque laws of Schwartz et al. 2012. They are applied as a
 //!   velocity-level impulse after the second half-kick ([`apply_impulse`]):
 //!   the impulse is the full-step torque h·M_cap, but never more than what

@@ -855,7 +855,7 @@ fn pack(pk: &PackingSpec, seed: u64, body: u64) -> Result<Vec<(DVec3, f64, DVec3
     Ok(keyed.into_iter().map(|(_, k)| out[k]).collect())
 }
 
-/// Bond a body's particles by `spec` (PHYSICS.md §5).
+/// Bond a body's particles by `spec` (docs/physics.md §5).
 pub fn make_bonds(
     spec: &BondSpec,
     members: &[BuiltParticle],

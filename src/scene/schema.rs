@@ -300,7 +300,7 @@ impl Default for NeighbourSpec {
     }
 }
 
-/// Overlap guards (PHYSICS.md §4), as fractions of the smaller radius.
+/// Overlap guards (docs/physics.md §4), as fractions of the smaller radius.
 #[derive(Debug, Clone, Copy, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct GuardSpec {

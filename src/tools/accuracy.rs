@@ -13,7 +13,7 @@
 //!   fastest of several repeats is taken: the machine may be shared, and
 //!   interference only ever adds time.
 //! - One collision's error depends on where inside a step contact starts and
-//!   ends (the dashpot switches on and off between steps, PHYSICS.md §4), so
+//!   ends (the dashpot switches on and off between steps, docs/physics.md §4), so
 //!   collision errors are means and worst cases over evenly spaced contact
 //!   phases at non-integer steps per collision, as in tests/contact_normal.rs.
 //! - The impact outcome can be chaotic, so every impact setting is an
@@ -92,12 +92,12 @@ pub struct AccuracyArgs {
 
 // ------------------------------------------------------------ constants
 
-/// The paper's glass bead (PHYSICS.md §7).
+/// The paper's glass bead (docs/physics.md §7).
 const R: f64 = 2.4e-3;
 const RHO: f64 = 2500.0;
 const KN: f64 = 5.91e4;
 const CN: f64 = 1.16;
-/// Bonded-pair test: centres 10 % closer than touching, Y = 4 MPa (PHYSICS.md §5).
+/// Bonded-pair test: centres 10 % closer than touching, Y = 4 MPa (docs/physics.md §5).
 const BOND_Y: f64 = 4e6;
 /// Steps per collision are the nominal values × this, so the release does not
 /// fall at the same phase of a step as the onset (a whole number would
@@ -114,7 +114,7 @@ fn bead_mass() -> f64 {
     RHO * 4.0 / 3.0 * std::f64::consts::PI * R.powi(3)
 }
 
-/// Closed-form ε_n and τ of the linear spring–dashpot (PHYSICS.md §3).
+/// Closed-form ε_n and τ of the linear spring–dashpot (docs/physics.md §3).
 fn closed_form(k: f64, c: f64, mu: f64) -> (f64, f64) {
     let alpha = c / (2.0 * mu);
     let w1 = (k / mu - alpha * alpha).sqrt();
@@ -735,13 +735,13 @@ fn part_steps(ctx: &mut Ctx) -> Res<PartOut> {
     let _ = writeln!(
         md,
         "Two of the paper's beads (r = 2.4 mm, k_n = 5.91e4 N/m, C_n = 1.16 kg/s: ε_n = {eps0:.5}, τ = {tau0:.4e} s) collide head-on at 1 m/s, \
-         {phases} times per setting with the contact onset at evenly spaced phases of a step; ε_n and the contact duration τ are compared with the closed forms (PHYSICS.md §3). \
+         {phases} times per setting with the contact onset at evenly spaced phases of a step; ε_n and the contact duration τ are compared with the closed forms (docs/physics.md §3). \
          Steps per collision are the nominal value × {SPC_SCALE} (non-integer, so onset and release phases differ). \
          The bonded pair (ρ₀ = 0.9 × 2r, Y = 4 MPa, undamped: k_eff = {:.4e} N/m) measures its period over 10 oscillations against 2π sqrt(μ/k_eff), \
          at the same number of steps per *bond* collision time π sqrt(μ/k_eff); the leapfrog's own prediction ω_num h = 2 asin(ωh/2) is listed beside it. \
          The gas is {gas_n} frictionless, undamped beads at 1 m/s in a walled box (25 % solid fraction) run for {gas_taus} bead collision times \
          (the same simulated time at every setting, {:.4} s), its energy error sampled ten times per collision time. \
-         ±2αh is the first-order onset/release bound of PHYSICS.md §4 (α = C_n/2μ).\n",
+         ±2αh is the first-order onset/release bound of docs/physics.md §4 (α = C_n/2μ).\n",
         bond_k_eff().1,
         gas_taus * closed_form(KN, 0.0, mu).1,
     );
@@ -1874,7 +1874,7 @@ fn oblique(h: f64, gap: f64, method: &str) -> Res<(f64, f64, DVec3)> {
         2.0 * R + gap
     );
     let mut s = build(gen_path(), &text)?;
-    // Tangential velocity of the contact points (lever arms = radii, PHYSICS.md §2).
+    // Tangential velocity of the contact points (lever arms = radii, docs/physics.md §2).
     let ut = |s: &Simulation| {
         let (a, b) = (s.res.state.dy[0], s.res.state.dy[1]);
         let n = (b.pos - a.pos).normalize();

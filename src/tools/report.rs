@@ -1623,7 +1623,7 @@ pub fn impact_markdown(r: &ImpactReport) -> String {
     if !r.ensembles.is_empty() {
         let _ = writeln!(
             s,
-            "## Chaos ensembles\n\nRuns with the same nominal impact point and friction set, differing only by jitter or seed: ⟨A⟩ ± σ is the spread that chaos alone produces (PHYSICS.md §6).\n"
+            "## Chaos ensembles\n\nRuns with the same nominal impact point and friction set, differing only by jitter or seed: ⟨A⟩ ± σ is the spread that chaos alone produces (docs/physics.md §6).\n"
         );
         let mut head: Vec<String> = vec!["X (mm)".into(), "Y (mm)".into()];
         head.extend(set_shorts.iter().cloned());

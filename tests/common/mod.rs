@@ -32,7 +32,7 @@ pub fn bead_mass() -> f64 {
     RHO * 4.0 / 3.0 * std::f64::consts::PI * R * R * R
 }
 
-/// Closed-form ε_n and τ of the linear spring–dashpot (PHYSICS.md §3).
+/// Closed-form ε_n and τ of the linear spring–dashpot (docs/physics.md §3).
 pub fn closed_form(k: f64, c: f64, mu: f64) -> (f64, f64) {
     let alpha = c / (2.0 * mu);
     let w1 = (k / mu - alpha * alpha).sqrt();
