@@ -15,6 +15,7 @@ use crate::engine::components::Bond;
 use crate::engine::error::SimError;
 use crate::engine::resources::{BreakEvent, BreakMode, ContactHistory, NO_BOND, Resources};
 use crate::engine::schedule::{Stage, System};
+use crate::laws::bond_model::AfterBreak;
 use crate::laws::materials::{NormalLaw, Rolling, Twisting};
 
 #[derive(Default)]
@@ -32,13 +33,29 @@ impl System for BondBreak {
     }
     fn run(&mut self, world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
         self.pending.clear();
-        for k in 0..res.pairs.len() {
-            let t = res.pairs.shear_break[k];
-            if t > 0.0 {
-                let b = res.pairs.bond[k];
-                if b != NO_BOND && res.bonds.intact[b as usize] {
-                    self.pending.push((b as usize, BreakMode::Shear, t));
-                }
+        // The priming pass only computes a_0: a bond over its limit at t = 0
+        // breaks in the first step, after the ledger has booked the energy it
+        // holds (breaking here would release energy the ledger never saw).
+        if res.priming {
+            return Ok(());
+        }
+        activate_deferred_radii(res);
+        let pl = &res.pairs;
+        for k in 0..pl.bonded_trial.len() {
+            let b = pl.bond[k];
+            if b == NO_BOND || !res.bonds.intact[b as usize] {
+                continue;
+            }
+            let p = res.params.materials.by_index(pl.mat[k] as usize);
+            let mu_s = p.tangential.map_or(0.0, |t| t.mu_s);
+            let bt = &res.bonds;
+            if let Some(t) = p.bond.shear_breaks(
+                &pl.bonded_trial[k],
+                mu_s,
+                bt.force[b as usize],
+                bt.area[b as usize],
+            ) {
+                self.pending.push((b as usize, BreakMode::Shear, t));
             }
         }
         for b in 0..res.bonds.len() {
@@ -57,6 +74,37 @@ impl System for BondBreak {
             apply_break(world, res, b, mode, trial);
         }
         Ok(())
+    }
+}
+
+/// `after_break: ContactRadiiLater`: a pair broken while overlapping takes
+/// its recorded contact radii once its real spheres no longer touch.
+fn activate_deferred_radii(res: &mut Resources) {
+    if res.contact_radii_pending.is_empty() {
+        return;
+    }
+    let st = &res.state;
+    let ready: Vec<u64> = res
+        .contact_radii_pending
+        .keys()
+        .copied()
+        .filter(|&key| match res.pairs.find(key) {
+            Some(k) => {
+                let (i, j) = (res.pairs.i[k] as usize, res.pairs.j[k] as usize);
+                let d = (st.dy[j].pos - st.dy[i].pos).length();
+                d >= st.radius[i] + st.radius[j]
+            }
+            // Not even within the neighbour cutoff: certainly apart.
+            None => true,
+        })
+        .collect();
+    for key in ready {
+        let radii = res.contact_radii_pending.remove(&key).expect("listed");
+        if let Some(k) = res.pairs.find(key) {
+            res.pairs.radii[k] = radii;
+            res.pairs.hist[k] = ContactHistory::default();
+        }
+        res.contact_radii.insert(key, radii);
     }
 }
 
@@ -102,6 +150,10 @@ pub fn apply_break(
     }
     let key = bt.key[b];
     let (id_a, id_b) = (st.id[i], st.id[j]);
+    let after = params.bond.after_break;
+    // Under `ContactRadii` the overlap vanishes with the bond; otherwise its
+    // spring stays and pushes the pair apart (its energy stays stored).
+    let overlap_vanishes = after == AfterBreak::ContactRadii;
     // Power the vanishing conservative forces deliver to the particles at this
     // evaluation. The leapfrog still applies this step's force for the next
     // half step, so the energy that vanishes is the stored energy half a step
@@ -113,8 +165,10 @@ pub fn apply_break(
     if let Some(k) = res.pairs.find(key) {
         let h: ContactHistory = res.pairs.hist[k];
         if h.active && x > 0.0 {
-            e_n = 0.5 * params.k_n * x * x;
-            p_cons += params.k_n * x * un;
+            if overlap_vanishes {
+                e_n = 0.5 * params.k_n * x * x;
+                p_cons += params.k_n * x * un;
+            }
             let g = crate::laws::contact::Geom::spheres(d, ri, rj).expect("overlapping");
             let kin = crate::laws::contact::Kin::spheres(
                 &g,
@@ -151,15 +205,22 @@ pub fn apply_break(
         }
         res.pairs.bond[k] = NO_BOND;
         res.pairs.hist[k] = ContactHistory::default();
-        if x > 0.0 {
-            let l_i = (ri * ri - rj * rj + rho * rho) / (2.0 * rho);
-            let radii = [l_i, rho - l_i];
-            res.pairs.radii[k] = radii;
-            res.contact_radii.insert(key, radii);
-        }
-    } else if x > 0.0 {
+    }
+    if x > 0.0 {
         let l_i = (ri * ri - rj * rj + rho * rho) / (2.0 * rho);
-        res.contact_radii.insert(key, [l_i, rho - l_i]);
+        let radii = [l_i, rho - l_i];
+        match after {
+            AfterBreak::ContactRadii => {
+                if let Some(k) = res.pairs.find(key) {
+                    res.pairs.radii[k] = radii;
+                }
+                res.contact_radii.insert(key, radii);
+            }
+            AfterBreak::Release => {}
+            AfterBreak::ContactRadiiLater => {
+                res.contact_radii_pending.insert(key, radii);
+            }
+        }
     }
     let released = u_bond + e_n + e_t + e_r + e_q - 0.5 * res.h * p_cons;
     // The current evaluation's stored energies lose what vanished, so the

@@ -67,6 +67,7 @@ impl PairLaw for BondLaw {
             dissipation: f_d * un,
             flag: breaks,
             value: eps,
+            aux: f_el + f_d,
             ..Default::default()
         }
     }

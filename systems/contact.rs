@@ -15,6 +15,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::BuildCtx;
+use crate::laws::bond_model::BondedTrial;
 use crate::laws::contact::{Coeffs, Geom, Kin, Tally, evaluate};
 use crate::engine::error::SimError;
 use crate::engine::par::CHUNK;
@@ -90,8 +91,8 @@ struct Ctx<'a> {
 /// Result of one overlapping pair.
 struct Hit {
     out: PairOut,
-    /// Trial tangential force if the bonded shear limit was exceeded, else 0.
-    shear: f64,
+    /// Bonded pairs: what the bond slot's shear test reads.
+    trial: BondedTrial,
     order: FrictionOrder,
 }
 
@@ -169,10 +170,16 @@ impl<'a> Ctx<'a> {
             g.x
         };
         tally.guard_scaled(over, rmin, || (self.id[i], self.id[j]), self.guards);
-        let shear = if bonded && p.tangential.is_some_and(|t| e.trial_t > t.mu_s * p.k_n * g.x) {
-            e.trial_t
+        let trial = if bonded {
+            BondedTrial {
+                spring: e.trial_spring,
+                dashpot: e.trial_dashpot,
+                both: e.trial_t,
+                contact: e.f_n,
+                kx: e.kx,
+            }
         } else {
-            0.0
+            BondedTrial::default()
         };
         Some(Hit {
             out: PairOut {
@@ -180,7 +187,7 @@ impl<'a> Ctx<'a> {
                 m_i: e.m_i,
                 m_j: e.m_j,
             },
-            shear,
+            trial,
             order: FrictionOrder {
                 n: g.n,
                 roll_cap: e.roll_cap,
@@ -212,7 +219,7 @@ macro_rules! split_ctx {
             },
             &mut pl.hist,
             &mut pl.out,
-            &mut pl.shear_break,
+            &mut pl.bonded_trial,
             &mut pl.friction,
             &mut $res.state.dy,
             $res.friction_orders,
@@ -222,17 +229,18 @@ macro_rules! split_ctx {
 
 fn serial<const RT: bool, const LEDGER: bool>(res: &mut Resources) -> Tally {
     let mut tally = Tally::default();
-    let (ctx, hist, _out, shear, friction, dy, want_orders) = split_ctx!(res);
+    let (ctx, hist, _out, trials, friction, dy, want_orders) = split_ctx!(res);
     let n = hist.len();
     let ctx = ctx.sub(0, n);
-    let shear = &mut shear[..n];
     for k in 0..n {
         let (i, j) = (ctx.i[k] as usize, ctx.j[k] as usize);
         // Shared borrows end with the call, so the scatter below needs no copies.
         let hit = ctx.eval::<RT, LEDGER>(k, &dy[i], &dy[j], &mut hist[k], &mut tally);
         match hit {
             Some(hit) => {
-                shear[k] = hit.shear;
+                if ctx.bond[k] != NO_BOND {
+                    trials[k] = hit.trial;
+                }
                 if want_orders {
                     friction[k] = hit.order;
                 }
@@ -244,7 +252,9 @@ fn serial<const RT: bool, const LEDGER: bool>(res: &mut Resources) -> Tally {
                 dy[j].torque += o.m_j;
             }
             None => {
-                shear[k] = 0.0;
+                if ctx.bond[k] != NO_BOND {
+                    trials[k] = BondedTrial::default();
+                }
                 if want_orders {
                     friction[k] = FrictionOrder::default();
                 }
@@ -256,8 +266,11 @@ fn serial<const RT: bool, const LEDGER: bool>(res: &mut Resources) -> Tally {
 
 fn parallel<const RT: bool, const LEDGER: bool>(res: &mut Resources) -> Tally {
     let tallies: Vec<Tally> = {
-        let (ctx, hist, out, shear, friction, dy, want_orders) = split_ctx!(res);
+        let (ctx, hist, out, trials, friction, dy, want_orders) = split_ctx!(res);
         let dy: &[Dyn] = dy;
+        // Only scenes with bonds keep trial records (one per pair).
+        let mut tr_chunks = trials.chunks_mut(CHUNK).map(Some).collect::<Vec<_>>();
+        tr_chunks.resize_with(hist.len().div_ceil(CHUNK), || None);
         let mut fr_chunks = if want_orders {
             friction.chunks_mut(CHUNK).map(Some).collect::<Vec<_>>()
         } else {
@@ -266,23 +279,27 @@ fn parallel<const RT: bool, const LEDGER: bool>(res: &mut Resources) -> Tally {
         fr_chunks.resize_with(hist.len().div_ceil(CHUNK), || None);
         hist.par_chunks_mut(CHUNK)
             .zip(out.par_chunks_mut(CHUNK))
-            .zip(shear.par_chunks_mut(CHUNK))
+            .zip(tr_chunks.into_par_iter())
             .zip(fr_chunks.into_par_iter())
             .enumerate()
-            .map(|(c, (((h, o), s), mut fr))| {
+            .map(|(c, (((h, o), mut tr), mut fr))| {
                 let mut t = Tally::default();
                 let n = h.len();
                 let ctx = ctx.sub(c * CHUNK, n);
-                let (o, s) = (&mut o[..n], &mut s[..n]);
+                let o = &mut o[..n];
                 for q in 0..n {
                     let (i, j) = (ctx.i[q] as usize, ctx.j[q] as usize);
                     let hit = ctx.eval::<RT, LEDGER>(q, &dy[i], &dy[j], &mut h[q], &mut t);
-                    let (po, sb, order) = match hit {
-                        Some(hit) => (hit.out, hit.shear, hit.order),
-                        None => (PairOut::default(), 0.0, FrictionOrder::default()),
+                    let (po, trial, order) = match hit {
+                        Some(hit) => (hit.out, hit.trial, hit.order),
+                        None => (PairOut::default(), BondedTrial::default(), FrictionOrder::default()),
                     };
                     o[q] = po;
-                    s[q] = sb;
+                    if ctx.bond[q] != NO_BOND
+                        && let Some(tr) = tr.as_deref_mut()
+                    {
+                        tr[q] = trial;
+                    }
                     if let Some(f) = fr.as_deref_mut() {
                         f[q] = order;
                     }
@@ -340,8 +357,14 @@ mod tests {
         // Mark the pair bonded: C_t u_t = 1.3 × 10 N ≫ μ_s k_n x = 0.1 × 5.91e4 × 2e-4 N.
         res.bonds.rho0 = vec![4.6e-3];
         res.pairs.bond[0] = 0;
+        res.pairs.bonded_trial = vec![Default::default(); res.pairs.len()];
         Contact { rt: false }.run(&mut world, &mut res).unwrap();
-        assert!(res.pairs.shear_break[0] > 0.0);
+        // The bond slot's default reading: |k_t S + C_t u_t| against μ_s k_n x.
+        let t = res.pairs.bonded_trial[0];
+        assert!(t.both > 10.0 && t.dashpot > 10.0, "{t:?}");
+        assert!((t.kx - 5.91e4 * 2e-4).abs() < 1e-9);
+        let mu_s = res.params.materials.by_index(0).tangential.unwrap().mu_s;
+        assert!(res.params.materials.by_index(0).bond.shear_breaks(&t, mu_s, 0.0, 1e-5).is_some());
         // Bonded: the tangential force is not capped at μ_s |F_N|.
         let ft = res.state.dy[0].force.y.abs();
         assert!(ft > 10.0, "{ft}");

@@ -289,7 +289,11 @@ fn merge_pairs(new: Vec<(u32, u32)>, old: PairList, res: &Resources) -> PairList
         bond: Vec::with_capacity(p),
         hist: Vec::with_capacity(p),
         out: vec![PairOut::default(); p],
-        shear_break: vec![0.0; p],
+        bonded_trial: if res.bonds.is_empty() {
+            Vec::new()
+        } else {
+            vec![Default::default(); p]
+        },
         friction: if res.friction_orders {
             vec![FrictionOrder::default(); p]
         } else {

@@ -243,7 +243,11 @@ fn a_checkpoint_of_another_format_version_is_refused() {
     assert_eq!(o.status.code(), Some(2));
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(
-        e.contains("version 999") && e.contains("reads version 1"),
+        e.contains("version 999")
+            && e.contains(&format!(
+                "reads version {}",
+                sinter::engine::checkpoint::VERSION
+            )),
         "{e}"
     );
     std::fs::write(&p, b"not a checkpoint at all").unwrap();

@@ -679,6 +679,9 @@ fn every_shipped_sweep_plans_and_every_run_loads() {
         ("scenes/brazilian/brazilian_sweep.ron", 20),
         ("scenes/brazilian/brazilian_mu_s.ron", 4),
         ("scenes/sweep_example.ron", 1008),
+        ("scenes/discrimination/brazilian_screen.ron", 30),
+        ("scenes/discrimination/impact1_screen.ron", 3780),
+        ("scenes/discrimination/impact2.ron", 420),
     ];
     let mut seen = 0;
     for entry in walk_ron(&root().join("scenes")) {

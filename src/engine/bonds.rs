@@ -42,6 +42,7 @@ pub fn refresh(world: &hecs::World, res: &mut Resources) {
         t.mat.push(mat as u32);
         t.c_n.push(m.by_index(mat).c_n(mi * mj / (mi + mj)));
         t.strain.push(0.0);
+        t.force.push(0.0);
         t.tensile_break.push(false);
     }
     if res.params.parallel {

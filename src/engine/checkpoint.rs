@@ -1,7 +1,7 @@
 //! Checkpoints: the full state of a run, written atomically, from which
 //! `sinter resume` continues bit-identically.
 //!
-//! ## Format (version 1)
+//! ## Format (version 2)
 //! `b"SINTERCK"`, then the format version as a little-endian u32, then a
 //! postcard (serde) encoding of [`Checkpoint`]. A file whose magic or
 //! version differ is refused with a message naming both versions.
@@ -36,7 +36,7 @@ use crate::engine::resources::{BreakEvent, ContactHistory, GuardCounters, Ledger
 use crate::engine::sim::Simulation;
 
 pub const MAGIC: &[u8; 8] = b"SINTERCK";
-pub const VERSION: u32 = 1;
+pub const VERSION: u32 = 2;
 
 #[derive(Debug, Serialize, Deserialize)]
 pub struct Checkpoint {
@@ -58,6 +58,8 @@ pub struct Checkpoint {
     pub pair_history: Vec<(u64, ContactHistory)>,
     pub wall_history: Vec<(u64, u16, ContactHistory)>,
     pub contact_radii: Vec<(u64, [f64; 2])>,
+    /// Radii waiting for their pair to separate (`after_break: ContactRadiiLater`).
+    pub contact_radii_pending: Vec<(u64, [f64; 2])>,
     pub breaks: Vec<BreakEvent>,
     pub ledger: LedgerIntegrals,
     pub guards: GuardCounters,
@@ -148,6 +150,11 @@ pub fn capture(sim: &mut Simulation) -> Checkpoint {
         pair_history,
         wall_history,
         contact_radii: res.contact_radii.iter().map(|(k, v)| (*k, *v)).collect(),
+        contact_radii_pending: res
+            .contact_radii_pending
+            .iter()
+            .map(|(k, v)| (*k, *v))
+            .collect(),
         breaks: res.breaks.clone(),
         ledger: res.ledger,
         guards: res.guards,
@@ -272,6 +279,7 @@ pub fn restore(path: &Path, out_dir: Option<PathBuf>) -> Result<Simulation, Stri
     res.wall_pairs.wall = c.wall_history.iter().map(|p| p.1).collect();
     res.wall_pairs.hist = c.wall_history.iter().map(|p| p.2).collect();
     res.contact_radii = c.contact_radii.iter().copied().collect();
+    res.contact_radii_pending = c.contact_radii_pending.iter().copied().collect();
     res.breaks_unflushed = c.breaks.len();
     res.breaks = c.breaks;
     res.ledger = c.ledger;

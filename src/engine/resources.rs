@@ -188,10 +188,11 @@ pub struct PairList {
     pub bond: Vec<u32>,
     pub hist: Vec<ContactHistory>,
     pub out: Vec<PairOut>,
-    /// Set by the contact kernel when a bonded pair's trial tangential force
-    /// exceeds μ_s k_n x: the trial force magnitude \[N\] (0: no break).
-    /// `bond_break` applies it after the force stage.
-    pub shear_break: Vec<f64>,
+    /// Bonded pairs: the trial tangential forces and normal forces the bond
+    /// slot's shear test reads, written by the contact kernel and judged by
+    /// `bond_break` once the bond's own force is known. Empty in scenes
+    /// without bonds.
+    pub bonded_trial: Vec<crate::laws::bond_model::BondedTrial>,
     pub friction: Vec<FrictionOrder>,
     pub incidence: Incidence,
     /// Bumped at every rebuild, so systems can tell their cached indices are stale.
@@ -280,6 +281,8 @@ pub struct BondTable {
     pub c_n: Vec<f64>,
     /// Strain at the last evaluation.
     pub strain: Vec<f64>,
+    /// The bond's own force along n̂ at the last evaluation, Y A_eff ε + γ u_n \[N\].
+    pub force: Vec<f64>,
     /// Set by `cohesion` when the tensile limit is exceeded.
     pub tensile_break: Vec<bool>,
     pub incidence: Incidence,
@@ -560,6 +563,9 @@ pub struct Resources {
     pub bonds_dirty: bool,
     /// Persistent post-break contact radii by pair key: outlives contact history.
     pub contact_radii: BTreeMap<u64, [f64; 2]>,
+    /// Contact radii recorded at a break under `after_break: ContactRadiiLater`,
+    /// taking effect once the pair has separated.
+    pub contact_radii_pending: BTreeMap<u64, [f64; 2]>,
     pub breaks: Vec<BreakEvent>,
     /// Breaks since the last output flush (for `bonds_broken.csv`).
     pub breaks_unflushed: usize,
@@ -598,6 +604,7 @@ impl Resources {
             bonds: BondTable::default(),
             bonds_dirty: true,
             contact_radii: BTreeMap::new(),
+            contact_radii_pending: BTreeMap::new(),
             breaks: Vec::new(),
             breaks_unflushed: 0,
             powers: PowerSums::default(),

@@ -27,6 +27,7 @@ pub fn glass(mu_s: Option<f64>) -> MaterialTable {
         },
         rolling: Default::default(),
         twisting: Default::default(),
+        bond: Default::default(),
     };
     MaterialTable::resolve(&[("glass".into(), spec)], &[]).expect("valid material")
 }

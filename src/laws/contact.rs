@@ -179,6 +179,11 @@ pub struct Eval {
     pub f_n: f64,
     /// |k_t S + C_t u_t| before any cap \[N\] (the bonded shear check reads it).
     pub trial_t: f64,
+    /// Bonded pairs only: |k_t S| and |C_t u_t| of the trial force \[N\].
+    pub trial_spring: f64,
+    pub trial_dashpot: f64,
+    /// k_n x \[N\].
+    pub kx: f64,
     /// Constant-torque rolling / twisting caps for the post-kick impulse pass \[N m\].
     pub roll_cap: f64,
     pub twist_cap: f64,
@@ -229,6 +234,7 @@ pub fn evaluate<const RT: bool>(
     e.p_normal_damping = (fn_scalar - f_el) * un;
     e.e_normal = 0.5 * p.k_n * g.x * g.x;
     let kx = p.k_n * g.x;
+    e.kx = kx;
 
     // A fresh contact starts with an empty history.
     // A fresh contact starts with an empty history, and its first step only
@@ -260,6 +266,10 @@ pub fn evaluate<const RT: bool>(
         let trial = t.k_t * hist.s + c.c_t * u_t;
         let trial_mag = trial.length();
         e.trial_t = trial_mag;
+        if bonded {
+            e.trial_spring = t.k_t * hist.s.length();
+            e.trial_dashpot = c.c_t * u_t.length();
+        }
         let cap = t.mu_s * e.f_n;
         if !bonded && trial_mag > cap {
             // Slip: force at the cap along its own direction; spring restarts at b × cap.
@@ -277,7 +287,8 @@ pub fn evaluate<const RT: bool>(
     e.m_i = g.l_i * n.cross(f_t);
     e.m_j = g.l_j * n.cross(f_t);
 
-    if RT {
+    // The bond slot may switch rolling and twisting friction off across intact bonds.
+    if RT && (!bonded || p.bond.rolling_twisting) {
         let persistent = hist.age >= c.tau;
         // Bonded pairs rest at zero net normal force, so caps use the SSDEM k_n x.
         let f_cap = if bonded { kx } else { e.f_n };
@@ -494,6 +505,7 @@ mod tests {
                 }),
                 rolling: Rolling::None,
                 twisting: Twisting::None,
+                bond: Default::default(),
             };
             let c = Coeffs {
                 c_n: 0.0,

@@ -72,6 +72,8 @@ pub struct PairParams {
     pub tangential: Option<Tangential>,
     pub rolling: Rolling,
     pub twisting: Twisting,
+    /// The bond slot: shear rule, what a break leaves, friction across bonds.
+    pub bond: crate::laws::bond_model::BondModel,
 }
 
 impl PairParams {
@@ -400,6 +402,12 @@ fn mix(
             "the β twisting law scales with k_t, C_t and μ_s, so it needs a `Spring` tangential law (this pair is frictionless)".into(),
         ));
     }
+    let bond = match ov.and_then(|o| o.bond) {
+        Some(b) => b,
+        None => {
+            crate::laws::bond_model::BondModel::mix(&a.bond, &b.bond).map_err(|m| ("bond", m))?
+        }
+    };
     Ok(PairParams {
         normal,
         k_n,
@@ -407,6 +415,7 @@ fn mix(
         tangential,
         rolling,
         twisting,
+        bond,
     })
 }
 
@@ -425,6 +434,7 @@ mod tests {
             tangential: None,
             rolling: Rolling::None,
             twisting: Twisting::None,
+            bond: Default::default(),
         };
         let e = p.restitution(m / 2.0).unwrap();
         assert!((e - 0.40).abs() < 0.005, "{e}");

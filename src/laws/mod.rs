@@ -1,6 +1,7 @@
 //! Force laws: the contact-model slots, the material-pair table and the
 //! pair-law plumbing.
 
+pub mod bond_model;
 pub mod contact;
 pub mod frame;
 pub mod materials;

@@ -68,6 +68,8 @@ pub struct PairResult {
     pub flag: bool,
     /// Law-defined value kept with the flag (bond laws: the strain).
     pub value: f64,
+    /// A second law-defined value (bond laws: the bond force along n̂ \[N\]).
+    pub aux: f64,
 }
 
 /// A pair force law.
@@ -89,7 +91,7 @@ pub struct PairForceSystem<L: PairLaw> {
     /// Generation of the list `keys` was taken from (None: never aligned).
     generation: Option<u64>,
     outs: Vec<PairOut>,
-    flags: Vec<(bool, f64)>,
+    flags: Vec<(bool, f64, f64)>,
 }
 
 impl<L: PairLaw> PairForceSystem<L> {
@@ -125,7 +127,7 @@ impl<L: PairLaw> PairForceSystem<L> {
         self.states = states;
         self.keys = keys.to_vec();
         self.outs.resize(keys.len(), PairOut::default());
-        self.flags.resize(keys.len(), (false, 0.0));
+        self.flags.resize(keys.len(), (false, 0.0, 0.0));
     }
 }
 
@@ -189,7 +191,7 @@ impl<L: PairLaw> System for PairForceSystem<L> {
                             m_i: r.m_i,
                             m_j: r.m_j,
                         };
-                        fl[q] = (r.flag, r.value);
+                        fl[q] = (r.flag, r.value, r.aux);
                         e += r.energy;
                         d += r.dissipation;
                     }
@@ -205,7 +207,7 @@ impl<L: PairLaw> System for PairForceSystem<L> {
             for k in 0..n {
                 let (i, j) = (is[k] as usize, js[k] as usize);
                 let r = env.eval(k, &st.dy[i], &st.dy[j], &mut self.states[k]);
-                self.flags[k] = (r.flag, r.value);
+                self.flags[k] = (r.flag, r.value, r.aux);
                 energy += r.energy;
                 dissipation += r.dissipation;
                 // Scatter in key order: each particle receives its pairs in ascending key order.
@@ -226,9 +228,10 @@ impl<L: PairLaw> System for PairForceSystem<L> {
             }
         }
         if source == PairSource::Bonds {
-            for (k, &(flag, value)) in self.flags.iter().enumerate() {
+            for (k, &(flag, value, aux)) in self.flags.iter().enumerate() {
                 res.bonds.tensile_break[k] = flag;
                 res.bonds.strain[k] = value;
+                res.bonds.force[k] = aux;
             }
         }
         Ok(())

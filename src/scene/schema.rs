@@ -157,6 +157,11 @@ pub struct MaterialSpec {
     /// Twisting resistance. Default `None`.
     #[serde(default)]
     pub twisting: TwistingSpec,
+    /// How bonds between particles of this material fail in shear and what
+    /// a break leaves (`crate::laws::bond_model`). Default: the paper's
+    /// reading as sinter has always used it.
+    #[serde(default)]
+    pub bond: crate::laws::bond_model::BondModel,
 }
 
 /// Normal elastic slot.
@@ -277,6 +282,8 @@ pub struct PairOverride {
     pub rolling: Option<RollingSpec>,
     #[serde(default)]
     pub twisting: Option<TwistingSpec>,
+    #[serde(default)]
+    pub bond: Option<crate::laws::bond_model::BondModel>,
 }
 
 /// Neighbour search.

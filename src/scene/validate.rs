@@ -104,6 +104,12 @@ fn normal(c: &mut Checks, path: &str, n: &NormalSpec) {
     c.positive(&format!("{path}.k_n"), n.k_n(), "N/m");
 }
 
+fn bond(c: &mut Checks, path: &str, b: &crate::laws::bond_model::BondModel) {
+    for (field, msg) in b.problems() {
+        c.fail(format!("{path}.{field}"), msg);
+    }
+}
+
 fn damping(c: &mut Checks, path: &str, d: &DampingSpec) {
     match *d {
         DampingSpec::Undamped => {}
@@ -259,6 +265,7 @@ pub fn scene(s: &Scene, loc: &Locator) -> Result<(), SceneError> {
         tangential(&mut c, &format!("{p}.tangential"), &m.tangential);
         rolling(&mut c, &format!("{p}.rolling"), &m.rolling);
         twisting(&mut c, &format!("{p}.twisting"), &m.twisting);
+        bond(&mut c, &format!("{p}.bond"), &m.bond);
     }
     for (i, o) in s.pairs.iter().enumerate() {
         let p = format!("pairs[{i}]");
@@ -276,6 +283,9 @@ pub fn scene(s: &Scene, loc: &Locator) -> Result<(), SceneError> {
         }
         if let Some(t) = &o.twisting {
             twisting(&mut c, &format!("{p}.twisting"), t);
+        }
+        if let Some(b) = &o.bond {
+            bond(&mut c, &format!("{p}.bond"), b);
         }
         for (j, o2) in s.pairs.iter().enumerate().take(i) {
             let same = (o.materials.0 == o2.materials.0 && o.materials.1 == o2.materials.1)
