@@ -16,7 +16,6 @@ use crate::engine::error::SimError;
 use crate::engine::resources::{BreakEvent, BreakMode, ContactHistory, NO_BOND, Resources};
 use crate::engine::schedule::{Stage, System};
 use crate::laws::bond_model::AfterBreak;
-use crate::laws::materials::{NormalLaw, Rolling, Twisting};
 
 #[derive(Default)]
 pub struct BondBreak {
@@ -47,7 +46,7 @@ impl System for BondBreak {
                 continue;
             }
             let p = res.params.materials.by_index(pl.mat[k] as usize);
-            let mu_s = p.tangential.map_or(0.0, |t| t.mu_s);
+            let mu_s = p.mu_s();
             let bt = &res.bonds;
             if let Some(t) = p.bond.shear_breaks(
                 &pl.bonded_trial[k],
@@ -141,13 +140,8 @@ pub fn apply_break(
     };
     let params = *res.params.materials.by_index(bt.mat[b] as usize);
     let x = ri + rj - rho;
-    let mut f_ssdem = 0.0;
-    if x > 0.0 {
-        f_ssdem = -params.k_n * x + bt.c_n[b] * un;
-        if params.normal == NormalLaw::LinearClamped && f_ssdem > 0.0 {
-            f_ssdem = 0.0;
-        }
-    }
+    let r_pair = ri * rj / (ri + rj);
+    let f_ssdem = params.normal_force_at(bt.c_n[b], x, r_pair, un);
     let key = bt.key[b];
     let (id_a, id_b) = (st.id[i], st.id[j]);
     let after = params.bond.after_break;
@@ -165,11 +159,12 @@ pub fn apply_break(
     if let Some(k) = res.pairs.find(key) {
         let h: ContactHistory = res.pairs.hist[k];
         if h.active && x > 0.0 {
-            if overlap_vanishes {
-                e_n = 0.5 * params.k_n * x * x;
-                p_cons += params.k_n * x * un;
-            }
             let g = crate::laws::contact::Geom::spheres(d, ri, rj).expect("overlapping");
+            let nf = params.normal.force(&g);
+            if overlap_vanishes {
+                e_n = nf.energy;
+                p_cons += nf.f * un;
+            }
             let kin = crate::laws::contact::Kin::spheres(
                 &g,
                 di.vel_pred,
@@ -183,24 +178,37 @@ pub fn apply_break(
             );
             let u_t = kin.u - kin.u.dot(n) * n;
             let w = kin.w();
-            let w_t = w - w.dot(n) * n;
-            let r_star = g.r_star();
-            if let Some(t) = params.tangential {
-                e_t = 0.5 * t.k_t * h.s.length_squared();
-                p_cons -= t.k_t * h.s.dot(u_t);
+            let k_t = params.tangential.map_or(0.0, |t| t.stiffness(&nf));
+            if params.tangential.is_some() {
+                e_t = 0.5 * k_t * h.s.length_squared();
+                p_cons -= k_t * h.s.dot(u_t);
                 if mode == BreakMode::Tensile {
-                    f_t = t.k_t * h.s.length();
-                }
-                if let Twisting::Beta { beta, .. } = params.twisting {
-                    let k_q = 2.0 * t.k_t * (beta * r_star).powi(2);
-                    e_q = 0.5 * k_q * h.twist * h.twist;
-                    p_cons -= k_q * h.twist * w.dot(n);
+                    f_t = k_t * h.s.length();
                 }
             }
-            if let Rolling::Beta { beta, .. } = params.rolling {
-                let k_r = params.k_n * (beta * r_star).powi(2);
-                e_r = 0.5 * k_r * h.roll.length_squared();
-                p_cons -= k_r * h.roll.dot(w_t);
+            // What the rolling and twisting laws' own springs hold.
+            let ctx = crate::laws::rt::RtCtx {
+                g: &g,
+                k: &kin,
+                nf: &nf,
+                eta: 0.0,
+                k_t,
+                c_t: 0.0,
+                mu_s: params.mu_s(),
+                f_cap: 0.0,
+                persistent: true,
+                n_prev: h.n_prev,
+                h: res.h,
+            };
+            if let Some(r) = params.rolling {
+                let (e, p) = r.held(&ctx, &h.roll, w);
+                e_r = e;
+                p_cons += p;
+            }
+            if let Some(t) = params.twisting {
+                let (e, p) = t.held(&ctx, h.twist, w);
+                e_q = e;
+                p_cons += p;
             }
         }
         res.pairs.bond[k] = NO_BOND;

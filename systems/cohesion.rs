@@ -17,7 +17,6 @@ use serde::{Deserialize, Serialize};
 
 use super::BuildCtx;
 use crate::engine::components::TensileLimit;
-use crate::laws::materials::NormalLaw;
 use crate::laws::pair_force::{LedgerKind, PairCtx, PairForceSystem, PairLaw, PairResult, PairSource};
 use crate::engine::schedule::System;
 
@@ -80,6 +79,6 @@ pub fn ssdem_normal(c: &PairCtx, rho: f64, un: f64) -> f64 {
     if x <= 0.0 {
         return 0.0;
     }
-    let f = -c.params.k_n * x + c.c_n * un;
-    if c.params.normal == NormalLaw::LinearClamped && f > 0.0 { 0.0 } else { f }
+    c.params
+        .normal_force_at(c.c_n, x, c.ri * c.rj / (c.ri + c.rj), un)
 }

@@ -77,8 +77,7 @@ struct Ctx<'a> {
     radii: &'a [[f64; 2]],
     mat: &'a [u32],
     c_n: &'a [f64],
-    c_t: &'a [f64],
-    tau: &'a [f64],
+    mu: &'a [f64],
     bond: &'a [u32],
     rho0: &'a [f64],
     radius: &'a [f64],
@@ -107,8 +106,7 @@ impl<'a> Ctx<'a> {
             radii: &self.radii[base..][..n],
             mat: &self.mat[base..][..n],
             c_n: &self.c_n[base..][..n],
-            c_t: &self.c_t[base..][..n],
-            tau: &self.tau[base..][..n],
+            mu: &self.mu[base..][..n],
             bond: &self.bond[base..][..n],
             ..*self
         }
@@ -149,9 +147,9 @@ impl<'a> Ctx<'a> {
             p,
             &Coeffs {
                 c_n: self.c_n[k],
-                c_t: self.c_t[k],
-                // Only the rolling/twisting laws read τ.
-                tau: if RT { self.tau[k] } else { 0.0 },
+                // Only a new contact's collision time reads μ, and only when
+                // rolling/twisting laws exist.
+                mu: if RT { self.mu[k] } else { 0.0 },
             },
             &g,
             &kin,
@@ -207,8 +205,7 @@ macro_rules! split_ctx {
                 radii: &pl.radii,
                 mat: &pl.mat,
                 c_n: &pl.c_n,
-                c_t: &pl.c_t,
-                tau: &pl.tau,
+                mu: &pl.mu,
                 bond: &pl.bond,
                 rho0: &$res.bonds.rho0,
                 radius: &$res.state.radius,
@@ -363,7 +360,7 @@ mod tests {
         let t = res.pairs.bonded_trial[0];
         assert!(t.both > 10.0 && t.dashpot > 10.0, "{t:?}");
         assert!((t.kx - 5.91e4 * 2e-4).abs() < 1e-9);
-        let mu_s = res.params.materials.by_index(0).tangential.unwrap().mu_s;
+        let mu_s = res.params.materials.by_index(0).mu_s();
         assert!(res.params.materials.by_index(0).bond.shear_breaks(&t, mu_s, 0.0, 1e-5).is_some());
         // Bonded: the tangential force is not capped at μ_s |F_N|.
         let ft = res.state.dy[0].force.y.abs();

@@ -12,7 +12,7 @@ use crate::engine::error::SimError;
 use crate::engine::par::CHUNK;
 use crate::engine::resources::{Dyn, Resources};
 use crate::engine::schedule::{Stage, System};
-use crate::laws::rolling::apply_impulse;
+use crate::laws::rt::apply_impulse;
 
 #[derive(Default)]
 pub struct Kick;
@@ -104,12 +104,14 @@ fn non_finite(res: &Resources, k: usize) -> SimError {
     } else {
         "non-finite spin"
     };
+    // The shortest collision time among the contacts in play.
     let tau_min = res
         .pairs
-        .tau
+        .hist
         .iter()
-        .chain(&res.wall_pairs.tau)
-        .copied()
+        .chain(&res.wall_pairs.hist)
+        .filter(|h| h.active && h.tau > 0.0)
+        .map(|h| h.tau)
         .fold(f64::INFINITY, f64::min);
     let hint = if tau_min.is_finite() {
         format!(

@@ -283,8 +283,6 @@ fn merge_pairs(new: Vec<(u32, u32)>, old: PairList, res: &Resources) -> PairList
         mat: Vec::with_capacity(p),
         mu: Vec::with_capacity(p),
         c_n: Vec::with_capacity(p),
-        c_t: Vec::with_capacity(p),
-        tau: Vec::with_capacity(p),
         radii: Vec::with_capacity(p),
         bond: Vec::with_capacity(p),
         hist: Vec::with_capacity(p),
@@ -310,7 +308,7 @@ fn merge_pairs(new: Vec<(u32, u32)>, old: PairList, res: &Resources) -> PairList
     // bead size), and the coefficients of the previous pair are then reused:
     // computing them (divisions and square roots) was most of a rebuild.
     // They are the same functions of the same inputs, so no number changes.
-    let mut memo: Option<((usize, u64, u64), [f64; 4])> = None;
+    let mut memo: Option<((usize, u64, u64), [f64; 2])> = None;
     for &(i, j) in &new {
         let (iu, ju) = (i as usize, j as usize);
         let key = pair_key(st.id[iu], st.id[ju]);
@@ -318,12 +316,12 @@ fn merge_pairs(new: Vec<(u32, u32)>, old: PairList, res: &Resources) -> PairList
         let mj = st.mass[ju];
         let mat = m.pair_index(st.material[iu], st.material[ju]);
         let memo_key = (mat, mi.to_bits(), mj.to_bits());
-        let [mu, c_n, c_t, tau] = match memo {
+        let [mu, c_n] = match memo {
             Some((k, v)) if k == memo_key => v,
             _ => {
                 let mu = mi * mj / (mi + mj);
                 let pp = m.by_index(mat);
-                let v = [mu, pp.c_n(mu), pp.c_t(mu), pp.collision_time(mu)];
+                let v = [mu, pp.c_n(mu)];
                 memo = Some((memo_key, v));
                 v
             }
@@ -334,8 +332,6 @@ fn merge_pairs(new: Vec<(u32, u32)>, old: PairList, res: &Resources) -> PairList
         out.mat.push(mat as u32);
         out.mu.push(mu);
         out.c_n.push(c_n);
-        out.c_t.push(c_t);
-        out.tau.push(tau);
         while o < old.key.len() && old.key[o] < key {
             o += 1;
         }
@@ -404,8 +400,6 @@ fn merge_wall_pairs(new: Vec<(u32, u16)>, old: WallPairList, res: &Resources) ->
         wall: Vec::with_capacity(p),
         mat: Vec::with_capacity(p),
         c_n: Vec::with_capacity(p),
-        c_t: Vec::with_capacity(p),
-        tau: Vec::with_capacity(p),
         hist: Vec::with_capacity(p),
         out: vec![PairOut::default(); p],
         friction: if res.friction_orders {
@@ -434,8 +428,6 @@ fn merge_wall_pairs(new: Vec<(u32, u16)>, old: WallPairList, res: &Resources) ->
         out.wall.push(w);
         out.mat.push(mat as u32);
         out.c_n.push(pp.c_n(mu));
-        out.c_t.push(pp.c_t(mu));
-        out.tau.push(pp.collision_time(mu));
         while o < old_keys.len() && old_keys[o] < key {
             o += 1;
         }

@@ -94,8 +94,7 @@ fn run<const RT: bool, const LEDGER: bool>(res: &mut Resources) -> Tally {
             materials.by_index(wl.mat[k] as usize),
             &Coeffs {
                 c_n: wl.c_n[k],
-                c_t: wl.c_t[k],
-                tau: wl.tau[k],
+                mu: st.mass[s],
             },
             &g,
             &kin,

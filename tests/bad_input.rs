@@ -519,7 +519,7 @@ fn misspelt_enum_variant() {
         "misspelt_enum_variant.ron",
         Exact(9, 44),
         &["Lineer", "`materials.glass.normal`"],
-        &["`Linear` or `LinearClamped`"],
+        &["`Linear`, `LinearClamped`"],
     );
 }
 

@@ -679,7 +679,7 @@ fn every_shipped_sweep_plans_and_every_run_loads() {
         ("scenes/brazilian/brazilian_sweep.ron", 20),
         ("scenes/brazilian/brazilian_mu_s.ron", 4),
         ("scenes/sweep_example.ron", 1008),
-        ("scenes/discrimination/brazilian_screen.ron", 30),
+        ("scenes/discrimination/brazilian_screen.ron", 15),
         ("scenes/discrimination/impact1_screen.ron", 3780),
         ("scenes/discrimination/impact2.ron", 420),
     ];

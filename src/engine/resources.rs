@@ -105,6 +105,9 @@ pub struct ContactHistory {
     pub twist: f64,
     /// Time in contact \[s\] (rolling/twisting start after one collision time).
     pub age: f64,
+    /// The contact's collision time τ \[s\], from its approach speed at onset
+    /// (only kept when the scene has rolling or twisting laws).
+    pub tau: f64,
     /// Whether the pair overlapped at the last evaluation.
     pub active: bool,
 }
@@ -177,11 +180,10 @@ pub struct PairList {
     pub j: Vec<u32>,
     /// Index into the material pair table.
     pub mat: Vec<u32>,
-    /// Reduced mass \[kg\], C_n, C_t \[kg/s\], collision time \[s\], cached per pair.
+    /// Reduced mass \[kg\] and the damping law's constant c_n, cached per
+    /// pair at neighbour rebuilds (both depend on the pair's masses).
     pub mu: Vec<f64>,
     pub c_n: Vec<f64>,
-    pub c_t: Vec<f64>,
-    pub tau: Vec<f64>,
     /// Radii the contact sees (the real radii, or the post-break contact radii).
     pub radii: Vec<[f64; 2]>,
     /// Index into the bond table, or NO_BOND.
@@ -220,9 +222,8 @@ pub struct WallPairList {
     pub id: Vec<u64>,
     pub wall: Vec<u16>,
     pub mat: Vec<u32>,
+    /// The damping law's constant for the particle's mass (a wall is infinitely heavy).
     pub c_n: Vec<f64>,
-    pub c_t: Vec<f64>,
-    pub tau: Vec<f64>,
     pub hist: Vec<ContactHistory>,
     /// Force and torque on the particle.
     pub out: Vec<PairOut>,

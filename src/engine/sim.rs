@@ -184,15 +184,7 @@ impl Simulation {
             .map(|p| p.radius)
             .fold(f64::INFINITY, f64::min);
         let materials = built.materials.clone();
-        let friction_orders = materials.any(|p| {
-            matches!(
-                p.rolling,
-                crate::laws::materials::Rolling::ConstantTorque { .. }
-            ) || matches!(
-                p.twisting,
-                crate::laws::materials::Twisting::ConstantTorque { .. }
-            )
-        });
+        let friction_orders = materials.any(|p| p.needs_impulses());
         let mut res = Resources::new(Params {
             dt: dt.dt,
             materials,

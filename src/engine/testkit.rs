@@ -7,28 +7,20 @@ use crate::engine::components::Motion;
 use crate::engine::resources::{Params, Resources};
 use crate::laws::materials::MaterialTable;
 use crate::scene::BuiltParticle;
-use crate::scene::schema::{DampingSpec, GuardSpec, MaterialSpec, NormalSpec, TangentialSpec};
+use crate::scene::schema::{GuardSpec, MaterialSpec};
 
 /// The paper's glass (k_n = 5.91e4 N/m, C_n = 1.16 kg/s), optionally frictional.
 pub fn glass(mu_s: Option<f64>) -> MaterialTable {
-    let spec = MaterialSpec {
-        density: 2500.0,
-        normal: NormalSpec::Linear { k_n: 5.91e4 },
-        damping: DampingSpec::Coefficient(1.16),
-        tangential: match mu_s {
-            Some(mu_s) => TangentialSpec::Spring {
-                mu_s,
-                k_t: None,
-                c_t: Some(1.3),
-                slip_reset: 0.0,
-                frame: Default::default(),
-            },
-            None => TangentialSpec::Frictionless,
-        },
-        rolling: Default::default(),
-        twisting: Default::default(),
-        bond: Default::default(),
+    let tangential = match mu_s {
+        Some(mu_s) => format!("Spring(mu_s: {mu_s:?}, c_t: 1.3)"),
+        None => "Frictionless".into(),
     };
+    let text = format!(
+        "(density: 2500.0, normal: Linear(k_n: 5.91e4), damping: Coefficient(1.16), tangential: {tangential})"
+    );
+    let spec: MaterialSpec = crate::scene::ron_options()
+        .from_str(&text)
+        .expect("the test material parses");
     MaterialTable::resolve(&[("glass".into(), spec)], &[]).expect("valid material")
 }
 

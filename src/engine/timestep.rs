@@ -109,13 +109,14 @@ fn rows_for(scene: &Scene, built: &Built) -> Vec<PairReport> {
                 }
                 let p = m.params(a as u16, b as u16);
                 let mu = min_mass[a] * min_mass[b] / (min_mass[a] + min_mass[b]);
+                let r = min_r[a] * min_r[b] / (min_r[a] + min_r[b]);
                 let v = max_v[a] + max_v[b] + fall;
                 let load = max_mass * g * layers;
                 rows.push(row(
                     format!("{}–{}", m.names[a], m.names[b]),
-                    p.k_n,
+                    p,
                     mu,
-                    p.collision_time(mu),
+                    r,
                     v,
                     load,
                     min_r[a].min(min_r[b]),
@@ -136,9 +137,9 @@ fn rows_for(scene: &Scene, built: &Built) -> Vec<PairReport> {
                 let load = ws.and_then(|s| s.load).unwrap_or(max_mass * g * layers);
                 rows.push(row(
                     format!("{}–wall {}", m.names[a], w.name),
-                    p.k_n,
+                    p,
                     mu,
-                    p.collision_time(mu),
+                    min_r[a],
                     v,
                     load,
                     min_r[a],
@@ -156,15 +157,32 @@ fn rows_for(scene: &Scene, built: &Built) -> Vec<PairReport> {
         for b in &built.bonds {
             let (ma, mata, ra) = mass[&b.a];
             let (mb, matb, rb) = mass[&b.b];
-            let k_eff = m.params(mata, matb).k_n + b.youngs * b.area / b.z;
+            // Near ρ₀ a bonded pair is the contact spring and the bond spring
+            // in parallel (docs/physics.md §5).
+            let x0 = ra + rb - b.rho0;
+            let k_n = m
+                .params(mata, matb)
+                .stiffness(x0.max(0.0), ra * rb / (ra + rb));
+            let k_eff = k_n + b.youngs * b.area / b.z;
             let mu = ma * mb / (ma + mb);
             let tau = std::f64::consts::PI * (mu / k_eff).sqrt();
             if worst.is_none_or(|w| tau < w.2) {
                 worst = Some((k_eff, mu, tau, ra.min(rb)));
             }
         }
-        if let Some((k, mu, tau, r)) = worst {
-            rows.push(row("bonds (k_eff)".into(), k, mu, tau, 0.0, 0.0, r));
+        if let Some((k, mu, tau, _r)) = worst {
+            rows.push(PairReport {
+                pair: "bonds (k_eff)".into(),
+                k,
+                mu,
+                tau,
+                steps_per_collision: 0.0,
+                approach_speed: 0.0,
+                overlap_kinetic: 0.0,
+                load: 0.0,
+                overlap_load: 0.0,
+                overlap_fraction: 0.0,
+            });
         }
     }
     rows
@@ -270,14 +288,25 @@ fn finish(scene: &Scene, built: &Built, mut rows: Vec<PairReport>) -> DtAnalysis
     }
 }
 
-fn row(pair: String, k: f64, mu: f64, tau: f64, v: f64, load: f64, rmin: f64) -> PairReport {
-    let ok = v * (mu / k).sqrt();
-    let ol = load / k;
+/// One contact pair's row: the law's collision time at the scene's
+/// approach speed (or static load), its peak overlaps, and the stiffness at
+/// the larger of them.
+fn row(
+    pair: String,
+    p: &crate::laws::materials::PairParams,
+    mu: f64,
+    r: f64,
+    v: f64,
+    load: f64,
+    rmin: f64,
+) -> PairReport {
+    let ok = p.normal.peak_overlap(mu, r, v);
+    let ol = p.normal.load_overlap(load, r);
     PairReport {
         pair,
-        k,
+        k: p.stiffness(ok.max(ol), r),
         mu,
-        tau,
+        tau: p.collision_time(mu, r, v, load),
         steps_per_collision: 0.0,
         approach_speed: v,
         overlap_kinetic: ok,

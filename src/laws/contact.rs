@@ -10,10 +10,15 @@
 
 use glam::DVec3;
 
-use crate::laws::{frame, rolling};
+use crate::laws::frame;
+use crate::laws::normal::{Normal, NormalModel};
+use crate::laws::rolling::{Rolling, RollingModel};
+use crate::laws::rt::RtCtx;
+use crate::laws::tangential::{Tangential, TangentialModel};
+use crate::laws::twisting::{Twisting, TwistingModel};
 
 use crate::engine::resources::ContactHistory;
-use crate::laws::materials::{NormalLaw, PairParams, Rolling, Twisting};
+use crate::laws::materials::PairParams;
 
 /// Geometry of an overlapping contact (docs/physics.md §1).
 #[derive(Debug, Clone, Copy)]
@@ -163,10 +168,11 @@ impl Kin {
 /// Per-pair constants cached at neighbour rebuild.
 #[derive(Debug, Clone, Copy)]
 pub struct Coeffs {
+    /// The damping law's constant for this pair's reduced mass (its η for
+    /// laws of constant stiffness) \[kg/s\].
     pub c_n: f64,
-    pub c_t: f64,
-    /// Collision time τ \[s\]: rolling and twisting start once the contact is this old.
-    pub tau: f64,
+    /// Reduced mass μ \[kg\] (a new contact's collision time needs it).
+    pub mu: f64,
 }
 
 /// Result of one contact evaluation.
@@ -175,14 +181,14 @@ pub struct Eval {
     pub f: DVec3,
     pub m_i: DVec3,
     pub m_j: DVec3,
-    /// |F_N| of the SSDEM normal force \[N\].
+    /// The normal force the caps read (|F_N| for non-adhesive laws) \[N\].
     pub f_n: f64,
     /// |k_t S + C_t u_t| before any cap \[N\] (the bonded shear check reads it).
     pub trial_t: f64,
     /// Bonded pairs only: |k_t S| and |C_t u_t| of the trial force \[N\].
     pub trial_spring: f64,
     pub trial_dashpot: f64,
-    /// k_n x \[N\].
+    /// The elastic normal force, k_n x for the linear law \[N\].
     pub kx: f64,
     /// Constant-torque rolling / twisting caps for the post-kick impulse pass \[N m\].
     pub roll_cap: f64,
@@ -202,11 +208,15 @@ pub struct Eval {
     pub e_twisting: f64,
 }
 
-/// Evaluate one overlapping contact and update its history.
+/// Evaluate one contact (overlapping, or within an adhesive law's reach
+/// once made) and update its history, slot by slot in the documented
+/// order: normal → damping → tangential (frame, accumulate, Coulomb cap) →
+/// rolling → twisting.
 ///
 /// `bonded`: the pair is held by an intact bond — the tangential spring is
 /// not capped (the bond breaks instead, see `trial_t`) and the rolling and
-/// twisting caps use the SSDEM normal force k_n x rather than |F_N|.
+/// twisting caps use the elastic normal force (k_n x) rather than |F_N|,
+/// because a bond at rest carries zero net normal force.
 /// `RT`: whether the scene uses any rolling/twisting law; when false that
 /// code is compiled out of the kernel.
 #[inline(always)]
@@ -222,66 +232,81 @@ pub fn evaluate<const RT: bool>(
     let n = g.n;
     let mut e = Eval::default();
 
-    // Normal: spring, then dashpot; the clamped variant never pulls.
+    // Normal: the law's elastic force, then the dashpot; force on i along n̂
+    // (positive pulls), after the law's own limit.
     let un = k.u.dot(n);
-    let f_el = -p.k_n * g.x;
-    let mut fn_scalar = f_el + c.c_n * un;
-    if p.normal == NormalLaw::LinearClamped && fn_scalar > 0.0 {
-        fn_scalar = 0.0;
-    }
+    // The linear law, by far the most used, gets its own straight-line path.
+    let ne = match &p.normal {
+        Normal::Linear(l) => l.evaluate(g, c.c_n, p.eta_scales, un),
+        other => other.evaluate(g, c.c_n, p.eta_scales, un),
+    };
+    let (nf, eta, f_el, fn_scalar) = (ne.nf, ne.eta, ne.f_el, ne.fn_scalar);
     let f_normal = fn_scalar * n;
-    e.f_n = fn_scalar.abs();
+    e.f_n = ne.f_cap;
     e.p_normal_damping = (fn_scalar - f_el) * un;
-    e.e_normal = 0.5 * p.k_n * g.x * g.x;
-    let kx = p.k_n * g.x;
-    e.kx = kx;
+    e.e_normal = nf.energy;
+    e.kx = nf.f;
 
-    // A fresh contact starts with an empty history.
     // A fresh contact starts with an empty history, and its first step only
     // counts the part of the step since the surfaces met: x / (approach
     // speed) ago, at most h. Counting the whole step would put the tangential
     // spring a fraction of a step ahead of the normal one, an O(h) phase error
-    // that shows as spring energy left over at release.
+    // that shows as spring energy left over at release. Its collision time
+    // (the age at which rolling and twisting start) is taken at its own
+    // approach speed, which only the Hertz family depends on.
     let mut dt_spring = h;
     if !hist.active {
+        let approach = -k.u_half.dot(n);
         *hist = ContactHistory {
             n_prev: n,
             active: true,
+            tau: if RT {
+                p.collision_time(c.mu, g.r_star(), approach.abs(), 0.0)
+            } else {
+                0.0
+            },
             ..Default::default()
         };
-        let approach = -k.u_half.dot(n);
         if approach > 0.0 {
-            dt_spring = (g.x / approach).min(h);
+            dt_spring = (g.x / approach).clamp(0.0, h);
         }
     }
 
+    let (mut k_t, mut c_t, mut mu_s) = (0.0, 0.0, 0.0);
     let mut f_t = DVec3::ZERO;
-    if let Some(t) = p.tangential {
+    if let Some(t) = &p.tangential {
         // Keep S in the current tangent plane as n̂ turns, then accumulate
         // the half-step tangential displacement (docs/physics.md §3).
-        hist.s = frame::follow(hist.s, hist.n_prev, n, t.frame);
+        let cl = match t {
+            Tangential::Spring(s) => s.coulomb(&nf),
+            other => other.coulomb(&nf),
+        };
+        hist.s = frame::follow(hist.s, hist.n_prev, n, cl.frame);
         let u_t = k.u - un * n;
         let uh_t = k.u_half - k.u_half.dot(n) * n;
         hist.s += uh_t * dt_spring;
-        let trial = t.k_t * hist.s + c.c_t * u_t;
+        k_t = cl.k_t;
+        c_t = cl.c_t.unwrap_or(eta);
+        mu_s = cl.mu_s;
+        let trial = k_t * hist.s + c_t * u_t;
         let trial_mag = trial.length();
         e.trial_t = trial_mag;
         if bonded {
-            e.trial_spring = t.k_t * hist.s.length();
-            e.trial_dashpot = c.c_t * u_t.length();
+            e.trial_spring = k_t * hist.s.length();
+            e.trial_dashpot = c_t * u_t.length();
         }
-        let cap = t.mu_s * e.f_n;
+        let cap = mu_s * e.f_n;
         if !bonded && trial_mag > cap {
             // Slip: force at the cap along its own direction; spring restarts at b × cap.
             let dir = trial * (1.0 / trial_mag);
             f_t = cap * dir;
-            hist.s = (t.slip_reset * cap / t.k_t) * dir;
+            hist.s = (cl.slip_reset * cap / k_t) * dir;
         } else {
             f_t = trial;
-            e.p_tangential_damping = c.c_t * u_t.length_squared();
+            e.p_tangential_damping = c_t * u_t.length_squared();
         }
         e.p_tangential = f_t.dot(u_t);
-        e.e_tangential = 0.5 * t.k_t * hist.s.length_squared();
+        e.e_tangential = 0.5 * k_t * hist.s.length_squared();
     }
     e.f = f_normal + f_t;
     e.m_i = g.l_i * n.cross(f_t);
@@ -289,65 +314,45 @@ pub fn evaluate<const RT: bool>(
 
     // The bond slot may switch rolling and twisting friction off across intact bonds.
     if RT && (!bonded || p.bond.rolling_twisting) {
-        let persistent = hist.age >= c.tau;
-        // Bonded pairs rest at zero net normal force, so caps use the SSDEM k_n x.
-        let f_cap = if bonded { kx } else { e.f_n };
-        match p.rolling {
-            Rolling::None => {}
-            Rolling::ConstantTorque { mu_r } => {
-                if persistent {
-                    e.roll_cap = mu_r * g.l_roll * f_cap;
-                }
-            }
-            Rolling::Beta { mu_r, beta } => {
-                let r = beta * g.r_star();
-                let (m, p_tot, p_damp, en) = rolling::beta_rolling(
-                    &mut hist.roll,
-                    hist.n_prev,
-                    n,
-                    k.w(),
-                    k.w_half(),
-                    p.k_n * r * r,
-                    c.c_n * r * r,
-                    mu_r * r * f_cap,
-                    persistent,
-                    h,
-                );
-                e.m_i += m;
-                e.m_j -= m;
-                e.p_rolling = p_tot;
-                e.p_rolling_damping = p_damp;
-                e.e_rolling = en;
+        let ctx = RtCtx {
+            g,
+            k,
+            nf: &nf,
+            eta,
+            k_t,
+            c_t,
+            mu_s,
+            f_cap: if bonded { nf.f } else { e.f_n },
+            persistent: hist.age >= hist.tau,
+            n_prev: hist.n_prev,
+            h,
+        };
+        // The paper's constant-torque laws only set a cap for the post-kick
+        // impulse; every other law is a torque, added here.
+        match &p.rolling {
+            None => {}
+            Some(Rolling::ConstantTorque(l)) => e.roll_cap = l.apply(&ctx, &mut hist.roll).cap,
+            Some(r) => {
+                let o = r.apply(&ctx, &mut hist.roll);
+                e.roll_cap = o.cap;
+                e.m_i += o.m;
+                e.m_j -= o.m;
+                e.p_rolling = o.p_total;
+                e.p_rolling_damping = o.p_damping;
+                e.e_rolling = o.energy;
             }
         }
-        match p.twisting {
-            Twisting::None => {}
-            Twisting::ConstantTorque { mu_t } => {
-                if persistent {
-                    e.twist_cap = mu_t * g.r_c() * f_cap;
-                }
-            }
-            Twisting::Beta { mu_t, beta } => {
-                let r = beta * g.r_star();
-                let t = p
-                    .tangential
-                    .expect("validated: β twisting needs a tangential spring");
-                let (m, p_tot, p_damp, en) = rolling::beta_twisting(
-                    &mut hist.twist,
-                    n,
-                    k.w(),
-                    k.w_half(),
-                    2.0 * t.k_t * r * r,
-                    2.0 * c.c_t * r * r,
-                    mu_t * r * t.mu_s * f_cap,
-                    persistent,
-                    h,
-                );
-                e.m_i += m;
-                e.m_j -= m;
-                e.p_twisting = p_tot;
-                e.p_twisting_damping = p_damp;
-                e.e_twisting = en;
+        match &p.twisting {
+            None => {}
+            Some(Twisting::ConstantTorque(l)) => e.twist_cap = l.apply(&ctx, &mut hist.twist).cap,
+            Some(t) => {
+                let o = t.apply(&ctx, &mut hist.twist);
+                e.twist_cap = o.cap;
+                e.m_i += o.m;
+                e.m_j -= o.m;
+                e.p_twisting = o.p_total;
+                e.p_twisting_damping = o.p_damping;
+                e.e_twisting = o.energy;
             }
         }
     }
@@ -483,8 +488,10 @@ mod tests {
     use glam::{DQuat, DVec3};
 
     use super::*;
-    use crate::laws::materials::{Damping, PairParams, Tangential};
-    use crate::scene::schema::FrameMethod;
+    use crate::laws::frame::FrameMethod;
+    use crate::laws::materials::PairParams;
+    use crate::laws::normal::{Normal, linear};
+    use crate::laws::tangential::{Tangential, spring};
 
     /// A contact whose normal turns about an axis tilted out of the plane
     /// holding S, with no relative motion: the spring force must stay
@@ -493,25 +500,21 @@ mod tests {
     fn spring_force_follows_a_turning_normal_in_the_contact_kernel() {
         for frame in [FrameMethod::Rotate, FrameMethod::Project] {
             let p = PairParams {
-                normal: NormalLaw::Linear,
-                k_n: 5.91e4,
-                damping: Damping::Coefficient(0.0),
-                tangential: Some(Tangential {
+                normal: Normal::Linear(linear::Law { k_n: 5.91e4 }),
+                damping: None,
+                tangential: Some(Tangential::Spring(spring::Law {
                     k_t: 1.69e4,
                     c_t: Some(0.0),
                     mu_s: 1e6,
                     slip_reset: 0.0,
                     frame,
-                }),
-                rolling: Rolling::None,
-                twisting: Twisting::None,
+                })),
+                rolling: None,
+                twisting: None,
                 bond: Default::default(),
+                eta_scales: false,
             };
-            let c = Coeffs {
-                c_n: 0.0,
-                c_t: 0.0,
-                tau: 1e-4,
-            };
+            let c = Coeffs { c_n: 0.0, mu: 1.0 };
             let axis = DVec3::new(0.3, 0.2, 1.0).normalize();
             let n0 = axis.any_orthonormal_vector();
             let mut hist = ContactHistory {

@@ -16,7 +16,17 @@
 
 use glam::DVec3;
 
-use crate::scene::schema::FrameMethod;
+use serde::{Deserialize, Serialize};
+
+/// How a history vector follows a turning contact normal.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default)]
+pub enum FrameMethod {
+    /// Rotate S by the minimal rotation taking the old normal to the new one.
+    #[default]
+    Rotate,
+    /// Remove the normal component of S and rescale to the old length.
+    Project,
+}
 
 /// Carry `s` from the tangent plane of `n_old` to that of `n_new`.
 #[inline(always)]

@@ -878,9 +878,14 @@ pub fn make_bonds(
         let area = std::f64::consts::PI * s_eff * s_eff;
         let rho0 = (b.position - a.position).length();
         let sum = a.radius + b.radius;
-        let k_n = materials.params(a.material, b.material).k_n;
+        // Equilibrium (paper Eq. 4): the bond's pull Y A_eff (ρ₀/z − 1)
+        // cancels the contact's push F_n(x₀); for the linear law F_n = k_n x₀.
+        let push = materials
+            .params(a.material, b.material)
+            .normal
+            .elastic(sum - rho0, a.radius * b.radius / sum);
         let z = if rho0 < sum {
-            rho0 * youngs * area / (k_n * (sum - rho0) + youngs * area)
+            rho0 * youngs * area / (push + youngs * area)
         } else {
             rho0
         };

@@ -164,107 +164,14 @@ pub struct MaterialSpec {
     pub bond: crate::laws::bond_model::BondModel,
 }
 
-/// Normal elastic slot.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub enum NormalSpec {
-    /// F = −k_n x n̂ + C_n u_n, the dashpot may pull at the end of a contact (the closed form assumes it).
-    Linear { k_n: f64 },
-    /// As `Linear` but the total normal force is never attractive (LAMMPS `limit_damping`).
-    LinearClamped { k_n: f64 },
-}
-
-impl NormalSpec {
-    pub fn k_n(&self) -> f64 {
-        match *self {
-            NormalSpec::Linear { k_n } | NormalSpec::LinearClamped { k_n } => k_n,
-        }
-    }
-}
-
-/// Normal damping slot.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize, Default)]
-pub enum DampingSpec {
-    /// No dashpot.
-    #[default]
-    Undamped,
-    /// C_n \[kg/s\] given directly.
-    Coefficient(f64),
-    /// C_n from this coefficient of restitution (0, 1] and each pair's reduced mass.
-    Restitution(f64),
-}
-
-/// Tangential slot.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize, Default)]
-#[serde(deny_unknown_fields)]
-pub enum TangentialSpec {
-    /// No tangential force and no history.
-    #[default]
-    Frictionless,
-    /// History spring k_t S + C_t u_t capped at μ_s |F_N| (Coulomb).
-    Spring {
-        /// μ_s, static friction coefficient.
-        mu_s: f64,
-        /// k_t \[N/m\]. Default (2/7) k_n.
-        #[serde(default)]
-        k_t: Option<f64>,
-        /// C_t \[kg/s\]. Default: the pair's C_n.
-        #[serde(default)]
-        c_t: Option<f64>,
-        /// b ∈ \[0, 1\]: on slip the spring restarts at b μ_s |F_N| / k_t. Default 0 (pkdgrav).
-        #[serde(default)]
-        slip_reset: f64,
-        /// How S is kept in the tangent plane as the normal turns. Default `Rotate`.
-        #[serde(default)]
-        frame: FrameMethod,
-    },
-}
-
-/// How the tangential spring follows a turning contact normal.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default)]
-pub enum FrameMethod {
-    /// Rotate S by the minimal rotation taking the old normal to the new one.
-    #[default]
-    Rotate,
-    /// Remove the normal component of S and rescale to the old length.
-    Project,
-}
-
-/// Rolling slot.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize, Default)]
-#[serde(deny_unknown_fields)]
-pub enum RollingSpec {
-    #[default]
-    None,
-    /// Schwartz et al. 2012: constant torque μ_r min(l_p, l_n) |F_N| against the relative rolling.
-    ConstantTorque { mu_r: f64 },
-    /// Spring–dashpot–slider with shape parameter β (Zhang et al. 2017). `beta` default 0.5.
-    Beta {
-        mu_r: f64,
-        #[serde(default = "half")]
-        beta: f64,
-    },
-}
-
-/// Twisting slot.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize, Default)]
-#[serde(deny_unknown_fields)]
-pub enum TwistingSpec {
-    #[default]
-    None,
-    /// Schwartz et al. 2012: constant torque μ_t r_c |F_N| about the normal.
-    ConstantTorque { mu_t: f64 },
-    /// Spring–dashpot–slider with shape parameter β. `beta` default 0.5.
-    Beta {
-        mu_t: f64,
-        #[serde(default = "half")]
-        beta: f64,
-    },
-}
-
-fn half() -> f64 {
-    0.5
-}
+// The slot enums live with their laws (`crate::laws::<slot>`); re-exported
+// here because they are part of the scene schema.
+pub use crate::laws::damping::DampingSpec;
+pub use crate::laws::frame::FrameMethod;
+pub use crate::laws::normal::NormalSpec;
+pub use crate::laws::rolling::RollingSpec;
+pub use crate::laws::tangential::TangentialSpec;
+pub use crate::laws::twisting::TwistingSpec;
 
 /// Parameters for one material pair; each given slot replaces the mixed one.
 #[derive(Debug, Clone, Deserialize, Serialize)]

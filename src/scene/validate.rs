@@ -100,62 +100,13 @@ fn span(c: &mut Checks, path: &str, s: &Span) {
     }
 }
 
-fn normal(c: &mut Checks, path: &str, n: &NormalSpec) {
-    c.positive(&format!("{path}.k_n"), n.k_n(), "N/m");
-}
-
-fn bond(c: &mut Checks, path: &str, b: &crate::laws::bond_model::BondModel) {
-    for (field, msg) in b.problems() {
-        c.fail(format!("{path}.{field}"), msg);
-    }
-}
-
-fn damping(c: &mut Checks, path: &str, d: &DampingSpec) {
-    match *d {
-        DampingSpec::Undamped => {}
-        DampingSpec::Coefficient(v) => c.non_negative(path, v, "kg/s"),
-        DampingSpec::Restitution(e) => c.in_range(path, e, 0.0, 1.0, true),
-    }
-}
-
-fn tangential(c: &mut Checks, path: &str, t: &TangentialSpec) {
-    if let TangentialSpec::Spring {
-        mu_s,
-        k_t,
-        c_t,
-        slip_reset,
-        ..
-    } = *t
-    {
-        c.non_negative(&format!("{path}.mu_s"), mu_s, "");
-        if let Some(k) = k_t {
-            c.positive(&format!("{path}.k_t"), k, "N/m");
-        }
-        if let Some(v) = c_t {
-            c.non_negative(&format!("{path}.c_t"), v, "kg/s");
-        }
-        c.in_range(&format!("{path}.slip_reset"), slip_reset, 0.0, 1.0, false);
-    }
-}
-
-fn rolling(c: &mut Checks, path: &str, r: &RollingSpec) {
-    match *r {
-        RollingSpec::None => {}
-        RollingSpec::ConstantTorque { mu_r } => c.non_negative(&format!("{path}.mu_r"), mu_r, ""),
-        RollingSpec::Beta { mu_r, beta } => {
-            c.non_negative(&format!("{path}.mu_r"), mu_r, "");
-            c.in_range(&format!("{path}.beta"), beta, 0.0, 1.0, true);
-        }
-    }
-}
-
-fn twisting(c: &mut Checks, path: &str, t: &TwistingSpec) {
-    match *t {
-        TwistingSpec::None => {}
-        TwistingSpec::ConstantTorque { mu_t } => c.non_negative(&format!("{path}.mu_t"), mu_t, ""),
-        TwistingSpec::Beta { mu_t, beta } => {
-            c.non_negative(&format!("{path}.mu_t"), mu_t, "");
-            c.in_range(&format!("{path}.beta"), beta, 0.0, 1.0, true);
+/// A slot's own parameter checks, located at `path.field`.
+fn slot(c: &mut Checks, path: &str, problems: Vec<(&'static str, String)>) {
+    for (field, msg) in problems {
+        if field.is_empty() {
+            c.fail(path.to_string(), msg);
+        } else {
+            c.fail(format!("{path}.{field}"), msg);
         }
     }
 }
@@ -260,32 +211,32 @@ pub fn scene(s: &Scene, loc: &Locator) -> Result<(), SceneError> {
             super::ron_cst::PathSeg::Key(name.clone()),
         ]);
         c.positive(&format!("{p}.density"), m.density, "kg/m³");
-        normal(&mut c, &format!("{p}.normal"), &m.normal);
-        damping(&mut c, &format!("{p}.damping"), &m.damping);
-        tangential(&mut c, &format!("{p}.tangential"), &m.tangential);
-        rolling(&mut c, &format!("{p}.rolling"), &m.rolling);
-        twisting(&mut c, &format!("{p}.twisting"), &m.twisting);
-        bond(&mut c, &format!("{p}.bond"), &m.bond);
+        slot(&mut c, &format!("{p}.normal"), m.normal.problems());
+        slot(&mut c, &format!("{p}.damping"), m.damping.problems());
+        slot(&mut c, &format!("{p}.tangential"), m.tangential.problems());
+        slot(&mut c, &format!("{p}.rolling"), m.rolling.problems());
+        slot(&mut c, &format!("{p}.twisting"), m.twisting.problems());
+        slot(&mut c, &format!("{p}.bond"), m.bond.problems());
     }
     for (i, o) in s.pairs.iter().enumerate() {
         let p = format!("pairs[{i}]");
         if let Some(n) = &o.normal {
-            normal(&mut c, &format!("{p}.normal"), n);
+            slot(&mut c, &format!("{p}.normal"), n.problems());
         }
         if let Some(d) = &o.damping {
-            damping(&mut c, &format!("{p}.damping"), d);
+            slot(&mut c, &format!("{p}.damping"), d.problems());
         }
         if let Some(t) = &o.tangential {
-            tangential(&mut c, &format!("{p}.tangential"), t);
+            slot(&mut c, &format!("{p}.tangential"), t.problems());
         }
         if let Some(r) = &o.rolling {
-            rolling(&mut c, &format!("{p}.rolling"), r);
+            slot(&mut c, &format!("{p}.rolling"), r.problems());
         }
         if let Some(t) = &o.twisting {
-            twisting(&mut c, &format!("{p}.twisting"), t);
+            slot(&mut c, &format!("{p}.twisting"), t.problems());
         }
         if let Some(b) = &o.bond {
-            bond(&mut c, &format!("{p}.bond"), b);
+            slot(&mut c, &format!("{p}.bond"), b.problems());
         }
         for (j, o2) in s.pairs.iter().enumerate().take(i) {
             let same = (o.materials.0 == o2.materials.0 && o.materials.1 == o2.materials.1)

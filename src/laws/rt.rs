@@ -1,4 +1,4 @@
-//! Rolling and twisting resistance.
+//! Rolling and twisting resistance: what the two slots share.
 //!
 //! Two families (docs/physics.md §3):
 //! - the constant-torque laws of Schwartz et al. 2012. They are applied as a
@@ -9,83 +9,49 @@
 //!   past zero (no chatter) and leave no creep, and a torque couple on the
 //!   relative rotation can only remove energy — also for unequal radii, where
 //!   the paper's F_N × v_rot direction can add energy;
-//! - the β spring–dashpot–slider laws ([`beta_rolling`], [`beta_twisting`]),
-//!   ordinary forces integrated by the leapfrog. The rolling angle is an
-//!   angle (rad), accumulated from ω_i − ω_j, so it stays finite at walls
-//!   where the "rolling displacement" of other codes divides by a radius sum.
+//! - the β spring–dashpot–slider laws, ordinary torques integrated by the
+//!   leapfrog. The rolling angle is an angle (rad), accumulated from
+//!   ω_i − ω_j, so it stays finite at walls where the "rolling displacement"
+//!   of other codes divides by a radius sum.
 
 use glam::DVec3;
 
 use crate::engine::resources::FrictionOrder;
-use crate::laws::frame;
-use crate::scene::schema::FrameMethod;
+use crate::laws::contact::{Geom, Kin};
+use crate::laws::normal::NormalForce;
 
-/// β rolling. Returns (torque on i, power taken from the relative rotation,
-/// damping part of it, stored energy). The partner gets the opposite torque.
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-pub fn beta_rolling(
-    theta: &mut DVec3,
-    n_prev: DVec3,
-    n: DVec3,
-    w: DVec3,
-    w_half: DVec3,
-    k_r: f64,
-    c_r: f64,
-    cap: f64,
-    persistent: bool,
-    h: f64,
-) -> (DVec3, f64, f64, f64) {
-    if !persistent || k_r <= 0.0 {
-        *theta = DVec3::ZERO;
-        return (DVec3::ZERO, 0.0, 0.0, 0.0);
-    }
-    *theta = frame::follow(*theta, n_prev, n, FrameMethod::Rotate);
-    let wt = w - w.dot(n) * n;
-    let wht = w_half - w_half.dot(n) * n;
-    *theta += wht * h;
-    let trial = -k_r * *theta - c_r * wt;
-    let mag = trial.length();
-    let (m, p_damp) = if mag > cap {
-        // Slide at the cap; the spring carries the whole cap torque.
-        let m = trial * (cap / mag);
-        *theta = -m / k_r;
-        (m, 0.0)
-    } else {
-        (trial, c_r * wt.length_squared())
-    };
-    (m, -m.dot(wt), p_damp, 0.5 * k_r * theta.length_squared())
+/// What a rolling or twisting law sees of one contact.
+pub struct RtCtx<'a> {
+    pub g: &'a Geom,
+    pub k: &'a Kin,
+    pub nf: &'a NormalForce,
+    /// The normal dashpot η \[kg/s\].
+    pub eta: f64,
+    /// The tangential spring's k_t, C_t and μ_s at this contact (0 if frictionless).
+    pub k_t: f64,
+    pub c_t: f64,
+    pub mu_s: f64,
+    /// The normal force the caps read \[N\] (k_n x for bonded pairs).
+    pub f_cap: f64,
+    /// Older than one collision time.
+    pub persistent: bool,
+    /// The normal at the previous evaluation.
+    pub n_prev: DVec3,
+    pub h: f64,
 }
 
-/// β twisting about the normal. Same return convention as [`beta_rolling`].
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-pub fn beta_twisting(
-    phi: &mut f64,
-    n: DVec3,
-    w: DVec3,
-    w_half: DVec3,
-    k_q: f64,
-    c_q: f64,
-    cap: f64,
-    persistent: bool,
-    h: f64,
-) -> (DVec3, f64, f64, f64) {
-    if !persistent || k_q <= 0.0 {
-        *phi = 0.0;
-        return (DVec3::ZERO, 0.0, 0.0, 0.0);
-    }
-    let wn = w.dot(n);
-    *phi += w_half.dot(n) * h;
-    let trial = -k_q * *phi - c_q * wn;
-    let (m, p_damp) = if trial.abs() > cap {
-        let m = cap * trial.signum();
-        *phi = -m / k_q;
-        (m, 0.0)
-    } else {
-        (trial, c_q * wn * wn)
-    };
-    (m * n, -m * wn, p_damp, 0.5 * k_q * *phi * *phi)
+/// A rolling or twisting law's result for one contact.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct RtOut {
+    /// Torque on i \[N m\] (j gets the opposite).
+    pub m: DVec3,
+    /// Constant-torque cap for the post-kick impulse \[N m\] (0: none).
+    pub cap: f64,
+    /// Power taken from the relative rotation, and its dashpot part \[W\].
+    pub p_total: f64,
+    pub p_damping: f64,
+    /// Stored energy \[J\].
+    pub energy: f64,
 }
 
 /// Apply one contact's constant-torque rolling and twisting impulses to the

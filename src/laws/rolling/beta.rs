@@ -1,0 +1,126 @@
+//! `Beta(mu_r, beta)`: rolling as a spring–dashpot–slider on the
+//! accumulated relative rolling angle (Zhang et al. 2017, Jiang et al.
+//! 2015): k_r = S (βR*)², C_r = η (βR*)², cap μ_r βR* |F_N|, with S and η the
+//! pair's normal stiffness and dashpot at this contact. `beta` default 0.5.
+
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+use super::RollingModel;
+use crate::laws::frame::{self, FrameMethod};
+use crate::laws::rt::{RtCtx, RtOut};
+use crate::laws::slot::MixCtx;
+use crate::laws::tangential::{arithmetic, geometric};
+
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Spec {
+    /// μ_r, the rolling friction coefficient.
+    pub mu_r: f64,
+    /// Shape parameter β. Default 0.5.
+    #[serde(default = "half")]
+    pub beta: f64,
+}
+
+fn half() -> f64 {
+    0.5
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Law {
+    pub mu_r: f64,
+    pub beta: f64,
+}
+
+pub fn mix(a: &Spec, b: &Spec, _: &MixCtx) -> Result<Law, String> {
+    Ok(Law {
+        mu_r: geometric(a.mu_r, b.mu_r),
+        beta: arithmetic(a.beta, b.beta),
+    })
+}
+
+pub fn pair(s: &Spec, _: &MixCtx) -> Result<Law, String> {
+    Ok(Law {
+        mu_r: s.mu_r,
+        beta: s.beta,
+    })
+}
+
+pub fn problems(s: &Spec) -> Vec<(&'static str, String)> {
+    let mut v = Vec::new();
+    crate::laws::check::non_negative(&mut v, "mu_r", s.mu_r, "");
+    crate::laws::check::in_range(&mut v, "beta", s.beta, 0.0, 1.0, true);
+    v
+}
+
+impl RollingModel for Law {
+    #[inline(always)]
+    fn apply(&self, c: &RtCtx, theta: &mut DVec3) -> RtOut {
+        let r = self.beta * c.g.r_star();
+        let (m, p_total, p_damping, energy) = beta_rolling(
+            theta,
+            c.n_prev,
+            c.g.n,
+            c.k.w(),
+            c.k.w_half(),
+            c.nf.stiffness * r * r,
+            c.eta * r * r,
+            self.mu_r * r * c.f_cap,
+            c.persistent,
+            c.h,
+        );
+        RtOut {
+            m,
+            cap: 0.0,
+            p_total,
+            p_damping,
+            energy,
+        }
+    }
+    fn impulse(&self) -> bool {
+        false
+    }
+    fn held(&self, c: &RtCtx, theta: &DVec3, w: DVec3) -> (f64, f64) {
+        let k_r = c.nf.stiffness * (self.beta * c.g.r_star()).powi(2);
+        let w_t = w - w.dot(c.g.n) * c.g.n;
+        (0.5 * k_r * theta.length_squared(), -k_r * theta.dot(w_t))
+    }
+}
+
+/// β rolling. Returns (torque on i, power taken from the relative rotation,
+/// damping part of it, stored energy). The partner gets the opposite torque.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub fn beta_rolling(
+    theta: &mut DVec3,
+    n_prev: DVec3,
+    n: DVec3,
+    w: DVec3,
+    w_half: DVec3,
+    k_r: f64,
+    c_r: f64,
+    cap: f64,
+    persistent: bool,
+    h: f64,
+) -> (DVec3, f64, f64, f64) {
+    if !persistent || k_r <= 0.0 {
+        *theta = DVec3::ZERO;
+        return (DVec3::ZERO, 0.0, 0.0, 0.0);
+    }
+    *theta = frame::follow(*theta, n_prev, n, FrameMethod::Rotate);
+    let wt = w - w.dot(n) * n;
+    let wht = w_half - w_half.dot(n) * n;
+    *theta += wht * h;
+    let trial = -k_r * *theta - c_r * wt;
+    let mag = trial.length();
+    let (m, p_damp) = if mag > cap {
+        // Slide at the cap; the spring carries the whole cap torque.
+        let m = trial * (cap / mag);
+        *theta = -m / k_r;
+        (m, 0.0)
+    } else {
+        (trial, c_r * wt.length_squared())
+    };
+    (m, -m.dot(wt), p_damp, 0.5 * k_r * theta.length_squared())
+}
+
