@@ -1,5 +1,7 @@
-//! Input and output: writers of run files, VTK, the run summary.
+//! Input and output: writers of run files, VTK, the run summary, and the
+//! one CSV reader for the files sinter reads back.
 
+pub mod csv;
 pub mod output;
 pub mod summary;
 pub mod vtk;

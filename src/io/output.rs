@@ -256,3 +256,78 @@ pub fn fragments_csv(list: &[crate::analysis::Fragment]) -> String {
     }
     s
 }
+
+/// [`atomic_write`] for writers that need a file name rather than bytes (an
+/// encoder that streams to a path and picks the format from its extension):
+/// `write` fills a temporary sibling whose name ends in `path`'s own name,
+/// which is then fsynced and renamed into place. The temporary name also
+/// carries a per-process counter, so two threads writing the same file never
+/// share one. On failure the temporary file is removed and `path` is left
+/// as it was.
+pub fn atomic_write_with<E: From<std::io::Error>>(
+    path: &Path,
+    write: impl FnOnce(&Path) -> Result<(), E>,
+) -> Result<(), E> {
+    static COUNTER: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
+    let n = COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let tmp = dir.join(format!(".tmp-{}-{n}.{name}", std::process::id()));
+    let result = write(&tmp).and_then(|()| {
+        File::open(&tmp)?.sync_all()?;
+        std::fs::rename(&tmp, path)?;
+        Ok(())
+    });
+    match result {
+        Ok(()) => {
+            if let Ok(d) = File::open(dir) {
+                let _ = d.sync_all();
+            }
+            Ok(())
+        }
+        Err(e) => {
+            let _ = std::fs::remove_file(&tmp);
+            Err(e)
+        }
+    }
+}
+
+#[cfg(test)]
+mod atomic_write_with_tests {
+    use super::*;
+
+    #[test]
+    fn replaces_whole_or_not_at_all() {
+        let dir = std::env::temp_dir().join(format!("sinter-atomic-with-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("fig.v2.png");
+        atomic_write_with(&path, |tmp: &Path| {
+            // The encoder sees the real name's ending.
+            assert!(tmp.to_string_lossy().ends_with("fig.v2.png"), "{tmp:?}");
+            std::fs::write(tmp, b"first")
+        })
+        .unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), b"first");
+        let err = atomic_write_with(&path, |tmp: &Path| {
+            std::fs::write(tmp, b"half")?;
+            Err(std::io::Error::other("encoder failed"))
+        })
+        .unwrap_err();
+        assert_eq!(err.to_string(), "encoder failed");
+        assert_eq!(std::fs::read(&path).unwrap(), b"first", "old file kept");
+        let names: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(
+            names,
+            vec![std::ffi::OsString::from("fig.v2.png")],
+            "no temporary left"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
