@@ -252,3 +252,55 @@ fn report_on_a_missing_sweep_fails_cleanly() {
     assert!(!dir.join("nothing").exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A broken `sweep.csv` is bad input (exit 2) named by file, line and
+/// column, and nothing is written.
+#[test]
+fn report_names_the_line_and_column_of_a_broken_sweep_csv() {
+    let dir = temp_dir("broken-csv");
+    let header = "index,folder,projectiles[0].aim,status,steps,simulated_time,wall_seconds,fragments,largest_remnant_fraction,fidelity_A,detail";
+    let good = "0,run0,\"(0.001, 0.002)\",completed,10,1e-3,0.1,3,0.5,0.25,";
+    let cases = [
+        (
+            "0,run0,\"(0.001, 0.002)\",completed,10,1e-3,0.1,3,0.5,abc,",
+            "sweep.csv:3: `fidelity_A` = `abc` is not a number",
+        ),
+        (
+            "0,run0,completed,10",
+            "sweep.csv:3: 4 fields, but the header has 11",
+        ),
+        (
+            "x,run0,\"(0.001, 0.002)\",completed,10,1e-3,0.1,3,0.5,0.25,",
+            "sweep.csv:3: `index` = `x` is not a run index",
+        ),
+    ];
+    for (k, (row, expected)) in cases.iter().enumerate() {
+        let sweep = dir.join(format!("s{k}"));
+        std::fs::create_dir_all(&sweep).unwrap();
+        std::fs::write(
+            sweep.join("sweep.csv"),
+            format!("{header}\n{good}\n{row}\n"),
+        )
+        .unwrap();
+        let o = sinter(&["report", "impact", sweep.to_str().unwrap()]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(err.contains(expected), "`{expected}` not in {err}");
+        assert!(!sweep.join("report").exists());
+    }
+    let sweep = dir.join("nocol");
+    std::fs::create_dir_all(&sweep).unwrap();
+    std::fs::write(
+        sweep.join("sweep.csv"),
+        "index,folder,status\n0,run0,completed\n",
+    )
+    .unwrap();
+    let o = sinter(&["report", "impact", sweep.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("sweep.csv:1: no column `fidelity_A` (columns: index, folder, status)"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
