@@ -36,6 +36,7 @@ use std::path::Path;
 use glam::DVec3;
 
 use crate::engine::resources::Resources;
+use crate::io::csv::{Csv, Options};
 use crate::io::output::atomic_write;
 use crate::io::vtk::{DataArray, PolyData, plane_quad, pvd_bytes, vtp_bytes};
 
@@ -84,17 +85,20 @@ pub fn write_snapshot(dir: &Path, res: &Resources, index: u64) -> io::Result<()>
 /// `(index, now)`. Rows at or past `index` are left out: they belong to a
 /// run that was cut short and are being redone.
 fn snapshot_times(dir: &Path, index: u64, now: f64) -> Vec<(u64, f64)> {
-    let text = std::fs::read_to_string(dir.join("snapshots.csv")).unwrap_or_default();
-    let mut rows: Vec<(u64, f64)> = text
-        .lines()
-        .skip(1)
-        .filter_map(|line| {
-            let mut f = line.split(',');
-            let k = f.next()?.trim().parse::<u64>().ok()?;
-            let t = f.nth(1)?.trim().parse::<f64>().ok()?;
-            (k < index && t.is_finite()).then_some((k, t))
+    // Unreadable rows are skipped, not errors: a row cut short by a crash is
+    // past the checkpoint and is being rewritten.
+    let mut rows: Vec<(u64, f64)> = Csv::read_with(&dir.join("snapshots.csv"), Options::default())
+        .map(|t| {
+            let (ci, ct) = (t.col("index"), t.col("time"));
+            (0..t.rows.len())
+                .filter_map(|r| {
+                    let k = t.u64(r, ci?).ok()?;
+                    let time = t.f64(r, ct?).ok()?;
+                    (k < index && time.is_finite()).then_some((k, time))
+                })
+                .collect()
         })
-        .collect();
+        .unwrap_or_default();
     rows.sort_by_key(|r| r.0);
     rows.dedup_by_key(|r| r.0);
     rows.push((index, now));
@@ -236,4 +240,30 @@ fn time_fields(res: &Resources) -> Vec<(String, f64)> {
         // Exact as f64 for any step count sinter allows (at most 1e12).
         ("step".to_string(), res.step as f64),
     ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn snapshot_times_keep_earlier_rows_exactly_and_skip_cut_ones() {
+        let dir = std::env::temp_dir().join(format!("sinter-vtk-times-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let t1 = 0.1 + 0.2;
+        // Out of order, a duplicate, a row past the snapshot being written
+        // and one cut short by a crash.
+        let text =
+            format!("index,step,time\n1,500,{t1}\n0,0,0\n1,500,{t1}\n3,1500,3e-4\n2,1000,\n");
+        std::fs::write(dir.join("snapshots.csv"), text).unwrap();
+        let rows = snapshot_times(&dir, 3, 4.5e-4);
+        assert_eq!(rows, vec![(0, 0.0), (1, t1), (3, 4.5e-4)]);
+        assert_eq!(rows[1].1.to_bits(), t1.to_bits());
+        std::fs::remove_dir_all(&dir).unwrap();
+        assert_eq!(
+            snapshot_times(&dir, 0, 1.0),
+            vec![(0, 1.0)],
+            "no file: just now"
+        );
+    }
 }
