@@ -18,6 +18,8 @@ use std::path::Path;
 
 use thiserror::Error;
 
+use crate::io::csv::{Csv, CsvError, Options};
+
 /// A mass fraction outside [0, 1] or not a number.
 #[derive(Debug, Clone, PartialEq, Error)]
 #[error("{list} mass fraction #{index} is {value}: {reason}")]
@@ -202,6 +204,16 @@ pub enum ExperimentError {
         /// The sum.
         sum: f64,
     },
+    /// Text the CSV parser cannot read.
+    #[error("{file}:{line}: {message}")]
+    Malformed {
+        /// File name.
+        file: String,
+        /// Line where the problem is.
+        line: usize,
+        /// What is wrong.
+        message: String,
+    },
     /// A header but no data rows.
     #[error("{file}: no fragments listed after the header on line {header_line}")]
     Empty {
@@ -216,9 +228,10 @@ pub enum ExperimentError {
 /// overshoot 1 by rounding, but not by this much.
 pub const SUM_TOLERANCE: f64 = 1e-3;
 
-/// Reads the experiment's fragment mass fractions from a CSV file: `#`
-/// comment lines and blank lines are skipped, the first other line is the
-/// header, and the `mass_fraction` column is found by name.
+/// Reads the experiment's fragment mass fractions from a CSV file (through
+/// `io::csv`): `#` comment lines and blank lines are skipped, the first
+/// other line is the header, and the `mass_fraction` column is found by
+/// name.
 pub fn read_experiment_fragments(path: &Path) -> Result<Vec<f64>, ExperimentError> {
     let file = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|source| ExperimentError::Io {
@@ -231,31 +244,35 @@ pub fn read_experiment_fragments(path: &Path) -> Result<Vec<f64>, ExperimentErro
 /// Parses the CSV text of a fragment table; `file` is only used in error
 /// messages. See [`read_experiment_fragments`].
 pub fn parse_experiment_fragments(text: &str, file: &str) -> Result<Vec<f64>, ExperimentError> {
+    let table = Csv::parse(Path::new(file), text, Options::LENIENT).map_err(|e| match e {
+        CsvError::Empty { .. } => ExperimentError::MissingHeader {
+            file: file.to_string(),
+        },
+        CsvError::Malformed { line, message, .. } => ExperimentError::Malformed {
+            file: file.to_string(),
+            line,
+            message,
+        },
+        other => ExperimentError::Malformed {
+            file: file.to_string(),
+            line: other.line().unwrap_or(0),
+            message: other.to_string(),
+        },
+    })?;
     let file = file.to_string();
-    // Spreadsheets like to prepend a byte-order mark.
-    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-    let mut rows = text
-        .lines()
-        .enumerate()
-        .map(|(i, l)| (i + 1, l.trim()))
-        .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
-
-    let Some((header_line, header)) = rows.next() else {
-        return Err(ExperimentError::MissingHeader { file });
-    };
-    let columns: Vec<&str> = header.split(',').map(str::trim).collect();
-    let Some(col) = columns.iter().position(|&c| c == "mass_fraction") else {
+    let header_line = table.header_line;
+    let Some(col) = table.col("mass_fraction") else {
         return Err(ExperimentError::MissingColumn {
             file,
             line: header_line,
-            columns: columns.join(", "),
+            columns: table.header.join(", "),
         });
     };
 
     let mut fractions = Vec::new();
-    for (line, row) in rows {
-        let fields: Vec<&str> = row.split(',').map(str::trim).collect();
-        let Some(&field) = fields.get(col) else {
+    for (line, fields) in &table.rows {
+        let line = *line;
+        let Some(field) = fields.get(col) else {
             return Err(ExperimentError::MissingField {
                 file,
                 line,
@@ -269,7 +286,7 @@ pub fn parse_experiment_fragments(text: &str, file: &str) -> Result<Vec<f64>, Ex
                 return Err(ExperimentError::NotANumber {
                     file,
                     line,
-                    text: field.to_string(),
+                    text: field.clone(),
                 });
             }
         };

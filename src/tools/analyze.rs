@@ -8,56 +8,49 @@ use std::path::{Path, PathBuf};
 
 use serde_json::json;
 
-use crate::analysis::{self, Fragment, FragmentSummary, UnionFind};
+use crate::analysis::{
+    self, ExperimentError, FractionError, Fragment, FragmentError, FragmentSummary, UnionFind,
+};
+use crate::io::csv::{Csv, CsvError, Options};
+use crate::tools::plot::PlotError;
 
-/// Columns of a CSV file by header name.
-struct Table {
-    header: Vec<String>,
-    rows: Vec<Vec<String>>,
+/// Why a run could not be analysed. Input problems name the file and, where
+/// there is one, the line.
+#[derive(Debug, thiserror::Error)]
+pub enum AnalyzeError {
+    #[error(transparent)]
+    Csv(#[from] CsvError),
+    #[error("{}:{line}: bond to a particle not in particles.csv", path.display())]
+    BondToNowhere { path: PathBuf, line: usize },
+    #[error(transparent)]
+    Fragments(#[from] FragmentError),
+    #[error(transparent)]
+    Experiment(#[from] ExperimentError),
+    #[error(transparent)]
+    Fidelity(#[from] FractionError),
+    #[error("writing {}: {source}", path.display())]
+    Write {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error(transparent)]
+    Plot(#[from] PlotError),
 }
 
-impl Table {
-    fn read(path: &Path) -> Result<Table, String> {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-        let mut lines = text
-            .lines()
-            .filter(|l| !l.trim().is_empty() && !l.starts_with('#'));
-        let header: Vec<String> = lines
-            .next()
-            .ok_or_else(|| format!("{}: empty file", path.display()))?
-            .split(',')
-            .map(|s| s.trim().to_string())
-            .collect();
-        let rows = lines
-            .map(|l| l.split(',').map(|s| s.trim().to_string()).collect())
-            .collect();
-        Ok(Table { header, rows })
+/// As its message: a sweep records a run's failed analysis in the run's
+/// summary (`analysis_error`).
+impl serde::Serialize for AnalyzeError {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(&self.to_string())
     }
-    fn col(&self, name: &str, path: &Path) -> Result<usize, String> {
-        self.header.iter().position(|h| h == name).ok_or_else(|| {
-            format!(
-                "{}: no column `{name}` (columns: {})",
-                path.display(),
-                self.header.join(", ")
-            )
-        })
-    }
-    fn f64s(&self, name: &str, path: &Path) -> Result<Vec<f64>, String> {
-        let c = self.col(name, path)?;
-        self.rows
-            .iter()
-            .enumerate()
-            .map(|(k, r)| {
-                r.get(c).and_then(|v| v.parse::<f64>().ok()).ok_or_else(|| {
-                    format!(
-                        "{}: row {}: `{name}` is not a number",
-                        path.display(),
-                        k + 2
-                    )
-                })
-            })
-            .collect()
-    }
+}
+
+fn write(path: &Path, bytes: &[u8]) -> Result<(), AnalyzeError> {
+    crate::io::output::atomic_write(path, bytes).map_err(|source| AnalyzeError::Write {
+        path: path.to_path_buf(),
+        source,
+    })
 }
 
 /// The result of an analysis.
@@ -69,42 +62,35 @@ pub struct Analysis {
 }
 
 /// Fragments of the state in `dir` (bonds only, or also touching within `touching` × (s_i + s_j)).
-pub fn fragments_of(dir: &Path, touching: Option<f64>) -> Result<Vec<Fragment>, String> {
-    let pp = dir.join("particles.csv");
-    let pt = Table::read(&pp)?;
-    let ids: Vec<u64> = pt.f64s("id", &pp)?.into_iter().map(|v| v as u64).collect();
-    let mass = pt.f64s("mass", &pp)?;
-    let proj = pt.f64s("projectile", &pp)?;
-    let (x, y, z) = (pt.f64s("x", &pp)?, pt.f64s("y", &pp)?, pt.f64s("z", &pp)?);
-    let (vx, vy, vz) = (
-        pt.f64s("vx", &pp)?,
-        pt.f64s("vy", &pp)?,
-        pt.f64s("vz", &pp)?,
-    );
-    let radius = pt.f64s("radius", &pp)?;
+pub fn fragments_of(dir: &Path, touching: Option<f64>) -> Result<Vec<Fragment>, AnalyzeError> {
+    let pt = Csv::read_with(&dir.join("particles.csv"), Options::LENIENT)?;
+    let cid = pt.require("id")?;
+    let ids = (0..pt.rows.len())
+        .map(|r| pt.u64(r, cid))
+        .collect::<Result<Vec<u64>, _>>()?;
+    let f = |name: &str| pt.f64_column(name);
+    let (mass, proj, radius) = (f("mass")?, f("projectile")?, f("radius")?);
+    let (x, y, z) = (f("x")?, f("y")?, f("z")?);
+    let (vx, vy, vz) = (f("vx")?, f("vy")?, f("vz")?);
     let index: BTreeMap<u64, usize> = ids.iter().enumerate().map(|(k, id)| (*id, k)).collect();
     let mut uf = UnionFind::new(ids.clone());
     let bp = dir.join("bonds.csv");
     if bp.exists() {
-        let bt = Table::read(&bp)?;
-        let (a, b, intact) = (
-            bt.f64s("a", &bp)?,
-            bt.f64s("b", &bp)?,
-            bt.f64s("intact", &bp)?,
-        );
-        for k in 0..a.len() {
-            if intact[k] != 0.0 {
-                let (ia, ib) = (index.get(&(a[k] as u64)), index.get(&(b[k] as u64)));
-                match (ia, ib) {
+        let bt = Csv::read_with(&bp, Options::LENIENT)?;
+        let (ca, cb) = (bt.require("a")?, bt.require("b")?);
+        let intact = bt.f64_column("intact")?;
+        for (k, &on) in intact.iter().enumerate() {
+            if on != 0.0 {
+                let (a, b) = (bt.u64(k, ca)?, bt.u64(k, cb)?);
+                match (index.get(&a), index.get(&b)) {
                     (Some(&ia), Some(&ib)) => {
                         let _ = uf.union(ia, ib);
                     }
                     _ => {
-                        return Err(format!(
-                            "{}: row {}: bond to a particle not in particles.csv",
-                            bp.display(),
-                            k + 2
-                        ));
+                        return Err(AnalyzeError::BondToNowhere {
+                            path: bp,
+                            line: bt.line(k),
+                        });
                     }
                 }
             }
@@ -123,7 +109,9 @@ pub fn fragments_of(dir: &Path, touching: Option<f64>) -> Result<Vec<Fragment>, 
     let labels = uf.labels();
     let vel: Vec<[f64; 3]> = (0..ids.len()).map(|k| [vx[k], vy[k], vz[k]]).collect();
     let include: Vec<bool> = proj.iter().map(|p| *p == 0.0).collect();
-    analysis::fragments_from_labels(&labels, &mass, &pos, &vel, &include).map_err(|e| e.to_string())
+    Ok(analysis::fragments_from_labels(
+        &labels, &mass, &pos, &vel, &include,
+    )?)
 }
 
 /// Analyse `dir`, writing `fragments.csv`, `analysis.json` and (with an
@@ -132,23 +120,22 @@ pub fn analyze(
     dir: &Path,
     experiment: Option<&Path>,
     touching: Option<f64>,
-) -> Result<Analysis, String> {
+) -> Result<Analysis, AnalyzeError> {
     let fragments = fragments_of(dir, touching)?;
     let summary = FragmentSummary::from_fragments(&fragments);
     let sim = analysis::mass_fractions(&fragments);
     let exp = match experiment {
-        Some(p) => Some(analysis::read_experiment_fragments(p).map_err(|e| e.to_string())?),
+        Some(p) => Some(analysis::read_experiment_fragments(p)?),
         None => None,
     };
     let fidelity = match &exp {
-        Some(e) => Some(analysis::fidelity(&sim, e).map_err(|e| e.to_string())?),
+        Some(e) => Some(analysis::fidelity(&sim, e)?),
         None => None,
     };
-    crate::io::output::atomic_write(
+    write(
         &dir.join("fragments.csv"),
         crate::io::output::fragments_csv(&fragments).as_bytes(),
-    )
-    .map_err(|e| e.to_string())?;
+    )?;
     if let Some(e) = &exp {
         crate::tools::plot::plot_cumulative(
             &dir.join("cumulative"),
@@ -158,8 +145,7 @@ pub fn analyze(
             "simulation",
             "experiment",
             fidelity,
-        )
-        .map_err(|e| e.to_string())?;
+        )?;
     }
     let doc = json!({
         "fragments": summary.fragment_count,
@@ -171,11 +157,10 @@ pub fn analyze(
         "experiment": experiment.map(|p| p.display().to_string()),
         "link": match touching { Some(l) => format!("bonds and touching (L = {l})"), None => "bonds".into() },
     });
-    crate::io::output::atomic_write(
+    write(
         &dir.join("analysis.json"),
         serde_json::to_string_pretty(&doc).expect("json").as_bytes(),
-    )
-    .map_err(|e| e.to_string())?;
+    )?;
     Ok(Analysis {
         fragments,
         summary,
@@ -187,4 +172,45 @@ pub fn analyze(
 /// Resolve an experiment path given in a scene (relative to the scene file).
 pub fn scene_relative(scene: &Path, file: &str) -> PathBuf {
     scene.parent().unwrap_or(Path::new(".")).join(file)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Errors name the file's real line (comments and blank lines count),
+    /// and a sweep records them as their message.
+    #[test]
+    fn errors_name_the_real_line_and_serialise_as_text() {
+        let dir = std::env::temp_dir().join(format!("sinter-analyze-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let head = "id,x,y,z,vx,vy,vz,radius,mass,projectile";
+        let row = |id: u32, mass: &str| format!("{id},0,0,0,0,0,0,1e-3,{mass},0");
+        let text = format!(
+            "# written by hand\n{head}\n{}\n\n{}\n",
+            row(0, "1e-6"),
+            row(1, "heavy")
+        );
+        std::fs::write(dir.join("particles.csv"), text).unwrap();
+        let e = fragments_of(&dir, None).unwrap_err();
+        let msg = e.to_string();
+        assert!(
+            msg.ends_with("particles.csv:5: `mass` = `heavy` is not a number"),
+            "{msg}"
+        );
+        assert_eq!(serde_json::to_value(&e).unwrap(), serde_json::json!(msg));
+
+        let text = format!("{head}\n{}\n{}\n", row(0, "1e-6"), row(1, "1e-6"));
+        std::fs::write(dir.join("particles.csv"), text).unwrap();
+        std::fs::write(dir.join("bonds.csv"), "a,b,intact\n0,1,1\n0,7,1\n").unwrap();
+        let e = fragments_of(&dir, None).unwrap_err().to_string();
+        assert!(
+            e.ends_with("bonds.csv:3: bond to a particle not in particles.csv"),
+            "{e}"
+        );
+        std::fs::remove_file(dir.join("bonds.csv")).unwrap();
+        let f = fragments_of(&dir, None).unwrap();
+        assert_eq!(f.len(), 2, "unbonded particles are fragments of their own");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

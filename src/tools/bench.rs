@@ -121,7 +121,7 @@ pub fn main(quick: bool, json_out: Option<&Path>) -> ExitCode {
     }
     if let Some(p) = json_out {
         let text = serde_json::to_string_pretty(&json!({"results": rows})).expect("json");
-        if let Err(e) = std::fs::write(p, text) {
+        if let Err(e) = crate::io::output::atomic_write(p, text.as_bytes()) {
             eprintln!("error: {}: {e}", p.display());
             return ExitCode::from(4);
         }
