@@ -1,0 +1,325 @@
+//! Executing runs, the results table, the output folder.
+
+use super::*;
+
+// ---------------------------------------------------------------- running
+
+/// What became of one run.
+#[derive(Debug, Clone)]
+pub(super) enum State {
+    Pending,
+    /// Finished (now, or before this invocation): its result cells, taken
+    /// from its summary; the summary itself is not kept (a million of them
+    /// would not fit).
+    Done(Row),
+    /// It could not be set up or its summary not written; redone on resume.
+    Failed(String),
+}
+
+/// The result columns of one finished run, as `sweep.csv` prints them.
+#[derive(Debug, Clone)]
+pub(super) struct Row {
+    pub(super) word: &'static str,
+    pub(super) cells: Vec<String>,
+}
+
+impl Row {
+    pub(super) fn of(doc: &Value) -> Row {
+        let word = status_word(doc);
+        Row {
+            word,
+            cells: vec![
+                word.to_string(),
+                json_cell(&doc["steps"]),
+                json_cell(&doc["simulated_time"]),
+                json_cell(&doc["sweep"]["wall_seconds"]),
+                json_cell(&doc["fragments"]["count"]),
+                json_cell(&doc["fragments"]["largest_remnant_fraction"]),
+                json_cell(&doc["fidelity_A"]),
+                if word == "completed" {
+                    String::new()
+                } else {
+                    json_cell(&doc["status"])
+                },
+            ],
+        }
+    }
+}
+
+/// A summary's status word: `completed`, `stopped` (numerical guard) or `failed`.
+pub(super) fn status_word(doc: &Value) -> &'static str {
+    match doc["status"].as_str() {
+        Some("completed") => "completed",
+        Some(s) if s.starts_with("stopped") => "stopped",
+        _ => "failed",
+    }
+}
+
+/// The run's summary if it finished: written whole (atomically), parseable,
+/// by this sweep, and completed or stopped on a guard. Anything else is redone.
+pub(super) fn finished(dir: &Path, hash: &str) -> Option<Value> {
+    let text = std::fs::read_to_string(dir.join("summary.json")).ok()?;
+    let doc: Value = serde_json::from_str(&text).ok()?;
+    doc["status"].as_str()?;
+    if doc["sweep"]["hash"].as_str() != Some(hash) || status_word(&doc) == "failed" {
+        return None;
+    }
+    Some(doc)
+}
+
+/// Execute run `i` into `OUT/runs/<folder>`. None: interrupted by a signal.
+pub(super) fn execute(plan: &Plan, i: usize, out: &Path) -> Option<State> {
+    let t0 = Instant::now();
+    let run = &plan.runs[i];
+    let dir = out.join("runs").join(&run.folder);
+    // Whatever is here lacks a finished summary: a killed or failed attempt.
+    if dir.exists()
+        && let Err(e) = std::fs::remove_dir_all(&dir)
+    {
+        return Some(State::Failed(format!(
+            "cannot clear {}: {e}",
+            dir.display()
+        )));
+    }
+    let loaded = match crate::scene::load_str(&plan.base, &plan.base_text, &run.sets) {
+        Ok(l) => l,
+        Err(e) => return Some(State::Failed(e.to_string())),
+    };
+    let experiment = plan.experiment.clone().or_else(|| {
+        loaded
+            .scene
+            .output
+            .experiment
+            .as_ref()
+            .map(|e| crate::tools::analyze::scene_relative(&plan.base, e))
+    });
+    let mut sim = match Simulation::new(
+        loaded,
+        &RunOptions {
+            out_dir: Some(dir.clone()),
+        },
+    ) {
+        Ok(s) => s,
+        Err(e) => return Some(State::Failed(e.to_string())),
+    };
+    // Parallelism is across runs: a large scene must not also fan out inside
+    // the pool (results are the same either way; throughput is not).
+    sim.res.params.parallel = false;
+    let r = sim.run(|_| {});
+    let status = match &r {
+        Ok(()) => "completed".to_string(),
+        Err(SimError::Interrupted { .. }) => return None,
+        Err(e @ SimError::Numerical { .. }) => format!("stopped: {e}"),
+        Err(e) => format!("failed: {e}"),
+    };
+    let mut doc = crate::io::summary::summary(&mut sim, &status, 1);
+    if let Some(exp) = &experiment {
+        match crate::tools::analyze::analyze(&dir, Some(exp), None) {
+            Ok(a) => {
+                doc["fidelity_A"] = json!(a.fidelity);
+                doc["experiment"] = json!(exp.display().to_string());
+            }
+            Err(e) => doc["analysis_error"] = json!(e),
+        }
+    }
+    let params: serde_json::Map<String, Value> = plan
+        .columns
+        .iter()
+        .zip(&run.values)
+        .map(|(c, v)| (c.name.clone(), json!(v)))
+        .collect();
+    doc["sweep"] = json!({
+        "file": plan.path.display().to_string(),
+        "hash": plan.hash,
+        "index": run.index,
+        "folder": run.folder,
+        "parameters": params,
+        // The whole run (setup, steps, outputs, analysis): what a sweep budgets.
+        "wall_seconds": t0.elapsed().as_secs_f64(),
+    });
+    let text = serde_json::to_string_pretty(&doc).expect("summary serialises");
+    if let Err(e) = crate::io::output::atomic_write(&dir.join("summary.json"), text.as_bytes()) {
+        return Some(State::Failed(format!("writing summary.json: {e}")));
+    }
+    Some(State::Done(Row::of(&doc)))
+}
+
+/// A CSV field: white space squeezed (multi-line values), quoted when it holds a comma or quote.
+pub(super) fn csv_field(s: &str) -> String {
+    let s = s.split_whitespace().collect::<Vec<_>>().join(" ");
+    if s.contains([',', '"']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s
+    }
+}
+
+pub(super) fn json_cell(v: &Value) -> String {
+    match v {
+        Value::Null => String::new(),
+        Value::String(s) => s.clone(),
+        other => other.to_string(),
+    }
+}
+
+/// Result columns of `sweep.csv`, after the parameters.
+pub const RESULT_COLUMNS: [&str; 8] = [
+    "status",
+    "steps",
+    "simulated_time",
+    "wall_seconds",
+    "fragments",
+    "largest_remnant_fraction",
+    "fidelity_A",
+    "detail",
+];
+
+/// `sweep.csv`: one row per run in index order, pending runs included.
+pub(super) fn csv_text(plan: &Plan, states: &[State]) -> String {
+    let mut s = String::from("index,folder");
+    for c in &plan.columns {
+        s.push(',');
+        s.push_str(&csv_field(&c.name));
+    }
+    for c in RESULT_COLUMNS {
+        s.push(',');
+        s.push_str(c);
+    }
+    s.push('\n');
+    for (run, st) in plan.runs.iter().zip(states) {
+        let _ = write!(s, "{},{}", run.index, csv_field(&run.folder));
+        for v in &run.values {
+            s.push(',');
+            s.push_str(&csv_field(v));
+        }
+        let cells: Vec<String> = match st {
+            State::Pending => vec!["pending".into()],
+            State::Failed(m) => {
+                let mut v = vec!["failed".to_string()];
+                v.resize(RESULT_COLUMNS.len() - 1, String::new());
+                v.push(m.clone());
+                v
+            }
+            State::Done(r) => r.cells.clone(),
+        };
+        for k in 0..RESULT_COLUMNS.len() {
+            s.push(',');
+            s.push_str(&csv_field(cells.get(k).map_or("", |c| c.as_str())));
+        }
+        s.push('\n');
+    }
+    s
+}
+
+/// The results table and when it was last written.
+pub(super) struct Book {
+    pub(super) states: Vec<State>,
+    pub(super) written: Option<Instant>,
+}
+
+impl Book {
+    /// Rewrite `sweep.csv` (atomically) unless it was written under `CSV_EVERY` ago.
+    pub(super) fn write(&mut self, plan: &Plan, out: &Path, force: bool) -> std::io::Result<()> {
+        if !force && self.written.is_some_and(|t| t.elapsed() < CSV_EVERY) {
+            return Ok(());
+        }
+        self.written = Some(Instant::now());
+        crate::io::output::atomic_write(
+            &out.join("sweep.csv"),
+            csv_text(plan, &self.states).as_bytes(),
+        )
+    }
+}
+
+/// Check (and, when new, claim) the output folder. Err: (message, exit code).
+pub(super) fn open_out(out: &Path, plan: &Plan) -> Result<(), (String, u8)> {
+    if out.exists() && !out.is_dir() {
+        return Err((
+            format!(
+                "error: --out {}: exists and is not a directory",
+                out.display()
+            ),
+            2,
+        ));
+    }
+    let io = |e: std::io::Error| (format!("error: {}: {e}", out.display()), 4);
+    let record = out.join("sweep.json");
+    if record.exists() {
+        let old: Option<Value> = std::fs::read_to_string(&record)
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok());
+        let Some(old) = old else {
+            return Err((
+                format!(
+                    "error: {}: cannot be read as a sweep record; delete it or use another --out",
+                    record.display()
+                ),
+                2,
+            ));
+        };
+        if old["hash"].as_str() != Some(plan.hash.as_str()) {
+            return Err((
+                format!(
+                    "error: {} holds the results of a different sweep ({}, {} runs); {} ({} runs) has a different base scene, values or run list, and the two must not be mixed. Use another --out, or delete {} to start over.",
+                    out.display(),
+                    old["sweep"].as_str().unwrap_or("?"),
+                    old["runs"].as_u64().map_or("?".into(), |n| n.to_string()),
+                    plan.path.display(),
+                    plan.runs.len(),
+                    out.display()
+                ),
+                2,
+            ));
+        }
+        return std::fs::create_dir_all(out.join("runs")).map_err(io);
+    }
+    if out.is_dir() && std::fs::read_dir(out).is_ok_and(|mut d| d.next().is_some()) {
+        return Err((
+            format!(
+                "error: --out {}: exists, is not empty and holds no sweep.json; refusing to write a sweep into it",
+                out.display()
+            ),
+            2,
+        ));
+    }
+    std::fs::create_dir_all(out.join("runs")).map_err(io)?;
+    let doc = json!({
+        "sweep": plan.path.display().to_string(),
+        "name": plan.name,
+        "base": plan.base.display().to_string(),
+        "hash": plan.hash,
+        "runs": plan.runs.len(),
+        "columns": plan.columns.iter().map(|c| json!({"name": c.name, "set": c.set})).collect::<Vec<_>>(),
+        "set": plan.fixed,
+        "experiment": plan.experiment.as_ref().map(|e| e.display().to_string()),
+        "sinter_version": env!("CARGO_PKG_VERSION"),
+        "git_commit": crate::io::summary::GIT_COMMIT,
+        "list": plan.runs.iter().map(|r| json!({"index": r.index, "folder": r.folder, "sets": r.sets})).collect::<Vec<_>>(),
+    });
+    let text = serde_json::to_string_pretty(&doc).expect("json");
+    crate::io::output::atomic_write(&record, text.as_bytes()).map_err(io)
+}
+
+pub(super) fn default_out(sweep: &Path) -> PathBuf {
+    let stem = sweep
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "sweep".into());
+    PathBuf::from("runs").join(stem)
+}
+
+pub(super) fn progress_bar(len: u64, quiet: bool) -> indicatif::ProgressBar {
+    if quiet || !std::io::stderr().is_terminal() {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new(len);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:40.cyan/blue} {pos}/{len} runs {msg} [{elapsed}, ETA {eta}]",
+        )
+        .expect("valid template"),
+    );
+    // Runs may take minutes: keep the clock moving between them.
+    bar.enable_steady_tick(Duration::from_millis(500));
+    bar
+}
