@@ -2,15 +2,30 @@
 //! `bonds_broken.csv`), snapshots at output intervals (`particles-NNNNNN.csv`
 //! and `bonds-NNNNNN.csv`, numbered by output index), and the final state
 //! (`particles.csv`, `bonds.csv`, optionally a body file) when the run ends.
+//!
+//! It also keeps the run's `manifest.json` (`crate::io::run_dir`): the run id,
+//! the scene, and every file written here with its length, rewritten at the
+//! start, at each checkpoint and at the end. Every write error names its file.
 
-use std::path::PathBuf;
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
 
 use crate::engine::error::SimError;
 use crate::engine::resources::{EnergyLedger, Resources};
 use crate::engine::schedule::{Stage, System};
+use crate::io::num::Num;
 use crate::io::output::{
-    ParticleExtras, Stream, atomic_write, energy_header, energy_row, particles_csv,
+    ParticleExtras, Stream, StreamMark, energy_header, energy_row, particles_csv,
 };
+use crate::io::run_dir::{MANIFEST_FORMAT, Manifest, SceneId};
+
+/// Write a whole file atomically, the error naming it.
+fn atomic_write(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    crate::io::atomic::write(path, bytes).map_err(|e| e.into_io())
+}
+
+/// The streamed files, in the order of `Output::streams`.
+pub const STREAMS: [&str; 3] = ["energy.csv", "walls.csv", "bonds_broken.csv"];
 
 pub struct Output {
     pub dir: Option<PathBuf>,
@@ -32,19 +47,25 @@ pub struct Output {
     resume: Option<OutputState>,
     /// VTK snapshot writer, called with (dir, state, snapshot index) at each snapshot.
     pub vtk: Option<VtkHook>,
+    /// The scene, for the manifest.
+    pub scene: Option<SceneId>,
+    /// This run's id (new at a fresh start, carried through checkpoints).
+    pub run_id: String,
+    /// Files written so far, relative to `dir`.
+    owned: BTreeSet<String>,
 }
 
 /// Writes one VTK snapshot (see `crate::io::vtk_output`).
 pub type VtkHook = fn(&std::path::Path, &Resources, u64) -> std::io::Result<()>;
 
 /// What a checkpoint keeps of the output system.
-#[derive(Debug, Clone, Copy, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 struct OutputState {
     index: u64,
-    energy_len: u64,
-    walls_len: u64,
-    breaks_len: u64,
+    streams: Vec<StreamMark>,
     peak_force: f64,
+    run_id: String,
+    owned: BTreeSet<String>,
 }
 
 impl Output {
@@ -67,7 +88,62 @@ impl Output {
             vtk: None,
             force_drop: None,
             peak_force: 0.0,
+            scene: None,
+            run_id: String::new(),
+            owned: BTreeSet::new(),
         }
+    }
+
+    /// Length and prefix hash of each stream (after `flush`), for checkpoints.
+    pub fn marks(&self) -> Vec<StreamMark> {
+        [&self.energy, &self.walls, &self.breaks]
+            .into_iter()
+            .flatten()
+            .map(|s| s.mark())
+            .collect()
+    }
+
+    /// Files this run has written, relative to its directory.
+    pub fn owned(&self) -> &BTreeSet<String> {
+        &self.owned
+    }
+
+    /// Rewrite `manifest.json`: the run, its state, every file it owns
+    /// (with `extra`, files written by others for this run) and their lengths.
+    pub fn write_manifest(&self, state: &str, step: u64, extra: &[&str]) -> std::io::Result<()> {
+        let (Some(dir), Some(scene)) = (&self.dir, &self.scene) else {
+            return Ok(());
+        };
+        let files = self
+            .owned
+            .iter()
+            .map(String::as_str)
+            .chain(extra.iter().copied())
+            .filter_map(|n| {
+                std::fs::metadata(dir.join(n))
+                    .ok()
+                    .map(|m| (n.to_string(), m.len()))
+            })
+            .collect();
+        Manifest {
+            format: MANIFEST_FORMAT,
+            run_id: self.run_id.clone(),
+            scene: scene.clone(),
+            state: state.to_string(),
+            step,
+            files,
+        }
+        .write(dir)
+        .map_err(|e| e.into_io())
+    }
+
+    /// Write `name` (relative to the run directory) whole, and own it.
+    fn put(&mut self, name: String, bytes: &[u8]) -> Result<(), SimError> {
+        if let Some(dir) = &self.dir {
+            atomic_write(&dir.join(&name), bytes)?;
+            self.owned.insert(name);
+        }
+        Ok(())
     }
 
     fn log(&mut self, res: &mut Resources) -> Result<(), SimError> {
@@ -82,15 +158,15 @@ impl Output {
             for e in &res.breaks[res.breaks_unflushed..] {
                 bs.row(&format!(
                     "{},{},{},{},{:?},{},{},{},{}",
-                    e.time,
+                    Num(e.time),
                     e.step,
                     e.id_a,
                     e.id_b,
                     e.mode,
-                    e.strain,
-                    e.normal_force,
-                    e.tangential_force,
-                    e.energy
+                    Num(e.strain),
+                    Num(e.normal_force),
+                    Num(e.tangential_force),
+                    Num(e.energy)
                 ))?;
             }
         }
@@ -110,8 +186,18 @@ impl Output {
                 let p = res.walls.point[k];
                 let n = res.walls.normal[k];
                 w.row(&format!(
-                    "{t},{step},{},{},{},{},{},{},{},{},{},{}",
-                    res.walls.name[k], f.x, f.y, f.z, p.x, p.y, p.z, n.x, n.y, n.z
+                    "{},{step},{},{},{},{},{},{},{},{},{},{}",
+                    Num(t),
+                    res.walls.name[k],
+                    Num(f.x),
+                    Num(f.y),
+                    Num(f.z),
+                    Num(p.x),
+                    Num(p.y),
+                    Num(p.z),
+                    Num(n.x),
+                    Num(n.y),
+                    Num(n.z)
                 ))?;
             }
         }
@@ -120,30 +206,25 @@ impl Output {
 
     /// Particles (and bonds, when the scene has any) as `particles{suffix}.csv`.
     fn snapshot(&mut self, res: &Resources, suffix: &str) -> Result<(), SimError> {
-        if let Some(dir) = &self.dir {
-            let counts = crate::engine::bonds::counts(res);
-            // Labels only when they describe this very step.
-            let frag = res.fragments.as_ref().filter(|f| f.step == res.step);
-            let extra = ParticleExtras {
-                bonds: Some(&counts),
-                fragment: frag.map(|f| f.labels.as_slice()),
-            };
-            if let Some(f) = frag {
-                atomic_write(
-                    &dir.join(format!("fragments{suffix}.csv")),
-                    crate::io::output::fragments_csv(&f.list).as_bytes(),
-                )?;
-            }
-            atomic_write(
-                &dir.join(format!("particles{suffix}.csv")),
-                particles_csv(res, &extra).as_bytes(),
-            )?;
-            if !res.bonds.is_empty() {
-                atomic_write(
-                    &dir.join(format!("bonds{suffix}.csv")),
-                    crate::io::output::bonds_csv(res).as_bytes(),
-                )?;
-            }
+        if self.dir.is_none() {
+            return Ok(());
+        }
+        let counts = crate::engine::bonds::counts(res);
+        // Labels only when they describe this very step.
+        let frag = res.fragments.as_ref().filter(|f| f.step == res.step);
+        let extra = ParticleExtras {
+            bonds: Some(&counts),
+            fragment: frag.map(|f| f.labels.as_slice()),
+        };
+        if let Some(f) = frag {
+            let text = crate::io::output::fragments_csv(&f.list);
+            self.put(format!("fragments{suffix}.csv"), text.as_bytes())?;
+        }
+        let text = particles_csv(res, &extra);
+        self.put(format!("particles{suffix}.csv"), text.as_bytes())?;
+        if !res.bonds.is_empty() {
+            let text = crate::io::output::bonds_csv(res);
+            self.put(format!("bonds{suffix}.csv"), text.as_bytes())?;
         }
         Ok(())
     }
@@ -151,24 +232,39 @@ impl Output {
     /// Append this snapshot to `snapshots.csv` (index, step, time), which
     /// maps snapshot numbers to steps for tools (`sinter render --step`).
     fn index_row(&mut self, res: &Resources) -> Result<(), SimError> {
-        if let Some(dir) = &self.dir {
-            let path = dir.join("snapshots.csv");
-            // Keep earlier rows only: after a resume, rows past the checkpoint are redone.
-            let mut text = String::from("index,step,time\n");
-            if self.index > 0 {
-                let old = std::fs::read_to_string(&path).unwrap_or_default();
-                for line in old.lines().skip(1) {
-                    let idx = line.split(',').next().and_then(|v| v.parse::<u64>().ok());
-                    if idx.is_some_and(|i| i < self.index) {
-                        text.push_str(line);
-                        text.push('\n');
-                    }
+        let Some(dir) = self.dir.clone() else {
+            return Ok(());
+        };
+        let path = dir.join("snapshots.csv");
+        // Keep earlier rows only: after a resume, rows past the checkpoint are redone.
+        let mut text = String::from("index,step,time\n");
+        if self.index > 0 {
+            let old = std::fs::read_to_string(&path).unwrap_or_default();
+            for line in old.lines().skip(1) {
+                let idx = line.split(',').next().and_then(|v| v.parse::<u64>().ok());
+                if idx.is_some_and(|i| i < self.index) {
+                    text.push_str(line);
+                    text.push('\n');
                 }
             }
-            text.push_str(&format!("{},{},{}\n", self.index, res.step, res.time));
-            atomic_write(&path, text.as_bytes())?;
-            if let Some(hook) = &self.vtk {
-                hook(dir, res, self.index)?;
+        }
+        text.push_str(&format!("{},{},{}\n", self.index, res.step, Num(res.time)));
+        self.put("snapshots.csv".into(), text.as_bytes())?;
+        if let Some(hook) = &self.vtk {
+            hook(&dir, res, self.index).map_err(|e| {
+                let vdir = dir.join(crate::io::vtk_output::VTK_DIR);
+                crate::io::paths::at("writing VTK snapshot files under", &vdir)(e)
+            })?;
+            use crate::io::vtk_output::{VTK_DIR, particles_file, walls_file};
+            for name in [
+                format!("{VTK_DIR}/{}", particles_file(self.index)),
+                format!("{VTK_DIR}/{}", walls_file(self.index)),
+                "particles.pvd".to_string(),
+                "walls.pvd".to_string(),
+            ] {
+                if dir.join(&name).is_file() {
+                    self.owned.insert(name);
+                }
             }
         }
         Ok(())
@@ -195,36 +291,48 @@ impl System for Output {
     fn stage(&self) -> Stage {
         Stage::Output
     }
-    fn init(&mut self, _world: &mut hecs::World, _res: &mut Resources) -> Result<(), SimError> {
-        let Some(dir) = &self.dir else { return Ok(()) };
-        std::fs::create_dir_all(dir)?;
+    fn init(&mut self, _world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
+        let Some(dir) = self.dir.clone() else {
+            return Ok(());
+        };
+        std::fs::create_dir_all(&dir).map_err(crate::io::paths::at("creating", &dir))?;
         // A run killed mid-write can leave a temporary file behind (never a
         // half-written output: those are renamed into place only when whole).
-        for e in std::fs::read_dir(dir)?.flatten() {
-            let name = e.file_name().to_string_lossy().into_owned();
-            if name.starts_with('.') && name.ends_with(".tmp") {
-                let _ = std::fs::remove_file(e.path());
+        if let Ok(entries) = std::fs::read_dir(&dir) {
+            for e in entries.flatten() {
+                let name = e.file_name().to_string_lossy().into_owned();
+                if name.starts_with('.') && name.ends_with(".tmp") {
+                    let _ = std::fs::remove_file(e.path());
+                }
             }
         }
-        let files = [
-            ("energy.csv", energy_header()),
-            (
-                "walls.csv",
-                "time,step,wall,fx,fy,fz,px,py,pz,nx,ny,nz".to_string(),
-            ),
-            (
-                "bonds_broken.csv",
-                "time,step,a,b,mode,strain,normal_force,tangential_force,energy".to_string(),
-            ),
+        let headers = [
+            energy_header(),
+            "time,step,wall,fx,fy,fz,px,py,pz,nx,ny,nz".to_string(),
+            "time,step,a,b,mode,strain,normal_force,tangential_force,energy".to_string(),
         ];
+        let resume = self.resume.take();
+        if resume.is_none() {
+            if let Some(scene) = &self.scene {
+                self.run_id = crate::io::run_dir::new_run_id(scene, &dir);
+            }
+            // The manifest names the run before any of its files exist.
+            self.write_manifest("running", res.step, &[])?;
+        }
         let mut streams = Vec::new();
-        for (k, (name, header)) in files.iter().enumerate() {
+        for (k, name) in STREAMS.iter().enumerate() {
             let path = dir.join(name);
-            streams.push(match self.resume {
+            streams.push(match &resume {
                 // Cut back to the checkpoint: rows written after it are redone.
-                Some(r) => Stream::resume(path, [r.energy_len, r.walls_len, r.breaks_len][k])?,
-                None => Stream::create(path, header)?,
+                Some(r) => {
+                    let mark = r.streams.iter().find(|m| m.name == *name).ok_or_else(|| {
+                        SimError::Other(format!("the checkpoint records no length for {name}"))
+                    })?;
+                    Stream::resume(path, mark)?
+                }
+                None => Stream::create(path, &headers[k])?,
             });
+            self.owned.insert(name.to_string());
         }
         self.breaks = streams.pop();
         self.walls = streams.pop();
@@ -241,13 +349,12 @@ impl System for Output {
         Ok(())
     }
     fn save(&self) -> Option<Vec<u8>> {
-        let len = |s: &Option<Stream>| s.as_ref().map_or(0, |s| s.len());
         let st = OutputState {
             index: self.index,
-            energy_len: len(&self.energy),
-            walls_len: len(&self.walls),
-            breaks_len: len(&self.breaks),
+            streams: self.marks(),
             peak_force: self.peak_force,
+            run_id: self.run_id.clone(),
+            owned: self.owned.clone(),
         };
         Some(postcard::to_stdvec(&st).expect("serialises"))
     }
@@ -255,6 +362,8 @@ impl System for Output {
         let st: OutputState = postcard::from_bytes(state).map_err(|e| e.to_string())?;
         self.index = st.index;
         self.peak_force = st.peak_force;
+        self.run_id = st.run_id.clone();
+        self.owned = st.owned.clone();
         self.resume = Some(st);
         Ok(())
     }
@@ -289,9 +398,13 @@ impl System for Output {
             self.index_row(res)?;
         }
         self.snapshot(res, "")?;
-        if let (Some(dir), Some(name)) = (&self.dir, &self.body_file) {
-            let text = crate::io::output::body_file_text(world, res, name);
-            atomic_write(&dir.join(name), text.as_bytes())?;
+        if let (Some(dir), Some(name)) = (self.dir.clone(), self.body_file.clone()) {
+            let text = crate::io::output::body_file_text(world, res, &name);
+            if let Some(parent) = dir.join(&name).parent() {
+                std::fs::create_dir_all(parent)
+                    .map_err(crate::io::paths::at("creating", parent))?;
+            }
+            self.put(name, text.as_bytes())?;
         }
         if let Some(e) = &mut self.energy {
             e.sync()?;
@@ -302,6 +415,7 @@ impl System for Output {
         if let Some(w) = &mut self.walls {
             w.sync()?;
         }
+        self.write_manifest("finished", res.step, &[])?;
         Ok(())
     }
     fn as_any(&self) -> Option<&dyn std::any::Any> {

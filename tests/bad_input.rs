@@ -79,13 +79,18 @@ impl Outcome {
 
 /// Run the binary with `args` in `cwd`, under the timeout and memory cap.
 fn sinter(args: &[OsString], cwd: &Path) -> Outcome {
+    sinter_limited(args, cwd, MEMORY_LIMIT_KIB)
+}
+
+/// [`sinter`] under an address-space cap of `limit_kib`.
+fn sinter_limited(args: &[OsString], cwd: &Path, limit_kib: u64) -> Outcome {
     let bin = env!("CARGO_BIN_EXE_sinter");
     let mut cmd = if cfg!(unix) && Path::new("/bin/sh").exists() {
         // `exec` keeps the pid, so killing the child kills sinter itself.
         let mut c = Command::new("/bin/sh");
         c.arg("-c")
             .arg(format!(
-                "ulimit -v {MEMORY_LIMIT_KIB} 2>/dev/null; exec \"$0\" \"$@\""
+                "ulimit -v {limit_kib} 2>/dev/null; exec \"$0\" \"$@\""
             ))
             .arg(bin);
         c
@@ -873,7 +878,8 @@ fn dt_negative() {
     scene_case(
         "dt_negative.ron",
         Exact(6, 13),
-        &["`run.dt`", "-0.000001"],
+        // Shortest round-trip, in scientific notation below 1e-5.
+        &["`run.dt`", "-1e-6"],
         &["must be > 0 s"],
     );
 }
@@ -1345,6 +1351,235 @@ fn set_several_bad_reports_each() {
     );
 }
 
+// ------------------------------------------------ duplicates, numbers, effects
+
+#[test]
+fn duplicate_map_key() {
+    scene_case(
+        "duplicate_map_key.ron",
+        Exact(7, 9),
+        &["materials.glass", "given twice", "first at 5:9"],
+        &["each key may appear once"],
+    );
+}
+
+#[test]
+fn gravity_inf_names_the_field_not_the_time_step() {
+    scene_case(
+        "gravity_inf.ron",
+        Exact(7, 46),
+        &["`effects[1].g[2]`", "inf"],
+        &["must be a finite number"],
+    );
+    let o = sinter(&os(&[&"check", &bad("gravity_inf.ron")]), &scratch("inf"));
+    assert!(!o.stderr.contains("run.dt"), "{}", o.context());
+}
+
+#[test]
+fn huge_numbers_print_short() {
+    scene_case(
+        "radius_1e300.ron",
+        Exact(9, 45),
+        &["1e300 m is too large"],
+        &["at most 1e100 m"],
+    );
+    let o = sinter(&os(&[&"check", &bad("radius_1e300.ron")]), &scratch("e300"));
+    assert!(!o.stderr.contains("0000000000"), "{}", o.context());
+}
+
+#[test]
+fn body_file_outside_the_run_directory() {
+    scene_case(
+        "body_file_escapes.ron",
+        Exact(11, 25),
+        &["`output.body_file`", "../../escaped.body.ron"],
+        &["inside the run's output directory"],
+    );
+}
+
+// ------------------------------------------ quadratic growth, memory limits
+
+#[test]
+fn coincident_particles_refused_with_an_estimate() {
+    scene_case(
+        "coincident_64k.ron",
+        Exact(9, 13),
+        &["64000 particles", "overlapping pairs"],
+        &["GiB"],
+    );
+}
+
+#[test]
+fn bonds_within_a_huge_gap_refused() {
+    scene_case(
+        "bonds_within_huge_gap.ron",
+        Exact(9, 22),
+        &["`bodies[0].bonds`", "20000 particles"],
+        &["GiB"],
+    );
+}
+
+#[test]
+fn overlapping_bonds_on_coincident_particles_refused() {
+    scene_case(
+        "bonds_overlapping_coincident.ron",
+        Exact(8, 55),
+        &["`bodies[0].bonds`", "64000 particles"],
+        &["GiB"],
+    );
+}
+
+#[test]
+fn van_der_waals_with_a_huge_range_refused() {
+    scene_case(
+        "vdw_huge_range.ron",
+        Exact(7, 14),
+        &["`effects`", "neighbour pairs"],
+        &["GiB"],
+    );
+}
+
+#[test]
+fn bodies_that_fit_alone_but_not_together_refused() {
+    scene_case(
+        "bodies_too_big_together.ron",
+        Exact(9, 13),
+        &["`bodies`", "2400000 particles"],
+        &["GiB", "ulimit -v"],
+    );
+}
+
+#[test]
+fn a_lattice_over_the_address_space_limit_is_refused() {
+    // 10^6 particles (~2 GB) under a 1 GiB cap, however much memory is free.
+    let dir = scratch("ulimit");
+    let scene = dir.join("lattice.ron");
+    std::fs::write(
+        &scene,
+        r#"(
+    run: (duration: Time(1e-4)),
+    materials: { "glass": (density: 2500.0, normal: Linear(k_n: 5.91e4), damping: Restitution(0.5)) },
+    effects: [Contact],
+    bodies: [(name: "block", material: "glass",
+              source: Lattice(radius: 1e-3, origin: (0.0, 0.0, 0.0), counts: (100, 100, 100)))],
+)"#,
+    )
+    .unwrap();
+    let cwd = scratch("ulimit-cwd");
+    let o = sinter_limited(&os(&[&"check", &scene]), &cwd, 1 << 20);
+    assert_rejected(
+        &o,
+        &Expect {
+            file: "lattice.ron",
+            at: Exact(6, 78),
+            mentions: &["1000000 particles"],
+            valid: &["the address-space limit (ulimit -v)"],
+        },
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+// ------------------------------------------------------- BOM, special files
+
+#[test]
+fn a_byte_order_mark_is_accepted_and_positions_stay_right() {
+    let dir = scratch("bom");
+    let good = std::fs::read_to_string(good_scene()).unwrap();
+    let p = dir.join("bom.ron");
+    std::fs::write(&p, format!("\u{feff}{good}")).unwrap();
+    let o = sinter(&os(&[&"check", &p]), &dir);
+    assert_eq!(o.code, Some(0), "{}", o.context());
+    // An error on a later line keeps its line:column.
+    let badp = dir.join("bom_bad.ron");
+    std::fs::write(
+        &badp,
+        format!(
+            "\u{feff}{}",
+            good.replace("density: 2500.0", "density: -1.0")
+        ),
+    )
+    .unwrap();
+    let line = good
+        .lines()
+        .position(|l| l.contains("density: 2500.0"))
+        .unwrap()
+        + 1;
+    let col = good.lines().nth(line - 1).unwrap().find("2500").unwrap() + 1;
+    let o = sinter(&os(&[&"check", &badp]), &dir);
+    assert_rejected(
+        &o,
+        &Expect {
+            file: "bom_bad.ron",
+            at: Exact(line, col),
+            mentions: &["density"],
+            valid: &["must be > 0"],
+        },
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A FIFO in a fresh folder, or None where mkfifo is missing.
+fn fifo(dir: &Path, name: &str) -> Option<PathBuf> {
+    let p = dir.join(name);
+    let made = Command::new("mkfifo").arg(&p).status();
+    matches!(made, Ok(s) if s.success()).then_some(p)
+}
+
+#[test]
+fn special_files_are_refused_everywhere_without_blocking() {
+    let dir = scratch("fifos");
+    let Some(pipe) = fifo(&dir, "pipe") else {
+        return;
+    };
+    let cwd = scratch("fifo-cwd");
+    // A checkpoint.
+    let o = sinter(&os(&[&"resume", &pipe]), &cwd);
+    assert!(!o.timed_out, "resume blocked on a FIFO\n{}", o.context());
+    assert_eq!(o.code, Some(2), "{}", o.context());
+    assert!(o.stderr.contains("named pipe"), "{}", o.context());
+    // A sweep file, a recipe, a body file (through a scene), an experiment.
+    for args in [
+        os(&[&"sweep", &pipe]),
+        os(&[&"build-target", &pipe]),
+        os(&[&"check", &pipe]),
+    ] {
+        let o = sinter(&args, &cwd);
+        assert!(!o.timed_out, "blocked on a FIFO\n{}", o.context());
+        assert_eq!(o.code, Some(2), "{}", o.context());
+        assert!(o.stderr.contains("regular file"), "{}", o.context());
+    }
+    let good = std::fs::read_to_string(good_scene()).unwrap();
+    let body = dir.join("body_fifo.ron");
+    std::fs::write(
+        &body,
+        good.replace(
+            "source: Spheres([",
+            "source: File(\"pipe\")), (name: \"more\", material: \"glass\", source: Spheres([",
+        ),
+    )
+    .unwrap();
+    let exp = dir.join("exp_fifo.ron");
+    std::fs::write(
+        &exp,
+        good.replacen(
+            "    effects:",
+            "    output: (experiment: \"pipe\"),\n    effects:",
+            1,
+        ),
+    )
+    .unwrap();
+    for scene in [&body, &exp] {
+        let out = cwd.join("out");
+        let o = sinter(&os(&[&"run", scene, &"--out", &out, &"--quiet"]), &cwd);
+        assert!(!o.timed_out, "blocked on a FIFO\n{}", o.context());
+        assert_eq!(o.code, Some(2), "{}", o.context());
+        assert!(o.stderr.contains("named pipe"), "{}", o.context());
+        assert!(!out.exists(), "{}", o.context());
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_dir_all(&cwd);
+}
+
 // ------------------------------------------------------------- the corpus
 
 /// Every corpus file has a test above; a new file without one fails here.
@@ -1352,6 +1587,15 @@ fn set_several_bad_reports_each() {
 fn corpus_is_covered() {
     const COVERED: &[&str] = &[
         "absurd_duration.ron",
+        "bodies_too_big_together.ron",
+        "body_file_escapes.ron",
+        "bonds_overlapping_coincident.ron",
+        "bonds_within_huge_gap.ron",
+        "coincident_64k.ron",
+        "duplicate_map_key.ron",
+        "gravity_inf.ron",
+        "radius_1e300.ron",
+        "vdw_huge_range.ron",
         "misspelt_variant_field.ron",
         "binary.ron",
         "body_bond_missing_particle.ron",

@@ -185,7 +185,7 @@ fn sigterm_checkpoints_and_exits_cleanly_and_resume_matches() {
     let full = d.join("full");
     run_to_end(&s, &full);
     let out = d.join("out");
-    let mut child = Command::new(exe())
+    let child = Command::new(exe())
         .args(["run", "--quiet", "--out"])
         .arg(&out)
         .arg(&s)
@@ -199,11 +199,18 @@ fn sigterm_checkpoints_and_exits_cleanly_and_resume_matches() {
     }
     std::thread::sleep(Duration::from_millis(200));
     unsafe_kill(child.id(), 15);
-    let status = child.wait().unwrap();
+    let o = child.wait_with_output().unwrap();
     assert_eq!(
-        status.code(),
+        o.status.code(),
         Some(130),
         "SIGTERM must exit 130 after checkpointing"
+    );
+    // The message says where the checkpoint is and how to continue.
+    let e = String::from_utf8_lossy(&o.stderr);
+    let cp = out.join("checkpoint.bin");
+    assert!(
+        e.contains(&format!("sinter resume {}", cp.display())),
+        "no resume command in: {e}"
     );
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
@@ -243,7 +250,7 @@ fn a_checkpoint_of_another_format_version_is_refused() {
     assert_eq!(o.status.code(), Some(2));
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(
-        e.contains("version 999") && e.contains("reads version 1"),
+        e.contains("version 999") && e.contains("reads version 2"),
         "{e}"
     );
     std::fs::write(&p, b"not a checkpoint at all").unwrap();

@@ -511,6 +511,99 @@ fn bad_sweep_files_fail_with_located_errors_and_write_nothing() {
     let _ = std::fs::remove_dir_all(&d);
 }
 
+/// Four short runs (fragments and a largest-remnant fraction in each).
+fn small_sweep(d: &Path) -> PathBuf {
+    write(d, "base.ron", &base_scene("Steps(600)"));
+    write(
+        d,
+        "small.ron",
+        r#"Sweep(
+    base: "base.ron",
+    params: Param(path: "materials.glass.tangential.mu_s", values: [0.05, 0.1, 0.2, 0.3]),
+)"#,
+    )
+}
+
+#[test]
+fn a_resumed_sweep_keeps_every_digit_of_its_runs() {
+    let d = tmp("digits");
+    let file = small_sweep(&d);
+    let out = d.join("out");
+    let o = sweep(&file, &out, "2");
+    assert!(o.status.success(), "{}", text(&o));
+    // Values whose decimal text the fast float parser reads 1 ulp off.
+    let tricky = [
+        "0.9555555555555557",
+        "0.30000000000000004",
+        "2.2250738585072014e-308",
+    ];
+    let dirs = run_dirs(&out);
+    for (dir, v) in dirs.iter().zip(tricky) {
+        let p = dir.join("summary.json");
+        let t = std::fs::read_to_string(&p).unwrap();
+        let doc: serde_json::Value = serde_json::from_str(&t).unwrap();
+        let old = doc["fragments"]["largest_remnant_fraction"].to_string();
+        let t = t.replacen(
+            &format!("\"largest_remnant_fraction\": {old}"),
+            &format!("\"largest_remnant_fraction\": {v}"),
+            1,
+        );
+        assert!(t.contains(v), "edit failed in {}", p.display());
+        std::fs::write(&p, t).unwrap();
+    }
+    // Every run is skipped now, its numbers re-read from its summary.
+    let o = sweep(&file, &out, "2");
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("4 skipped"), "{}", text(&o));
+    let rows = csv(&out.join("sweep.csv"));
+    let col = rows[0]
+        .iter()
+        .position(|h| h == "largest_remnant_fraction")
+        .unwrap();
+    for (row, v) in rows[1..].iter().zip(tricky) {
+        assert_eq!(row[col], v, "sweep.csv changed the digits of {v}");
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn two_sweeps_can_share_one_output_folder() {
+    let d = tmp("shared");
+    let file = small_sweep(&d);
+    let alone = d.join("alone");
+    let o = sweep(&file, &alone, "1");
+    assert!(o.status.success(), "{}", text(&o));
+    let out = d.join("out");
+    let start = || {
+        Command::new(exe())
+            .args(["sweep", "--quiet", "--threads", "1", "--out"])
+            .arg(&out)
+            .arg(&file)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let (a, b) = (start(), start());
+    let (a, b) = (a.wait_with_output().unwrap(), b.wait_with_output().unwrap());
+    assert!(a.status.success(), "{}", text(&a));
+    assert!(b.status.success(), "{}", text(&b));
+    // Both end with the whole table, the same as one process alone.
+    assert_eq!(
+        results(&out.join("sweep.csv")),
+        results(&alone.join("sweep.csv"))
+    );
+    // Each run ran once: its folder has one summary and nothing half-written.
+    for dir in run_dirs(&out) {
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap())
+                .unwrap();
+        assert_eq!(s["status"], "completed", "{}", dir.display());
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
+
 fn mean_std(v: &[f64]) -> (f64, f64) {
     let m = v.iter().sum::<f64>() / v.len() as f64;
     let var = v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (v.len() - 1) as f64;

@@ -221,9 +221,15 @@ pub const SUM_TOLERANCE: f64 = 1e-3;
 /// header, and the `mass_fraction` column is found by name.
 pub fn read_experiment_fragments(path: &Path) -> Result<Vec<f64>, ExperimentError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| ExperimentError::Io {
+    // Regular files only: a FIFO here would block the end of a run forever.
+    let bytes =
+        crate::io::paths::read_regular(path, 256 << 20).map_err(|e| ExperimentError::Io {
+            file: file.clone(),
+            source: std::io::Error::other(e),
+        })?;
+    let text = String::from_utf8(bytes).map_err(|e| ExperimentError::Io {
         file: file.clone(),
-        source,
+        source: std::io::Error::new(std::io::ErrorKind::InvalidData, e),
     })?;
     parse_experiment_fragments(&text, &file)
 }

@@ -1,16 +1,23 @@
 //! Checkpoints: the full state of a run, written atomically, from which
 //! `sinter resume` continues bit-identically.
 //!
-//! ## Format (version 1)
-//! `b"SINTERCK"`, then the format version as a little-endian u32, then a
-//! postcard (serde) encoding of [`Checkpoint`]. A file whose magic or
-//! version differ is refused with a message naming both versions.
+//! ## Format (version 2)
+//! `b"SINTERCK"`, the format version as a little-endian u32, a postcard
+//! (serde) encoding of [`Checkpoint`], then the SHA-256 of every byte before
+//! it. A file whose magic, version or checksum is wrong is refused (exit 2)
+//! with a message saying which; so is one whose embedded scene text does not
+//! match the scene hash stored beside it. Version 1 had no checksum.
 //!
 //! ## What is in it, and why that is enough
-//! - the scene text (after `--set` overrides) and its path: resuming rebuilds
-//!   the same world and schedule from it, then overwrites every dynamic part.
-//!   Body files the scene loads must still be there and unchanged; a hash of
-//!   the initial particle set checks that;
+//! - the scene text (after `--set` overrides), its SHA-256, and its absolute
+//!   path: resuming rebuilds the same world and schedule from it (body files
+//!   resolve next to the scene wherever `resume` is started), then
+//!   overwrites every dynamic part. Body files the scene loads must still be
+//!   there and unchanged; a hash of the initial particle set checks that;
+//! - the run id and, per streamed file, its length and the SHA-256 of those
+//!   bytes: resume refuses a directory whose manifest is another run's, or
+//!   whose streams no longer begin with what the checkpoint saw
+//!   (`crate::io::run_dir`);
 //! - step, time and step size;
 //! - every particle's position, velocity, spin, and last force and torque
 //!   (the first half-kick of the next step needs them);
@@ -32,17 +39,60 @@ use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
 use crate::engine::components::*;
-use crate::engine::resources::{BreakEvent, ContactHistory, GuardCounters, LedgerIntegrals};
+use crate::engine::resources::{
+    BreakEvent, ContactHistory, ElasticSums, GuardCounters, LedgerIntegrals, PowerSums,
+};
 use crate::engine::sim::Simulation;
+use crate::io::output::StreamMark;
 
 pub const MAGIC: &[u8; 8] = b"SINTERCK";
-pub const VERSION: u32 = 1;
+pub const VERSION: u32 = 2;
+/// Bytes of the trailing checksum.
+const SUM: usize = 32;
+/// Largest checkpoint read (a guard against reading a disk image by mistake).
+pub const MAX_BYTES: u64 = 64 << 30;
+
+/// Why a checkpoint cannot be resumed. All of these are bad input (exit 2).
+#[derive(Debug, thiserror::Error)]
+pub enum CheckpointError {
+    #[error("{}: {source}", path.display())]
+    Read {
+        path: PathBuf,
+        source: crate::io::paths::InputError,
+    },
+    #[error("{}: not a sinter checkpoint (bad magic bytes)", path.display())]
+    Magic { path: PathBuf },
+    #[error(
+        "{}: checkpoint format version {found}; this sinter ({}) reads version {VERSION} only — resume it with the sinter that wrote it",
+        path.display(), env!("CARGO_PKG_VERSION")
+    )]
+    Version { path: PathBuf, found: u32 },
+    #[error(
+        "{}: damaged checkpoint: its checksum does not match its contents (changed or corrupted after it was written); resume from an intact copy or rerun",
+        path.display()
+    )]
+    Checksum { path: PathBuf },
+    #[error("{}: corrupt checkpoint ({why})", path.display())]
+    Corrupt { path: PathBuf, why: String },
+    #[error(
+        "{}: the scene text inside the checkpoint does not match the scene hash stored with it; it was edited — a checkpoint resumes the scene it was written from, unchanged",
+        path.display()
+    )]
+    SceneEdited { path: PathBuf },
+    #[error("{0}")]
+    Mismatch(String),
+}
 
 #[derive(Debug, Serialize, Deserialize)]
 pub struct Checkpoint {
     pub sinter_version: String,
+    /// The run this checkpoint belongs to (its directory's `manifest.json`).
+    pub run_id: String,
+    /// Absolute path of the scene file.
     pub scene_path: PathBuf,
     pub scene_text: String,
+    /// SHA-256 of `scene_text`.
+    pub scene_sha256: String,
     pub sets: Vec<String>,
     /// SHA-256 of the initial particle set the scene builds (body files included).
     pub built_hash: String,
@@ -64,6 +114,15 @@ pub struct Checkpoint {
     pub neighbour_rebuilds: u64,
     /// (system name, its saved state).
     pub systems: Vec<(String, Vec<u8>)>,
+    /// The streamed files as they stood (length, prefix hash).
+    pub streams: Vec<StreamMark>,
+    /// What the last step's force evaluation left that the outputs report:
+    /// bond strains by pair key, stored energies and powers. A continued
+    /// run recomputes them at its first step; a checkpoint of the last step
+    /// has no step left, and its final rows must still say what they said.
+    pub bond_strains: Vec<(u64, f64)>,
+    pub elastic: ElasticSums,
+    pub powers: PowerSums,
 }
 
 /// Hash of the initial particle set, to detect changed body files on resume.
@@ -133,10 +192,13 @@ pub fn capture(sim: &mut Simulation) -> Checkpoint {
             )
         })
         .collect();
+    let output = output_of(sim);
     Checkpoint {
         sinter_version: env!("CARGO_PKG_VERSION").to_string(),
-        scene_path: sim.loaded.source.path.clone(),
+        run_id: output.map_or(String::new(), |o| o.run_id.clone()),
+        scene_path: crate::io::paths::absolute(&sim.loaded.source.path),
         scene_text: sim.loaded.source.text.clone(),
+        scene_sha256: crate::io::summary::content_hash(&sim.loaded.source.text),
         sets: sim.loaded.source.sets.clone(),
         built_hash: built_hash(&sim.loaded.built),
         step: res.step,
@@ -153,69 +215,147 @@ pub fn capture(sim: &mut Simulation) -> Checkpoint {
         guards: res.guards,
         neighbour_rebuilds: res.neighbour_rebuilds,
         systems,
+        streams: output.map_or(Vec::new(), |o| o.marks()),
+        bond_strains: (0..res.bonds.len())
+            .map(|k| (res.bonds.key[k], res.bonds.strain[k]))
+            .collect(),
+        elastic: res.elastic,
+        powers: res.powers,
     }
 }
 
-/// Encode with the versioned header.
+/// The output system of `sim`, if it has one.
+pub fn output_of(sim: &Simulation) -> Option<&crate::systems::output::Output> {
+    sim.schedule
+        .systems
+        .iter()
+        .find_map(|s| s.as_any()?.downcast_ref::<crate::systems::output::Output>())
+}
+
+/// Encode with the versioned header and the trailing checksum.
 pub fn encode(c: &Checkpoint) -> Vec<u8> {
     let mut out = Vec::with_capacity(1 << 16);
     out.extend_from_slice(MAGIC);
     out.extend_from_slice(&VERSION.to_le_bytes());
     out.extend(postcard::to_stdvec(c).expect("a checkpoint serialises"));
+    let sum = Sha256::digest(&out);
+    out.extend_from_slice(&sum);
     out
 }
 
-/// Decode, refusing other formats and versions with a clear message.
-pub fn decode(path: &Path, bytes: &[u8]) -> Result<Checkpoint, String> {
+/// Decode, refusing other formats, versions, damaged files and edited scenes.
+pub fn decode(path: &Path, bytes: &[u8]) -> Result<Checkpoint, CheckpointError> {
+    let path_buf = || path.to_path_buf();
     if bytes.len() < 12 || &bytes[..8] != MAGIC {
-        return Err(format!(
-            "{}: not a sinter checkpoint (bad magic bytes)",
-            path.display()
-        ));
+        return Err(CheckpointError::Magic { path: path_buf() });
     }
     let v = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
     if v != VERSION {
-        return Err(format!(
-            "{}: checkpoint format version {v}; this sinter ({}) reads version {VERSION} only — resume it with the sinter that wrote it",
-            path.display(),
-            env!("CARGO_PKG_VERSION")
-        ));
+        return Err(CheckpointError::Version {
+            path: path_buf(),
+            found: v,
+        });
     }
-    postcard::from_bytes(&bytes[12..])
-        .map_err(|e| format!("{}: corrupt checkpoint ({e})", path.display()))
+    if bytes.len() < 12 + SUM {
+        return Err(CheckpointError::Checksum { path: path_buf() });
+    }
+    let (body, sum) = bytes.split_at(bytes.len() - SUM);
+    if Sha256::digest(body).as_slice() != sum {
+        return Err(CheckpointError::Checksum { path: path_buf() });
+    }
+    let c: Checkpoint =
+        postcard::from_bytes(&body[12..]).map_err(|e| CheckpointError::Corrupt {
+            path: path_buf(),
+            why: e.to_string(),
+        })?;
+    if crate::io::summary::content_hash(&c.scene_text) != c.scene_sha256 {
+        return Err(CheckpointError::SceneEdited { path: path_buf() });
+    }
+    Ok(c)
 }
 
-/// Write `sim`'s checkpoint atomically to `path`.
+/// Read and decode a checkpoint file (regular files only: a FIFO would block).
+pub fn read(path: &Path) -> Result<Checkpoint, CheckpointError> {
+    let bytes = crate::io::paths::read_regular(path, MAX_BYTES).map_err(|source| {
+        CheckpointError::Read {
+            path: path.to_path_buf(),
+            source,
+        }
+    })?;
+    decode(path, &bytes)
+}
+
+/// Write `sim`'s checkpoint atomically to `path` and record it in the
+/// run's manifest. Errors name the file.
 pub fn write(sim: &mut Simulation, path: &Path) -> std::io::Result<()> {
     // Streams first, so the recorded lengths cover every row written so far.
     sim.flush_streams()?;
     let c = capture(sim);
-    crate::io::output::atomic_write(path, &encode(&c))
+    crate::io::atomic::write(path, &encode(&c)).map_err(|e| e.into_io())?;
+    if let Some(o) = output_of(sim) {
+        let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
+        let own = name
+            .as_deref()
+            .filter(|_| o.dir.as_deref() == path.parent());
+        o.write_manifest("checkpoint", c.step, own.as_slice())?;
+    }
+    Ok(())
 }
 
-/// Rebuild a simulation from a checkpoint.
-pub fn restore(path: &Path, out_dir: Option<PathBuf>) -> Result<Simulation, String> {
-    let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let c = decode(path, &bytes)?;
+/// Check that the streamed files in `dir` still begin with the bytes the
+/// checkpoint saw; nothing is modified.
+pub fn verify_streams(c: &Checkpoint, dir: &Path, path: &Path) -> Result<(), CheckpointError> {
+    for m in &c.streams {
+        let file = dir.join(&m.name);
+        let ok = crate::io::output::prefix_hash(&file, m.len)
+            .ok()
+            .flatten()
+            .is_some_and(|(_, d)| d == m.sha256);
+        if !ok {
+            return Err(CheckpointError::Mismatch(format!(
+                "{}: {} does not begin with the {} bytes that {} recorded (it is missing, shorter, or was rewritten by another run); resuming would mix two runs. Resume in the checkpoint's own, unmodified run directory",
+                dir.display(),
+                m.name,
+                m.len,
+                path.display()
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Rebuild a simulation from a checkpoint file.
+pub fn restore(path: &Path, out_dir: Option<PathBuf>) -> Result<Simulation, CheckpointError> {
+    let c = read(path)?;
+    restore_from(c, path, out_dir)
+}
+
+/// Rebuild a simulation from a decoded checkpoint (read from `path`).
+pub fn restore_from(
+    c: Checkpoint,
+    path: &Path,
+    out_dir: Option<PathBuf>,
+) -> Result<Simulation, CheckpointError> {
+    let mismatch = CheckpointError::Mismatch;
     let loaded = crate::scene::load_str(&c.scene_path, &c.scene_text, &[])
-        .map_err(|e| format!("rebuilding the checkpoint's scene: {e}"))?;
+        .map_err(|e| mismatch(format!("rebuilding the checkpoint's scene: {e}")))?;
     if built_hash(&loaded.built) != c.built_hash {
-        return Err(format!(
+        return Err(mismatch(format!(
             "{}: the scene's body files changed since the checkpoint was written (the initial particle set differs); restore them to resume",
             path.display()
-        ));
+        )));
     }
     let mut loaded = loaded;
     loaded.source.sets = c.sets.clone();
     let mut sim = Simulation::new(loaded, &crate::engine::sim::RunOptions { out_dir })
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| mismatch(e.to_string()))?;
     if sim.res.params.dt.to_bits() != c.dt.to_bits() {
-        return Err(format!(
+        return Err(mismatch(format!(
             "{}: the time step resolves differently now ({} vs {} s)",
             path.display(),
-            sim.res.params.dt,
-            c.dt
-        ));
+            crate::io::num::Num(sim.res.params.dt),
+            crate::io::num::Num(c.dt)
+        )));
     }
     {
         let world = sim.world_mut();
@@ -280,9 +420,46 @@ pub fn restore(path: &Path, out_dir: Option<PathBuf>) -> Result<Simulation, Stri
     for (name, state) in &c.systems {
         if let Some(s) = sim.schedule.systems.iter_mut().find(|s| s.name() == name) {
             s.load(state)
-                .map_err(|e| format!("{}: system `{name}`: {e}", path.display()))?;
+                .map_err(|e| mismatch(format!("{}: system `{name}`: {e}", path.display())))?;
         }
     }
+    // The dense arrays are what the outputs read. Fill them now, not at the
+    // first step: a checkpoint of the last step has no step left to take,
+    // and the final outputs and summary must still describe its state. The
+    // first step re-reads the same entities (the dirty flags stay set), so a
+    // resumed run follows the same path as before.
+    fill_dense_state(&mut sim);
+    let strain: std::collections::BTreeMap<u64, f64> = c.bond_strains.iter().copied().collect();
+    let b = &mut sim.res.bonds;
+    for k in 0..b.len() {
+        if let Some(v) = strain.get(&b.key[k]) {
+            b.strain[k] = *v;
+        }
+    }
+    sim.res.elastic = c.elastic;
+    sim.res.powers = c.powers;
     sim.resumed = true;
     Ok(sim)
+}
+
+/// The dense particle, bond and wall arrays from the entities.
+fn fill_dense_state(sim: &mut Simulation) {
+    let (world, res) = sim.entities_and_resources();
+    crate::systems::drift::rebuild_state(world, &mut res.state);
+    let mut walls: Vec<(hecs::Entity, Wall, DVec3)> = world
+        .query::<(hecs::Entity, &Wall, &WallForce)>()
+        .iter()
+        .map(|(e, w, f)| (e, w.clone(), f.0))
+        .collect();
+    // Name order, as `drift` gathers them.
+    walls.sort_by(|a, b| a.1.name.cmp(&b.1.name));
+    let ws = &mut res.walls;
+    ws.entity = walls.iter().map(|w| w.0).collect();
+    ws.name = walls.iter().map(|w| w.1.name.clone()).collect();
+    ws.point = walls.iter().map(|w| w.1.point).collect();
+    ws.normal = walls.iter().map(|w| w.1.normal.normalize()).collect();
+    ws.velocity = walls.iter().map(|w| w.1.velocity).collect();
+    ws.material = walls.iter().map(|w| w.1.material.0).collect();
+    ws.force = walls.iter().map(|w| w.2).collect();
+    crate::engine::bonds::refresh(world, res);
 }

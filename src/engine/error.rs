@@ -70,8 +70,9 @@ impl std::error::Error for SceneError {}
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
     #[error(
-        "numerical instability at step {step} (t = {time:.6e} s): {cause}; particles {particles:?}. \
-         The last good state (step {last_good_step}) was kept. {hint}"
+        "numerical instability at step {step} (t = {time:.6e} s): {cause}; {}. \
+         The last good state (step {last_good_step}) was kept. {hint}",
+        describe_ids(particles, &[])
     )]
     Numerical {
         step: u64,
@@ -87,4 +88,85 @@ pub enum SimError {
     Other(String),
     #[error("interrupted by signal at step {step}")]
     Interrupted { step: u64 },
+}
+
+/// Contact kernels name a wall in an id pair as `u64::MAX - w` (w its index
+/// in the run's name-ordered wall list); no particle id comes near.
+pub const WALL_IDS: u64 = 1 << 16;
+
+/// The wall index an id encodes, if it encodes one.
+pub fn wall_of(id: u64) -> Option<usize> {
+    (id > u64::MAX - WALL_IDS).then(|| (u64::MAX - id) as usize)
+}
+
+/// One id in words: `particle 12`, `wall "floor"` (or `wall 0` without names).
+pub fn describe_id(id: u64, walls: &[String]) -> String {
+    match wall_of(id) {
+        Some(w) => match walls.get(w) {
+            Some(name) => format!("wall \"{name}\""),
+            None => format!("wall {w}"),
+        },
+        None => format!("particle {id}"),
+    }
+}
+
+/// Ids in words: `particles 3 and 7`, `particle 3 and wall "floor"`.
+pub fn describe_ids(ids: &[u64], walls: &[String]) -> String {
+    if ids.iter().all(|&i| wall_of(i).is_none()) {
+        let list: Vec<String> = ids.iter().map(|i| i.to_string()).collect();
+        return match list.len() {
+            0 => "no particle named".to_string(),
+            1 => format!("particle {}", list[0]),
+            _ => format!("particles {}", join_and(&list)),
+        };
+    }
+    let words: Vec<String> = ids.iter().map(|&i| describe_id(i, walls)).collect();
+    join_and(&words)
+}
+
+fn join_and(v: &[String]) -> String {
+    match v.len() {
+        0 => String::new(),
+        1 => v[0].clone(),
+        n => format!("{} and {}", v[..n - 1].join(", "), v[n - 1]),
+    }
+}
+
+impl SimError {
+    /// The message, with walls called by their names.
+    pub fn describe(&self, walls: &[String]) -> String {
+        match self {
+            SimError::Numerical {
+                step,
+                time,
+                last_good_step,
+                particles,
+                cause,
+                hint,
+            } => format!(
+                "numerical instability at step {step} (t = {time:.6e} s): {cause}; {}. \
+                 The last good state (step {last_good_step}) was kept. {hint}",
+                describe_ids(particles, walls)
+            ),
+            other => other.to_string(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn walls_in_id_pairs_are_named() {
+        let walls = ["floor".to_string(), "plate".to_string()];
+        assert_eq!(describe_ids(&[3, 7], &walls), "particles 3 and 7");
+        assert_eq!(
+            describe_ids(&[3, u64::MAX - 1], &walls),
+            "particle 3 and wall \"plate\""
+        );
+        assert_eq!(describe_ids(&[3, u64::MAX], &[]), "particle 3 and wall 0");
+        assert_eq!(wall_of(18446744073709551615), Some(0));
+        assert_eq!(wall_of(90), None);
+    }
 }

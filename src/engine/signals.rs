@@ -19,3 +19,15 @@ pub fn install() {
 pub fn stop_requested() -> bool {
     FLAG.get().is_some_and(|f| f.load(Ordering::Relaxed))
 }
+
+/// Ignore SIGXFSZ. By default a write past the file-size limit (`ulimit -f`)
+/// kills the process silently (exit 153); ignored, the write fails with
+/// EFBIG instead, which the writers report as an I/O error naming the file
+/// (exit 4).
+pub fn ignore_file_size_limit_signal() {
+    // SAFETY: setting a signal's disposition to SIG_IGN installs no handler
+    // code and is async-signal-safe; nothing else in sinter handles SIGXFSZ.
+    unsafe {
+        libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
+    }
+}

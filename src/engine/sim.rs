@@ -249,6 +249,14 @@ impl Simulation {
             .iter()
             .filter_map(|s| s.neighbour_range())
             .fold(0.0, f64::max);
+        if res.params.extra_range > 0.0 {
+            crate::scene::memory::check_neighbours(built, res.params.skin + res.params.extra_range)
+                .map_err(|m| {
+                    SceneError::single(
+                        crate::scene::Locator::new(&loaded.source).issue("effects", m),
+                    )
+                })?;
+        }
         list.push(Box::new(systems::drift::Drift));
         if pairs || walls {
             list.push(Box::new(systems::neighbour_search::NeighbourSearch::new(
@@ -268,6 +276,7 @@ impl Simulation {
         let mut output =
             systems::output::Output::new(opts.out_dir.clone(), output_every, log_every);
         output.body_file = scene.output.body_file.clone();
+        output.scene = Some(crate::io::run_dir::SceneId::of(&loaded.source));
         if let Some(crate::scene::schema::StopRule::WallForceDrop {
             wall,
             min_force,
@@ -443,6 +452,12 @@ impl Simulation {
         systems::drift::write_back(&mut self.world, &self.res);
         self.res.world_dirty = true;
         &mut self.world
+    }
+
+    /// The entities and the resources at once, with no write-back: for
+    /// filling the dense state from restored entities (checkpoint restore).
+    pub fn entities_and_resources(&mut self) -> (&mut hecs::World, &mut Resources) {
+        (&mut self.world, &mut self.res)
     }
 
     /// Run to the end (or the stop rule), calling `progress` every so often.

@@ -8,71 +8,154 @@ use std::fs::{File, OpenOptions};
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
-use crate::engine::resources::{EnergyLedger, Resources};
+use sha2::{Digest, Sha256};
 
-/// Write `bytes` to `path` atomically: temp file in the same directory, fsync, rename.
+use crate::engine::resources::{EnergyLedger, Resources};
+use crate::io::num::Num;
+use crate::io::paths::at;
+
+/// Write `bytes` to `path` atomically (see [`crate::io::atomic`]). Kept with
+/// a plain `std::io::Result` for the tools that add the path themselves.
 pub fn atomic_write(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "out".into());
-    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
-    {
-        let mut f = File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
+    crate::io::atomic::write(path, bytes).map_err(|e| e.source)
+}
+
+/// Where a stream stood at a checkpoint: its length and the SHA-256 of
+/// every byte up to there, so a resume can tell that the file on disk is
+/// still the one the checkpoint saw.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct StreamMark {
+    pub name: String,
+    pub len: u64,
+    pub sha256: String,
+}
+
+fn hex(d: &[u8]) -> String {
+    d.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// SHA-256 of the first `len` bytes of `path`, if it has that many.
+pub fn prefix_hash(path: &Path, len: u64) -> std::io::Result<Option<(Sha256, String)>> {
+    use std::io::Read;
+    let f = crate::io::paths::open_regular(path).map_err(std::io::Error::other)?;
+    if f.metadata()?.len() < len {
+        return Ok(None);
     }
-    std::fs::rename(&tmp, path)?;
-    if let Ok(d) = File::open(dir) {
-        let _ = d.sync_all();
+    let mut h = Sha256::new();
+    let mut r = std::io::BufReader::new(f).take(len);
+    let mut buf = vec![0u8; 1 << 16];
+    let mut n = 0u64;
+    loop {
+        let k = r.read(&mut buf)?;
+        if k == 0 {
+            break;
+        }
+        h.update(&buf[..k]);
+        n += k as u64;
     }
-    Ok(())
+    if n < len {
+        return Ok(None);
+    }
+    let d = hex(&h.clone().finalize());
+    Ok(Some((h, d)))
 }
 
 /// A streamed CSV: header written once, rows appended, flushed on demand.
+/// Every error names the file.
 pub struct Stream {
     pub path: PathBuf,
     w: BufWriter<File>,
+    hash: Sha256,
+    written: u64,
 }
 
 impl Stream {
     /// Create (truncating) with a header line.
     pub fn create(path: PathBuf, header: &str) -> std::io::Result<Stream> {
-        let mut w = BufWriter::new(File::create(&path)?);
-        writeln!(w, "{header}")?;
-        Ok(Stream { path, w })
-    }
-    /// Reopen for appending after cutting the file back to `len` bytes (resume).
-    pub fn resume(path: PathBuf, len: u64) -> std::io::Result<Stream> {
-        let f = OpenOptions::new().write(true).open(&path)?;
-        f.set_len(len)?;
-        drop(f);
-        let f = OpenOptions::new().append(true).open(&path)?;
-        Ok(Stream {
-            path,
+        let f = File::create(&path).map_err(at("creating", &path))?;
+        let mut s = Stream {
             w: BufWriter::new(f),
+            path,
+            hash: Sha256::new(),
+            written: 0,
+        };
+        s.row(header)?;
+        Ok(s)
+    }
+    /// Reopen for appending after cutting the file back to `mark.len` bytes
+    /// (resume). The bytes kept must be the ones the checkpoint saw.
+    pub fn resume(path: PathBuf, mark: &StreamMark) -> std::io::Result<Stream> {
+        let wrong = || {
+            std::io::Error::new(
+                std::io::ErrorKind::InvalidData,
+                format!(
+                    "{}: does not begin with the {} bytes the checkpoint recorded; it was changed after the checkpoint",
+                    path.display(),
+                    mark.len
+                ),
+            )
+        };
+        let (hash, digest) = prefix_hash(&path, mark.len)
+            .map_err(at("reading", &path))?
+            .ok_or_else(wrong)?;
+        if digest != mark.sha256 {
+            return Err(wrong());
+        }
+        let f = OpenOptions::new()
+            .write(true)
+            .open(&path)
+            .map_err(at("opening", &path))?;
+        f.set_len(mark.len).map_err(at("truncating", &path))?;
+        drop(f);
+        let f = OpenOptions::new()
+            .append(true)
+            .open(&path)
+            .map_err(at("opening", &path))?;
+        Ok(Stream {
+            w: BufWriter::new(f),
+            path,
+            hash,
+            written: mark.len,
         })
     }
     pub fn row(&mut self, line: &str) -> std::io::Result<()> {
-        self.w.write_all(line.as_bytes())?;
-        self.w.write_all(b"\n")
+        self.hash.update(line.as_bytes());
+        self.hash.update(b"\n");
+        self.written += line.len() as u64 + 1;
+        let path = &self.path;
+        self.w
+            .write_all(line.as_bytes())
+            .and_then(|()| self.w.write_all(b"\n"))
+            .map_err(at("writing", path))
     }
     /// Flush and return the file length (for checkpoints).
     pub fn flush(&mut self) -> std::io::Result<u64> {
-        self.w.flush()?;
-        Ok(self.w.get_ref().metadata()?.len())
+        self.w.flush().map_err(at("writing", &self.path))?;
+        Ok(self.written)
     }
-    /// Bytes on disk (call after `flush`).
+    /// Bytes written so far (on disk after `flush`).
     pub fn len(&self) -> u64 {
-        self.w.get_ref().metadata().map_or(0, |m| m.len())
+        self.written
     }
     pub fn is_empty(&self) -> bool {
-        self.len() == 0
+        self.written == 0
+    }
+    /// Length and prefix hash of what has been written (call after `flush`).
+    pub fn mark(&self) -> StreamMark {
+        StreamMark {
+            name: self
+                .path
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default(),
+            len: self.written,
+            sha256: hex(&self.hash.clone().finalize()),
+        }
     }
     pub fn sync(&mut self) -> std::io::Result<()> {
-        self.w.flush()?;
-        self.w.get_ref().sync_data()
+        let path = &self.path;
+        self.w.flush().map_err(at("writing", path))?;
+        self.w.get_ref().sync_data().map_err(at("writing", path))
     }
 }
 
@@ -87,9 +170,9 @@ pub fn energy_header() -> String {
 }
 
 pub fn energy_row(time: f64, step: u64, l: &EnergyLedger) -> String {
-    let mut s = format!("{time},{step}");
+    let mut s = format!("{},{step}", Num(time));
     for (_, v) in l.columns() {
-        let _ = write!(s, ",{v}");
+        let _ = write!(s, ",{}", Num(v));
     }
     s
 }
@@ -103,8 +186,8 @@ pub struct ParticleExtras<'a> {
     pub fragment: Option<&'a [u64]>,
 }
 
-/// `particles.csv` text: one row per particle in id order. Numbers use
-/// Rust's shortest round-trip format, so files compare bit for bit.
+/// `particles.csv` text: one row per particle in id order. Numbers are
+/// shortest round-trip ([`Num`]), so files compare bit for bit.
 pub fn particles_csv(res: &Resources, extra: &ParticleExtras) -> String {
     let st = &res.state;
     let mut s = String::with_capacity(st.len() * 200 + 200);
@@ -115,17 +198,17 @@ pub fn particles_csv(res: &Resources, extra: &ParticleExtras) -> String {
             s,
             "{},{},{},{},{},{},{},{},{},{},{},{},{},",
             st.id[k],
-            d.pos.x,
-            d.pos.y,
-            d.pos.z,
-            d.vel.x,
-            d.vel.y,
-            d.vel.z,
-            d.omega.x,
-            d.omega.y,
-            d.omega.z,
-            st.radius[k],
-            st.mass[k],
+            Num(d.pos.x),
+            Num(d.pos.y),
+            Num(d.pos.z),
+            Num(d.vel.x),
+            Num(d.vel.y),
+            Num(d.vel.z),
+            Num(d.omega.x),
+            Num(d.omega.y),
+            Num(d.omega.z),
+            Num(st.radius[k]),
+            Num(st.mass[k]),
             res.params.materials.names[st.material[k] as usize],
         );
         if st.body[k] == u32::MAX {
@@ -163,15 +246,16 @@ pub fn bonds_csv(res: &Resources) -> String {
         };
         let _ = writeln!(
             s,
-            "{},{},{},{},{},{},{},{kind},{v},{},{}",
+            "{},{},{},{},{},{},{},{kind},{},{},{}",
             st.id[b.i[k] as usize],
             st.id[b.j[k] as usize],
-            b.z[k],
-            b.rho0[k],
-            b.youngs[k],
-            b.area[k],
-            b.damping[k],
-            b.strain[k],
+            Num(b.z[k]),
+            Num(b.rho0[k]),
+            Num(b.youngs[k]),
+            Num(b.area[k]),
+            Num(b.damping[k]),
+            Num(v),
+            Num(b.strain[k]),
             b.intact[k] as u8
         );
     }
@@ -223,7 +307,7 @@ pub fn body_file_text(world: &hecs::World, res: &Resources, name: &str) -> Strin
             env!("CARGO_PKG_VERSION"),
             crate::io::summary::GIT_COMMIT,
             res.step,
-            res.time
+            Num(res.time)
         ),
         include: Vec::new(),
         particles,
@@ -244,14 +328,14 @@ pub fn fragments_csv(list: &[crate::analysis::Fragment]) -> String {
             "{},{},{},{},{},{},{},{},{},{}",
             f.label,
             f.count,
-            f.mass,
-            f.mass_fraction,
-            f.com[0],
-            f.com[1],
-            f.com[2],
-            f.velocity[0],
-            f.velocity[1],
-            f.velocity[2]
+            Num(f.mass),
+            Num(f.mass_fraction),
+            Num(f.com[0]),
+            Num(f.com[1]),
+            Num(f.com[2]),
+            Num(f.velocity[0]),
+            Num(f.velocity[1]),
+            Num(f.velocity[2])
         );
     }
     s

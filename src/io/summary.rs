@@ -32,6 +32,23 @@ pub fn summary(sim: &mut Simulation, status: &str, threads: usize) -> Value {
     }
     energy.insert("scale".into(), json!(ledger.scale));
     let src = &sim.loaded.source;
+    let walls = &res.walls.name;
+    // Walls appear in id pairs as `u64::MAX - w`: name them instead.
+    let pair_ids =
+        [res.guards.max_ids.0, res.guards.max_ids.1].map(|id| match crate::engine::error::wall_of(
+            id,
+        ) {
+            Some(_) => json!(crate::engine::error::describe_id(id, walls)),
+            None => json!(id),
+        });
+    let max_pair_words =
+        crate::engine::error::describe_ids(&[res.guards.max_ids.0, res.guards.max_ids.1], walls);
+    let ended_by = match &sim.loaded.scene.run.stop_when {
+        Some(rule) if res.stop_requested => {
+            json!(format!("run.stop_when: {}", stop_rule_name(rule)))
+        }
+        _ => Value::Null,
+    };
     let projectiles = res.state.projectile.iter().filter(|p| **p).count();
     let intact = res.bonds.intact.iter().filter(|b| **b).count();
     json!({
@@ -48,6 +65,7 @@ pub fn summary(sim: &mut Simulation, status: &str, threads: usize) -> Value {
         },
         "name": sim.loaded.scene.name,
         "steps": res.step,
+        "stopped_early_by": ended_by,
         "simulated_time": res.time,
         "wall_seconds": sim.wall_seconds,
         "steps_per_second": if sim.wall_seconds > 0.0 { res.step as f64 / sim.wall_seconds } else { 0.0 },
@@ -67,7 +85,8 @@ pub fn summary(sim: &mut Simulation, status: &str, threads: usize) -> Value {
             "severe_events": res.guards.severe_events,
             "max_overlap_fraction": res.guards.max_fraction,
             "max_overlap_step": res.guards.max_at_step,
-            "max_overlap_pair": [res.guards.max_ids.0, res.guards.max_ids.1],
+            "max_overlap_pair": pair_ids,
+            "max_overlap_between": if res.guards.max_fraction > 0.0 { json!(max_pair_words) } else { Value::Null },
         },
         "time_step": serde_json::to_value(&sim.dt).unwrap_or(Value::Null),
         "fragments": res.fragments.as_ref().map(|f| json!({
@@ -78,4 +97,12 @@ pub fn summary(sim: &mut Simulation, status: &str, threads: usize) -> Value {
             "sum_squared_fractions": f.summary.sum_squared_fractions,
         })),
     })
+}
+
+/// The variant name of a stop rule, for messages.
+pub fn stop_rule_name(rule: &crate::scene::schema::StopRule) -> &'static str {
+    match rule {
+        crate::scene::schema::StopRule::FragmentsSeparated { .. } => "FragmentsSeparated",
+        crate::scene::schema::StopRule::WallForceDrop { .. } => "WallForceDrop",
+    }
 }

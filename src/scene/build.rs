@@ -67,9 +67,7 @@ pub struct Built {
     pub body_names: Vec<String>,
 }
 
-/// Bytes of memory a particle costs at run time, with its share of pairs,
-/// for the up-front "will this fit" check (measured on a settled bed).
-pub const BYTES_PER_PARTICLE: u64 = 2_000;
+pub use super::memory::BYTES_PER_PARTICLE;
 
 /// SplitMix64: decorrelates (seed, key) combinations into generator seeds.
 pub fn mix(mut x: u64) -> u64 {
@@ -110,29 +108,125 @@ pub fn draw(d: &Dist, rng: &mut ChaCha8Rng) -> f64 {
     }
 }
 
-fn available_memory() -> Option<u64> {
-    let s = std::fs::read_to_string("/proc/meminfo").ok()?;
-    let line = s.lines().find(|l| l.starts_with("MemAvailable:"))?;
-    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb * 1024)
+/// Refuse a particle count that cannot fit, before allocating anything.
+fn check_memory(count: u64, loc: &Locator, path: &str) -> Result<(), SceneError> {
+    let need = count as u128 * BYTES_PER_PARTICLE as u128;
+    let r = super::memory::fits(
+        need,
+        &format!("{count} particles ({BYTES_PER_PARTICLE} bytes per particle with its pairs)"),
+    )
+    .and_then(|()| {
+        if count > (u32::MAX as u64) / 2 {
+            Err(format!(
+                "{count} particles are more than sinter indexes ({})",
+                u32::MAX / 2
+            ))
+        } else {
+            Ok(())
+        }
+    });
+    r.map_err(|m| SceneError::single(loc.issue(path, m)))
 }
 
-/// Refuse a scene whose particle count cannot fit, before allocating anything.
-fn check_memory(count: u64, loc: &Locator, path: &str) -> Result<(), SceneError> {
-    let need = count.saturating_mul(BYTES_PER_PARTICLE);
-    let limit = available_memory().unwrap_or(u64::MAX / 2);
-    if count > (u32::MAX as u64) / 2 || need > limit / 10 * 8 {
-        return Err(SceneError::single(loc.issue(
-            path,
-            format!(
-                "{count} particles would need about {:.1} GiB ({} bytes per particle with its pairs); {:.1} GiB is available",
-                need as f64 / (1u64 << 30) as f64,
-                BYTES_PER_PARTICLE,
-                limit as f64 / (1u64 << 30) as f64
-            ),
-        )));
+/// What `sinter check` says about a body file.
+#[derive(Debug, Clone, Copy)]
+pub struct BodySummary {
+    pub particles: usize,
+    pub bonds: usize,
+    pub intact: usize,
+    /// The file and its includes.
+    pub files: usize,
+}
+
+/// Load a body file with its includes and check every particle and bond
+/// (materials are the loading scene's business and are not checked).
+pub fn check_body_file(path: &Path) -> Result<BodySummary, SceneError> {
+    let mut files = Vec::new();
+    load_body_file(path, &mut Vec::new(), &mut files)?;
+    let mut issues = Vec::new();
+    let mut sum = BodySummary {
+        particles: 0,
+        bonds: 0,
+        intact: 0,
+        files: files.len(),
+    };
+    for (bf, bpath) in &files {
+        let bloc = Locator::for_text(bpath, &super::read_text(bpath).unwrap_or_default());
+        if bf.particles.is_empty() && bf.include.is_empty() {
+            issues.push(bloc.issue("particles", "an empty body: no particles"));
+        }
+        issues.extend(body_issues(bf, &bloc));
+        sum.particles += bf.particles.len();
+        sum.bonds += bf.bonds.len();
+        sum.intact += bf.bonds.iter().filter(|b| b.intact).count();
     }
-    Ok(())
+    if issues.is_empty() {
+        Ok(sum)
+    } else {
+        Err(SceneError { issues })
+    }
+}
+
+/// Problems with a body file's particles and bonds: duplicate ids,
+/// non-positive or non-finite sizes, bonds that do not join two of its particles.
+fn body_issues(bf: &BodyFile, bloc: &Locator) -> Vec<SceneIssue> {
+    use crate::io::num::Num;
+    let mut issues = Vec::new();
+    let mut seen = BTreeMap::new();
+    for (k, q) in bf.particles.iter().enumerate() {
+        let qp = format!("particles[{k}]");
+        if seen.insert(q.id, k).is_some() {
+            issues.push(bloc.issue(
+                &format!("{qp}.id"),
+                format!("particle id {} appears twice", q.id),
+            ));
+        }
+        if !(q.radius.is_finite() && q.radius > 0.0) {
+            issues.push(bloc.issue(
+                &format!("{qp}.radius"),
+                format!("must be > 0 m, got {}", Num(q.radius)),
+            ));
+        }
+        if !q.position.is_finite() || !q.velocity.is_finite() || !q.angular_velocity.is_finite() {
+            issues.push(bloc.issue(
+                &qp,
+                "position, velocity and angular_velocity must be finite",
+            ));
+        }
+        if let Some(m) = q.mass
+            && !(m.is_finite() && m > 0.0)
+        {
+            issues.push(bloc.issue(
+                &format!("{qp}.mass"),
+                format!("must be > 0 kg, got {}", Num(m)),
+            ));
+        }
+    }
+    for (k, bb) in bf.bonds.iter().enumerate() {
+        let qp = format!("bonds[{k}]");
+        if !seen.contains_key(&bb.a) || !seen.contains_key(&bb.b) || bb.a == bb.b {
+            issues.push(bloc.issue(
+                &qp,
+                format!(
+                    "bond ({}, {}) must join two different particles of this file",
+                    bb.a, bb.b
+                ),
+            ));
+            continue;
+        }
+        let ok = [bb.z, bb.rho0, bb.youngs, bb.area]
+            .iter()
+            .all(|v| v.is_finite() && *v > 0.0)
+            && bb.damping.is_finite()
+            && bb.damping >= 0.0;
+        if !ok {
+            issues.push(bloc.issue(
+                &qp,
+                "z, rho0, youngs, area must be > 0 and damping ≥ 0 (all finite)",
+            ));
+        }
+    }
+    issues
 }
 
 struct Raw {
@@ -234,6 +328,30 @@ pub fn build(s: &Scene, src: &SceneSource, loc: &Locator) -> Result<Built, Scene
     })?;
     let mat_id = |name: &str| materials.id(name).expect("validated material name");
     let dir = src.path.parent().unwrap_or(Path::new(".")).to_path_buf();
+
+    // The whole scene must fit, not each body on its own: count what the
+    // generators will make before making any of it.
+    let declared = s
+        .bodies
+        .iter()
+        .map(|b| match &b.source {
+            BodySource::Spheres(list) => list.len() as u64,
+            BodySource::Lattice(l) => l
+                .counts
+                .0
+                .checked_mul(l.counts.1)
+                .and_then(|v| v.checked_mul(l.counts.2))
+                .unwrap_or(u64::MAX),
+            BodySource::RandomPacking(pk) => pk.count,
+            BodySource::File(_) => 0,
+        })
+        .fold(s.projectiles.len() as u64, u64::saturating_add);
+    if s.bodies.len() > 1 {
+        check_memory(declared, loc, "bodies")?;
+    }
+    // Body files add to it as they load.
+    let mut file_total_cell = declared;
+    let file_total = &mut file_total_cell;
 
     let mut particles: Vec<BuiltParticle> = Vec::new();
     let mut bonds: Vec<BuiltBond> = Vec::new();
@@ -342,41 +460,14 @@ pub fn build(s: &Scene, src: &SceneSource, loc: &Locator) -> Result<Built, Scene
                     if bf.particles.is_empty() && bf.include.is_empty() {
                         issues.push(bloc.issue("particles", "an empty body: no particles"));
                     }
-                    let mut seen = BTreeMap::new();
+                    let found = body_issues(bf, &bloc);
+                    let valid = found.is_empty();
+                    issues.extend(found);
                     let max_local = bf.particles.iter().map(|q| q.id).max().unwrap_or(0);
+                    *file_total += bf.particles.len() as u64;
+                    check_memory(*file_total, loc, &format!("{p}.source"))?;
                     for (k, q) in bf.particles.iter().enumerate() {
                         let qp = format!("particles[{k}]");
-                        if seen.insert(q.id, k).is_some() {
-                            issues.push(bloc.issue(
-                                &format!("{qp}.id"),
-                                format!("particle id {} appears twice", q.id),
-                            ));
-                        }
-                        if !(q.radius.is_finite() && q.radius > 0.0) {
-                            issues.push(bloc.issue(
-                                &format!("{qp}.radius"),
-                                format!("must be > 0 m, got {}", q.radius),
-                            ));
-                        }
-                        if !q.position.is_finite()
-                            || !q.velocity.is_finite()
-                            || !q.angular_velocity.is_finite()
-                        {
-                            issues.push(bloc.issue(
-                                &qp,
-                                "position, velocity and angular_velocity must be finite",
-                            ));
-                        }
-                        if let Some(m) = q.mass
-                            && !(m.is_finite() && m > 0.0)
-                        {
-                            issues.push(
-                                bloc.issue(
-                                    &format!("{qp}.mass"),
-                                    format!("must be > 0 kg, got {m}"),
-                                ),
-                            );
-                        }
                         let mat = match (&q.material, default_mat) {
                             (Some(name), _) => match materials.id(name) {
                                 Some(m) => m,
@@ -405,31 +496,10 @@ pub fn build(s: &Scene, src: &SceneSource, loc: &Locator) -> Result<Built, Scene
                             local: Some(q.id + offset),
                         });
                     }
-                    for (k, bb) in bf.bonds.iter().enumerate() {
-                        let qp = format!("bonds[{k}]");
-                        if !seen.contains_key(&bb.a) || !seen.contains_key(&bb.b) || bb.a == bb.b {
-                            issues.push(bloc.issue(
-                                &qp,
-                                format!(
-                                    "bond ({}, {}) must join two different particles of this file",
-                                    bb.a, bb.b
-                                ),
-                            ));
-                            continue;
+                    if valid {
+                        for bb in &bf.bonds {
+                            file_bonds.push((bb.a + offset, bb.b + offset, bb.clone()));
                         }
-                        let ok = [bb.z, bb.rho0, bb.youngs, bb.area]
-                            .iter()
-                            .all(|v| v.is_finite() && *v > 0.0)
-                            && bb.damping.is_finite()
-                            && bb.damping >= 0.0;
-                        if !ok {
-                            issues.push(bloc.issue(
-                                &qp,
-                                "z, rho0, youngs, area must be > 0 and damping ≥ 0 (all finite)",
-                            ));
-                            continue;
-                        }
-                        file_bonds.push((bb.a + offset, bb.b + offset, bb.clone()));
                     }
                     offset += max_local + 1;
                 }
@@ -727,6 +797,17 @@ fn check_built(
     }
     let pos: Vec<DVec3> = ps.iter().map(|p| p.position).collect();
     let rad: Vec<f64> = ps.iter().map(|p| p.radius).collect();
+    let bound = super::memory::pair_bound(&pos, &rad, 0.0);
+    if let Err(m) = super::memory::fits(
+        bound * super::memory::BYTES_PER_OVERLAP as u128,
+        &format!(
+            "the {} particles are packed so close together (up to {bound} overlapping pairs: are bodies placed on top of each other?) that listing the overlaps",
+            ps.len()
+        ),
+    ) {
+        issues.push(loc.issue("bodies", m));
+        return;
+    }
     let bonded: std::collections::BTreeSet<(u64, u64)> = bonds.iter().map(|b| (b.a, b.b)).collect();
     for (i, j) in crate::engine::geom::pairs_within(&pos, &rad, 0.0) {
         let (a, b) = (&ps[i], &ps[j]);
@@ -868,6 +949,16 @@ pub fn make_bonds(
     };
     let pos: Vec<DVec3> = members.iter().map(|p| p.position).collect();
     let rad: Vec<f64> = members.iter().map(|p| p.radius).collect();
+    // A gap as wide as the body, or particles piled on each other, bond
+    // every pair with every other: count before listing them.
+    let bound = super::memory::pair_bound(&pos, &rad, gap);
+    super::memory::fits(
+        bound * super::memory::BYTES_PER_BOND as u128,
+        &format!(
+            "this bonding rule could bond up to {bound} pairs of the body's {} particles, which",
+            members.len()
+        ),
+    )?;
     let mut out = Vec::new();
     for (i, j) in crate::engine::geom::pairs_within(&pos, &rad, gap) {
         let (a, b) = (&members[i], &members[j]);

@@ -5,6 +5,7 @@
 
 pub mod body_file;
 pub mod build;
+pub mod memory;
 pub mod ron_cst;
 pub mod schema;
 mod validate;
@@ -46,54 +47,44 @@ pub struct Loaded {
     pub source: SceneSource,
     pub scene: Scene,
     pub built: Built,
+    /// Things worth saying that are not errors (e.g. a `--set` that
+    /// replaced a whole block and so dropped fields the file gave).
+    pub warnings: Vec<String>,
 }
 
 /// Read a text file with clear errors for missing files, directories,
-/// devices and pipes, oversized or non-UTF-8 content.
+/// devices and pipes (never opened blocking: only regular files are read),
+/// oversized or non-UTF-8 content. A leading UTF-8 byte-order mark, which
+/// editors add silently, is dropped (editors do not show it, so line:column
+/// positions stay what the user sees).
 pub fn read_text(path: &Path) -> Result<String, SceneError> {
-    use std::io::Read;
-    let meta = std::fs::metadata(path).map_err(|e| {
+    use crate::io::paths::InputError;
+    let bytes = crate::io::paths::read_regular(path, MAX_FILE_BYTES).map_err(|e| {
         SceneError::plain(
             path,
-            match e.kind() {
-                std::io::ErrorKind::NotFound => "file not found".to_string(),
-                std::io::ErrorKind::PermissionDenied => "permission denied".to_string(),
-                _ => format!("cannot read: {e}"),
+            match e {
+                InputError::NotFound => "file not found".to_string(),
+                InputError::NotRegular("a directory") => {
+                    "is a directory; expected a RON scene file".to_string()
+                }
+                InputError::NotRegular(k) => format!(
+                    "is {k}, not a regular file; expected a RON scene file (only regular files are read)"
+                ),
+                InputError::TooBig(_) => format!(
+                    "is larger than {} MiB, the limit for scene and body files",
+                    MAX_FILE_BYTES >> 20
+                ),
+                InputError::Io(e) if e.kind() == std::io::ErrorKind::PermissionDenied => {
+                    "permission denied".to_string()
+                }
+                InputError::Io(e) => format!("cannot read: {e}"),
             },
         )
     })?;
-    if meta.is_dir() {
-        return Err(SceneError::plain(
-            path,
-            "is a directory; expected a RON scene file",
-        ));
-    }
-    if !meta.is_file() {
-        // Devices report length 0 and pipes block: only regular files are read.
-        return Err(SceneError::plain(
-            path,
-            "is not a regular file (a device, pipe or socket); expected a RON scene file",
-        ));
-    }
-    let too_big = || {
-        SceneError::plain(
-            path,
-            format!(
-                "is larger than {} MiB, the limit for scene and body files",
-                MAX_FILE_BYTES >> 20
-            ),
-        )
-    };
-    if meta.len() > MAX_FILE_BYTES {
-        return Err(too_big());
-    }
-    let mut bytes = Vec::new();
-    std::fs::File::open(path)
-        .and_then(|f| f.take(MAX_FILE_BYTES + 1).read_to_end(&mut bytes))
-        .map_err(|e| SceneError::plain(path, format!("cannot read: {e}")))?;
-    if bytes.len() as u64 > MAX_FILE_BYTES {
-        return Err(too_big());
-    }
+    let bytes = bytes
+        .strip_prefix("\u{feff}".as_bytes())
+        .map(<[u8]>::to_vec)
+        .unwrap_or(bytes);
     String::from_utf8(bytes).map_err(|e| {
         let text =
             String::from_utf8_lossy(&e.as_bytes()[..e.utf8_error().valid_up_to()]).into_owned();
@@ -107,9 +98,28 @@ pub fn read_text(path: &Path) -> Result<String, SceneError> {
     })
 }
 
+/// Parse and validate scene text without building it (no body files are
+/// read): for files whose bodies do not exist yet (recipe stages).
+pub fn check_text(path: &Path, text: &str) -> Result<Scene, SceneError> {
+    let scene: Scene = parse(path, text)?;
+    validate::scene(&scene, &Locator::for_text(path, text))?;
+    Ok(scene)
+}
+
 /// Deserialise RON text, turning serde/ron errors into located issues.
 pub fn parse<T: DeserializeOwned>(path: &Path, text: &str) -> Result<T, SceneError> {
-    ron_options().from_str::<T>(text).map_err(|e| {
+    // `ron` rejects a byte-order mark at 1:1 (`read_text` drops it; this is
+    // for text handed over directly).
+    let unmarked;
+    let text = match text.strip_prefix('\u{feff}') {
+        Some(rest) => {
+            // One blank: the CST counts the mark as one column, as ron now counts this.
+            unmarked = format!(" {rest}");
+            unmarked.as_str()
+        }
+        None => text,
+    };
+    let value = ron_options().from_str::<T>(text).map_err(|e| {
         let field = ron_cst::parse(text)
             .ok()
             .and_then(|root| path_at(&root, text, e.span.start.line, e.span.start.col));
@@ -121,7 +131,27 @@ pub fn parse<T: DeserializeOwned>(path: &Path, text: &str) -> Result<T, SceneErr
             field,
             message: describe_ron_error(&e.code, at_char),
         })
-    })
+    })?;
+    if let Some(d) = ron_cst::parse(text)
+        .ok()
+        .as_ref()
+        .and_then(ron_cst::duplicate_key)
+    {
+        let at = ron_cst::line_col(text, d.second.start);
+        let first = ron_cst::line_col(text, d.first.start);
+        let mut field = d.map.clone();
+        field.push(ron_cst::PathSeg::Key(d.key.clone()));
+        return Err(SceneError::single(SceneIssue {
+            file: path.to_path_buf(),
+            at: Some((at.line, at.col)),
+            field: Some(ron_cst::display_path(&field)),
+            message: format!(
+                "the key {:?} is given twice in this map (first at {first}); each key may appear once — the last would silently win, while --set would change the first",
+                d.key
+            ),
+        }));
+    }
+    Ok(value)
 }
 
 /// Rephrase the few ron messages whose wording would puzzle a user.
@@ -207,6 +237,17 @@ fn byte_of(text: &str, line: usize, col: usize) -> Option<usize> {
 
 /// Apply `--set path=value` overrides to the scene text.
 pub fn apply_sets(path: &Path, text: &str, sets: &[String]) -> Result<String, SceneError> {
+    apply_sets_noting(path, text, sets, &mut Vec::new())
+}
+
+/// [`apply_sets`], also noting overrides that replace a whole block and so
+/// drop fields the file gave (`--set 'output=(vtk: true)'` loses `experiment`).
+pub fn apply_sets_noting(
+    path: &Path,
+    text: &str,
+    sets: &[String],
+    warnings: &mut Vec<String>,
+) -> Result<String, SceneError> {
     let mut t = text.to_string();
     let mut issues = Vec::new();
     for s in sets {
@@ -231,8 +272,21 @@ pub fn apply_sets(path: &Path, text: &str, sets: &[String]) -> Result<String, Sc
                 continue;
             }
         };
-        match ron_cst::set_value(&t, &segs, v.trim()) {
-            Ok(n) => t = n,
+        let defaults = defaults_tree(path, &t);
+        match ron_cst::set_value_with(&t, &segs, v.trim(), defaults.as_ref()) {
+            Ok(n) => {
+                if let Some((dropped, kept)) = ron_cst::dropped_fields(&t, &segs, v.trim()) {
+                    warnings.push(format!(
+                        "`--set {s}` replaces all of `{}`, dropping {} that {} gives; to change one field only, set that field (e.g. --set {}.{}=…)",
+                        p.trim(),
+                        dropped.iter().map(|f| format!("`{f}`")).collect::<Vec<_>>().join(", "),
+                        path.display(),
+                        p.trim(),
+                        kept.unwrap_or_else(|| dropped[0].clone())
+                    ));
+                }
+                t = n
+            }
             Err(e) => issues.push(SceneIssue {
                 file: PathBuf::from("--set"),
                 at: None,
@@ -248,6 +302,14 @@ pub fn apply_sets(path: &Path, text: &str, sets: &[String]) -> Result<String, Sc
     }
 }
 
+/// The scene as serde writes it back, with every defaulted field spelt out:
+/// it tells `--set` which missing blocks are structs it may create.
+fn defaults_tree(path: &Path, text: &str) -> Option<ron_cst::Node> {
+    let scene: Scene = parse(path, text).ok()?;
+    let written = ron::to_string(&scene).ok()?;
+    ron_cst::parse(&written).ok()
+}
+
 /// Load, override, validate and build a scene. Errors caused by an
 /// override name the `--set` rather than a position in the edited text.
 pub fn load(path: &Path, sets: &[String]) -> Result<Loaded, SceneError> {
@@ -258,6 +320,7 @@ pub fn load(path: &Path, sets: &[String]) -> Result<Loaded, SceneError> {
 /// Load scene text as if it had been read from `path` (body files resolve
 /// relative to `path`'s directory). Tests and generated scenes use this.
 pub fn load_str(path: &Path, original: &str, sets: &[String]) -> Result<Loaded, SceneError> {
+    let mut warnings = Vec::new();
     let text = if sets.is_empty() {
         original.to_string()
     } else {
@@ -268,7 +331,7 @@ pub fn load_str(path: &Path, original: &str, sets: &[String]) -> Result<Loaded, 
         apply_sets(path, original, sets)?;
         let mut t = original.to_string();
         for s in sets {
-            let next = apply_sets(path, &t, std::slice::from_ref(s))?;
+            let next = apply_sets_noting(path, &t, std::slice::from_ref(s), &mut warnings)?;
             if let Err(e) = parse::<Scene>(path, &next) {
                 return Err(blame_sets(e, std::slice::from_ref(s), path, original, true));
             }
@@ -290,6 +353,7 @@ pub fn load_str(path: &Path, original: &str, sets: &[String]) -> Result<Loaded, 
         source,
         scene,
         built,
+        warnings,
     })
 }
 

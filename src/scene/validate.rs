@@ -5,6 +5,7 @@
 use super::Locator;
 use super::schema::*;
 use crate::engine::error::{SceneError, SceneIssue};
+use crate::io::num::Num;
 
 /// Largest length accepted anywhere \[m\]: r³ and r² of it stay finite.
 pub const MAX_LENGTH: f64 = 1e100;
@@ -23,25 +24,25 @@ impl Checks {
         if v.is_finite() {
             true
         } else {
-            self.fail(path, format!("must be a finite number, got {v}"));
+            self.fail(path, format!("must be a finite number, got {}", Num(v)));
             false
         }
     }
     pub fn positive(&mut self, path: &str, v: f64, unit: &str) {
         if self.finite(path, v) && v <= 0.0 {
-            self.fail(path, format!("must be > 0 {unit}, got {v}"));
+            self.fail(path, format!("must be > 0 {unit}, got {}", Num(v)));
         }
     }
     /// A length that also keeps areas, volumes and masses finite.
     pub fn length(&mut self, path: &str, v: f64) {
         self.positive(path, v, "m");
         if v.is_finite() && v > MAX_LENGTH {
-            self.fail(path, format!("{v} m is too large: lengths must be at most {MAX_LENGTH:e} m (its cube must stay finite)"));
+            self.fail(path, format!("{} m is too large: lengths must be at most {MAX_LENGTH:e} m (its cube must stay finite)", Num(v)));
         }
     }
     pub fn non_negative(&mut self, path: &str, v: f64, unit: &str) {
         if self.finite(path, v) && v < 0.0 {
-            self.fail(path, format!("must be ≥ 0 {unit}, got {v}"));
+            self.fail(path, format!("must be ≥ 0 {unit}, got {}", Num(v)));
         }
     }
     pub fn in_range(&mut self, path: &str, v: f64, lo: f64, hi: f64, lo_open: bool) {
@@ -51,7 +52,10 @@ impl Checks {
         let ok = if lo_open { v > lo } else { v >= lo } && v <= hi;
         if !ok {
             let l = if lo_open { "(" } else { "[" };
-            self.fail(path, format!("must be in {l}{lo}, {hi}], got {v}"));
+            self.fail(
+                path,
+                format!("must be in {l}{}, {}], got {}", Num(lo), Num(hi), Num(v)),
+            );
         }
     }
     pub fn vec(&mut self, path: &str, v: glam::DVec3) -> bool {
@@ -60,7 +64,12 @@ impl Checks {
         } else {
             self.fail(
                 path,
-                format!("must be finite, got ({}, {}, {})", v.x, v.y, v.z),
+                format!(
+                    "must be finite, got ({}, {}, {})",
+                    Num(v.x),
+                    Num(v.y),
+                    Num(v.z)
+                ),
             );
             false
         }
@@ -174,7 +183,10 @@ pub fn dist(c: &mut Checks, path: &str, d: &Dist, positive: bool) {
             c.finite(&format!("{path}.min"), min);
             c.finite(&format!("{path}.max"), max);
             if min > max {
-                c.fail(path, format!("`min` ({min}) must not exceed `max` ({max})"));
+                c.fail(
+                    path,
+                    format!("`min` ({}) must not exceed `max` ({})", Num(min), Num(max)),
+                );
             } else if std > 0.0 && (min > mean + 5.0 * std || max < mean - 5.0 * std) {
                 c.fail(
                     path,
@@ -186,7 +198,7 @@ pub fn dist(c: &mut Checks, path: &str, d: &Dist, positive: bool) {
             if positive && min <= 0.0 {
                 c.fail(
                     format!("{path}.min"),
-                    format!("must be > 0 (this quantity is positive), got {min}"),
+                    format!("must be > 0 (this quantity is positive), got {}", Num(min)),
                 );
             }
         }
@@ -302,6 +314,17 @@ pub fn scene(s: &Scene, loc: &Locator) -> Result<(), SceneError> {
             ),
         );
     }
+    // Every number an effect takes must be finite. Checked here, before the
+    // time-step analysis, so `g: (0, 0, inf)` is blamed on `g`, not on `run.dt`.
+    for (i, e) in s.effects.iter().enumerate() {
+        for (path, v) in non_finite_numbers(e) {
+            c.fail(
+                format!("effects[{i}]{path}"),
+                format!("must be a finite number, got {v}"),
+            );
+        }
+    }
+    output(&mut c, &s.output, loc);
     // Effects: each at most once; dependent data needs its effect.
     let mut seen: Vec<usize> = Vec::new();
     for (i, e) in s.effects.iter().enumerate() {
@@ -533,4 +556,80 @@ pub fn scene(s: &Scene, loc: &Locator) -> Result<(), SceneError> {
         }
     }
     c.into_error(loc)
+}
+
+/// Paths (relative to the value, e.g. `.g[2]`) and texts of the non-finite
+/// numbers in a serialisable value: read from its RON form, so this holds
+/// for every effect's parameters without knowing their types.
+fn non_finite_numbers<T: serde::Serialize>(v: &T) -> Vec<(String, String)> {
+    use super::ron_cst::{NodeKind, PathSeg, display_path, parse};
+    let Ok(text) = ron::to_string(v) else {
+        return Vec::new();
+    };
+    let Ok(root) = parse(&text) else {
+        return Vec::new();
+    };
+    let mut out = Vec::new();
+    let mut stack = vec![(&root, Vec::<PathSeg>::new())];
+    while let Some((node, path)) = stack.pop() {
+        match &node.kind {
+            NodeKind::Number(t) => {
+                let bad = t.contains("inf") || t.contains("NaN");
+                if bad {
+                    let p = display_path(&path);
+                    let p = if p.starts_with('[') || p.is_empty() {
+                        p
+                    } else {
+                        format!(".{p}")
+                    };
+                    out.push((p, t.clone()));
+                }
+            }
+            NodeKind::Struct { fields, .. } => {
+                for f in fields.iter().rev() {
+                    let mut q = path.clone();
+                    q.push(PathSeg::Field(f.name.clone()));
+                    stack.push((&f.value, q));
+                }
+            }
+            NodeKind::Tuple { items, .. } | NodeKind::List(items) => {
+                // A one-item wrapper (`Some(x)`) is looked through by paths.
+                let wrapper =
+                    matches!(&node.kind, NodeKind::Tuple { name: Some(_), .. }) && items.len() == 1;
+                for (k, it) in items.iter().enumerate().rev() {
+                    let mut q = path.clone();
+                    if !wrapper {
+                        q.push(PathSeg::Index(k));
+                    }
+                    stack.push((it, q));
+                }
+            }
+            _ => {}
+        }
+    }
+    out
+}
+
+/// `output`: file names stay inside the run directory and clear of the
+/// run's own files; an experiment file is a readable fragment table.
+fn output(c: &mut Checks, o: &OutputSpec, loc: &Locator) {
+    if let Some(name) = &o.body_file
+        && let Err(e) = crate::io::paths::output_name(name)
+    {
+        c.fail("output.body_file", format!("\"{name}\" {e}"));
+    }
+    if let Some(exp) = &o.experiment {
+        let path = crate::tools::analyze::scene_relative(&loc.file, exp);
+        if let Err(e) = crate::io::paths::open_regular(&path) {
+            c.fail(
+                "output.experiment",
+                format!(
+                    "{}: {e} (the path is relative to the scene file)",
+                    path.display()
+                ),
+            );
+        } else if let Err(e) = crate::analysis::read_experiment_fragments(&path) {
+            c.fail("output.experiment", e.to_string());
+        }
+    }
 }

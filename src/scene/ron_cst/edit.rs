@@ -12,6 +12,21 @@ use super::{Node, NodeKind, PathSeg, SetError, Span, display_path, parse};
 /// replaces the variant. Errors name the longest prefix of `path` that exists and what is
 /// there.
 pub fn set_value(src: &str, path: &[PathSeg], value: &str) -> Result<String, SetError> {
+    set_value_with(src, path, value, None)
+}
+
+/// [`set_value`], creating missing blocks on the way: where `defaults` (the
+/// same document with every defaulted field written out, as serde writes it
+/// back) has an unnamed struct, a missing field of that name is added with
+/// the rest of the path inside it, so `output.vtk=true` on a scene without
+/// `output` adds `output: (vtk: true)`. Options, maps, enums and lists are
+/// never invented: their shape is not known.
+pub fn set_value_with(
+    src: &str,
+    path: &[PathSeg],
+    value: &str,
+    defaults: Option<&Node>,
+) -> Result<String, SetError> {
     let fail = |message: String| SetError { message };
     let root = parse(src).map_err(|e| fail(format!("the scene does not parse: {e}")))?;
     let new = parse_document(value, false).map_err(|e| {
@@ -38,6 +53,18 @@ pub fn set_value(src: &str, path: &[PathSeg], value: &str) -> Result<String, Set
         }
         Resolved::Missing { container, matched } if matched + 1 == path.len() => {
             insert(src, path, container, new_text)?
+        }
+        Resolved::Missing { container, matched }
+            if defaults.is_some_and(|d| creatable(d, path, matched)) =>
+        {
+            // `a.b.c=v` with `a` missing: add `a: (b: (c: v))`.
+            let mut nested = new_text.to_string();
+            for seg in path[matched + 1..].iter().rev() {
+                if let PathSeg::Field(name) | PathSeg::Key(name) = seg {
+                    nested = format!("({name}: {nested})");
+                }
+            }
+            insert(src, &path[..=matched], container, &nested)?
         }
         Resolved::Missing { container, matched } => {
             return Err(fail(missing_message(src, path, matched, container)));
@@ -366,4 +393,42 @@ pub(super) fn display_or_top(path: &[PathSeg]) -> String {
     } else {
         display_path(path)
     }
+}
+
+/// Whether every segment of `path` from `matched` on is a field name and
+/// each missing block before the last is an unnamed struct in `defaults`.
+fn creatable(defaults: &Node, path: &[PathSeg], matched: usize) -> bool {
+    path[matched..]
+        .iter()
+        .all(|s| matches!(s, PathSeg::Field(n) | PathSeg::Key(n) if is_ident(n)))
+        && (matched..path.len() - 1).all(|k| {
+            matches!(
+                defaults.find(&path[..=k]).map(|n| &n.kind),
+                Some(NodeKind::Struct { name: None, .. })
+            )
+        })
+}
+
+/// Fields a `--set` of a whole struct drops: those the text's struct at
+/// `path` has and `value` (also a struct) does not, with the first field
+/// `value` keeps (for a hint). None when nothing is dropped.
+pub fn dropped_fields(
+    src: &str,
+    path: &[PathSeg],
+    value: &str,
+) -> Option<(Vec<String>, Option<String>)> {
+    let root = parse(src).ok()?;
+    let old = root.find(path)?;
+    let new = parse_document(value, false).ok()?;
+    let (NodeKind::Struct { fields: of, .. }, NodeKind::Struct { fields: nf, .. }) =
+        (&old.kind, &new.kind)
+    else {
+        return None;
+    };
+    let dropped: Vec<String> = of
+        .iter()
+        .filter(|f| !nf.iter().any(|g| g.name == f.name))
+        .map(|f| f.name.clone())
+        .collect();
+    (!dropped.is_empty()).then(|| (dropped, nf.first().map(|f| f.name.clone())))
 }

@@ -30,7 +30,7 @@ mod lex;
 mod parser;
 mod path;
 
-pub use edit::set_value;
+pub use edit::{dropped_fields, set_value, set_value_with};
 pub use path::{display_path, locate, parse_path};
 
 use edit::{Resolved, resolve};
@@ -259,6 +259,82 @@ impl Node {
             self.kind,
             NodeKind::Number(_) | NodeKind::Bool(_) | NodeKind::Str(_)
         )
+    }
+}
+
+/// A key given twice in one map.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DuplicateKey {
+    /// Path of the map.
+    pub map: Vec<PathSeg>,
+    pub key: String,
+    pub first: Span,
+    pub second: Span,
+}
+
+/// The first map key (in document order) that repeats an earlier key of the
+/// same map. `ron` accepts repeats and keeps the last, while a `--set` path
+/// finds the first, so a repeat is always a mistake worth an error.
+pub fn duplicate_key(root: &Node) -> Option<DuplicateKey> {
+    let mut found: Option<DuplicateKey> = None;
+    let mut stack: Vec<(&Node, Vec<PathSeg>)> = vec![(root, Vec::new())];
+    while let Some((node, path)) = stack.pop() {
+        let mut children: Vec<(&Node, PathSeg)> = Vec::new();
+        match &node.kind {
+            NodeKind::Struct { fields, .. } => {
+                children.extend(
+                    fields
+                        .iter()
+                        .map(|f| (&f.value, PathSeg::Field(f.name.clone()))),
+                );
+            }
+            NodeKind::Tuple { items, .. } | NodeKind::List(items) => {
+                children.extend(
+                    items
+                        .iter()
+                        .enumerate()
+                        .map(|(i, n)| (n, PathSeg::Index(i))),
+                );
+            }
+            NodeKind::Map(entries) => {
+                let mut seen: Vec<(&Node, String)> = Vec::new();
+                for (k, v) in entries {
+                    let name = key_text(k);
+                    if let Some(name) = &name
+                        && let Some((first, _)) = seen.iter().find(|(_, n)| n == name)
+                        && found.as_ref().is_none_or(|f| k.span.start < f.second.start)
+                    {
+                        found = Some(DuplicateKey {
+                            map: path.clone(),
+                            key: name.clone(),
+                            first: first.span,
+                            second: k.span,
+                        });
+                    }
+                    if let Some(name) = name {
+                        seen.push((k, name.clone()));
+                        children.push((v, PathSeg::Key(name)));
+                    }
+                }
+            }
+            _ => {}
+        }
+        for (n, seg) in children.into_iter().rev() {
+            let mut p = path.clone();
+            p.push(seg);
+            stack.push((n, p));
+        }
+    }
+    found
+}
+
+/// A map key as the text paths match it by (strings, names, numbers, chars, booleans).
+fn key_text(k: &Node) -> Option<String> {
+    match &k.kind {
+        NodeKind::Str(s) | NodeKind::Ident(s) | NodeKind::Number(s) => Some(s.clone()),
+        NodeKind::Char(c) => Some(c.to_string()),
+        NodeKind::Bool(b) => Some(b.to_string()),
+        _ => None,
     }
 }
 

@@ -926,3 +926,20 @@ fn parse_is_linear_on_pathological_input() {
         );
     }
 }
+
+#[test]
+fn duplicate_map_keys_are_found_at_the_second_key() {
+    let src =
+        "(materials: {\"glass\": (a: 1), \"steel\": (a: 2),\n  \"glass\": (a: 3)}, m: {1: 2})";
+    let root = parse(src).unwrap();
+    let d = duplicate_key(&root).expect("a duplicate");
+    assert_eq!(d.key, "glass");
+    assert_eq!(display_path(&d.map), "materials");
+    assert_eq!(line_col(src, d.second.start), LineCol { line: 2, col: 3 });
+    assert_eq!(line_col(src, d.first.start), LineCol { line: 1, col: 14 });
+    // Nested maps, bare keys, and the earliest repeat wins.
+    let src = "{a: {x: 1, y: 2, x: 3}, b: 1, a: 2}";
+    let d = duplicate_key(&parse(src).unwrap()).unwrap();
+    assert_eq!((d.key.as_str(), display_path(&d.map).as_str()), ("x", "a"));
+    assert!(duplicate_key(&parse("{a: 1, b: {a: 1}}").unwrap()).is_none());
+}

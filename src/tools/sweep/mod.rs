@@ -15,7 +15,6 @@
 
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::fmt::Write as _;
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Mutex;
@@ -58,8 +57,8 @@ mod validate;
 
 use plan::*;
 pub use plan::{Column, Noise, Plan, Run, jitter, plan, plan_str};
-pub use run::RESULT_COLUMNS;
 use run::*;
+pub use run::{RESULT_COLUMNS, default_out};
 pub use validate::Checked;
 
 /// `sinter sweep`. Exit codes: 0 every run completed; 2 bad input (nothing
@@ -126,13 +125,41 @@ pub fn main(sweep: &Path, out: Option<PathBuf>, threads: Option<usize>, quiet: b
         return ExitCode::from(4);
     }
     crate::engine::signals::install();
-    let bar = progress_bar(n as u64, quiet);
+    let bar = crate::io::progress::runs_bar(n as u64, quiet);
     bar.set_position(skipped as u64);
     bar.reset_eta();
     let ran = AtomicUsize::new(0);
+    let elsewhere = AtomicUsize::new(0);
     let bad = AtomicUsize::new(0);
     let next = AtomicUsize::new(0);
+    // Runs another process (a second sweep on this --out) holds: done last,
+    // by waiting for its lock, so every process ends with the whole table.
+    let deferred = Mutex::new(Vec::new());
     let t_run = Instant::now();
+    let record = |i: usize, state: State, here: bool| {
+        if here {
+            ran.fetch_add(1, Ordering::Relaxed);
+        } else {
+            elsewhere.fetch_add(1, Ordering::Relaxed);
+        }
+        let problem = match &state {
+            State::Done(r) if here && r.word != "completed" => Some(r.cells[7].clone()),
+            State::Failed(m) => Some(format!("failed: {m}")),
+            _ => None,
+        };
+        if let Some(p) = problem {
+            let k = bad.fetch_add(1, Ordering::Relaxed) + 1;
+            bar.set_message(format!("({k} not completed)"));
+            bar.suspend(|| eprintln!("run {i} ({}): {p}", plan.runs[i].folder));
+        }
+        let mut b = book.lock().expect("lock");
+        b.states[i] = state;
+        if let Err(e) = b.write(&plan, &out, false) {
+            bar.suspend(|| eprintln!("warning: writing sweep.csv: {e}"));
+        }
+        drop(b);
+        bar.inc(1);
+    };
     // A shared counter hands out runs in index order, so a killed sweep has
     // finished a prefix of the list, give or take the runs in flight.
     pool.scope(|s| {
@@ -142,27 +169,34 @@ pub fn main(sweep: &Path, out: Option<PathBuf>, threads: Option<usize>, quiet: b
                     let Some(&i) = todo.get(next.fetch_add(1, Ordering::Relaxed)) else {
                         break;
                     };
-                    let Some(state) = execute(&plan, i, &out) else {
+                    match execute(&plan, i, &out) {
+                        Attempt::Ran(state) => record(i, state, true),
+                        Attempt::Elsewhere(state) => record(i, state, false),
+                        Attempt::Busy => deferred.lock().expect("lock").push(i),
+                        Attempt::Interrupted => break,
+                    }
+                }
+                // Then the runs others held: poll their locks (a blocking
+                // wait could not see SIGINT).
+                loop {
+                    let Some(i) = deferred.lock().expect("lock").pop() else {
                         break;
                     };
-                    ran.fetch_add(1, Ordering::Relaxed);
-                    let problem = match &state {
-                        State::Done(r) if r.word != "completed" => Some(r.cells[7].clone()),
-                        State::Failed(m) => Some(format!("failed: {m}")),
-                        _ => None,
-                    };
-                    if let Some(p) = problem {
-                        let k = bad.fetch_add(1, Ordering::Relaxed) + 1;
-                        bar.set_message(format!("({k} not completed)"));
-                        bar.suspend(|| eprintln!("run {i} ({}): {p}", plan.runs[i].folder));
+                    loop {
+                        if crate::engine::signals::stop_requested() {
+                            return;
+                        }
+                        match execute(&plan, i, &out) {
+                            Attempt::Ran(state) => record(i, state, true),
+                            Attempt::Elsewhere(state) => record(i, state, false),
+                            Attempt::Busy => {
+                                std::thread::sleep(Duration::from_millis(100));
+                                continue;
+                            }
+                            Attempt::Interrupted => return,
+                        }
+                        break;
                     }
-                    let mut b = book.lock().expect("lock");
-                    b.states[i] = state;
-                    if let Err(e) = b.write(&plan, &out, false) {
-                        bar.suspend(|| eprintln!("warning: writing sweep.csv: {e}"));
-                    }
-                    drop(b);
-                    bar.inc(1);
                 }
             });
         }
@@ -186,6 +220,7 @@ pub fn main(sweep: &Path, out: Option<PathBuf>, threads: Option<usize>, quiet: b
         }
     }
     let ran = ran.into_inner();
+    let skipped = skipped + elsewhere.into_inner();
     let minutes = t_run.elapsed().as_secs_f64() / 60.0;
     eprintln!(
         "sweep{}: {n} runs: {ran} run now, {skipped} skipped (finished before), {stopped} stopped on a numerical guard, {failed} failed{}; {:.2} s wall, {:.1} runs/min; table: {}",

@@ -67,20 +67,56 @@ pub(super) fn finished(dir: &Path, hash: &str) -> Option<Value> {
     Some(doc)
 }
 
-/// Execute run `i` into `OUT/runs/<folder>`. None: interrupted by a signal.
-pub(super) fn execute(plan: &Plan, i: usize, out: &Path) -> Option<State> {
+/// What trying to execute a run came to.
+pub(super) enum Attempt {
+    Ran(State),
+    /// Stopped by SIGINT/SIGTERM.
+    Interrupted,
+    /// Another process holds the run's folder (a second sweep on the same --out).
+    Busy,
+    /// Another process finished it meanwhile.
+    Elsewhere(State),
+}
+
+/// Files a sweep run writes besides the output system's.
+const AFTER_RUN: [&str; 5] = [
+    "summary.json",
+    "fragments.csv",
+    "analysis.json",
+    "cumulative.png",
+    "cumulative.svg",
+];
+
+/// Execute run `i` into `OUT/runs/<folder>`, holding the folder's lock.
+pub(super) fn execute(plan: &Plan, i: usize, out: &Path) -> Attempt {
     let t0 = Instant::now();
-    let run = &plan.runs[i];
-    let dir = out.join("runs").join(&run.folder);
-    // Whatever is here lacks a finished summary: a killed or failed attempt.
-    if dir.exists()
-        && let Err(e) = std::fs::remove_dir_all(&dir)
-    {
-        return Some(State::Failed(format!(
-            "cannot clear {}: {e}",
-            dir.display()
-        )));
+    let dir = out.join("runs").join(&plan.runs[i].folder);
+    let lock = match crate::io::run_dir::RunDir::claim(&dir) {
+        Ok(Some(l)) => l,
+        Ok(None) => return Attempt::Busy,
+        Err(e) => return Attempt::Ran(State::Failed(e.to_string())),
+    };
+    // Another process may have finished it since the folders were scanned.
+    if let Some(doc) = finished(&dir, &plan.hash) {
+        return Attempt::Elsewhere(State::Done(Row::of(&doc)));
     }
+    // Whatever is here lacks a finished summary: a killed or failed attempt.
+    if let Err(e) = lock.clear() {
+        return Attempt::Ran(State::Failed(format!("cannot clear the run's folder: {e}")));
+    }
+    match run_in(plan, i, &dir, t0) {
+        Some(state) => match lock.record(&AFTER_RUN, "finished") {
+            Ok(()) => Attempt::Ran(state),
+            Err(e) => Attempt::Ran(State::Failed(e.to_string())),
+        },
+        None => Attempt::Interrupted,
+    }
+}
+
+/// The run itself, in its claimed and emptied folder. None: interrupted.
+fn run_in(plan: &Plan, i: usize, dir: &Path, t0: Instant) -> Option<State> {
+    let run = &plan.runs[i];
+    let dir = dir.to_path_buf();
     let loaded = match crate::scene::load_str(&plan.base, &plan.base_text, &run.sets) {
         Ok(l) => l,
         Err(e) => return Some(State::Failed(e.to_string())),
@@ -109,7 +145,9 @@ pub(super) fn execute(plan: &Plan, i: usize, out: &Path) -> Option<State> {
     let status = match &r {
         Ok(()) => "completed".to_string(),
         Err(SimError::Interrupted { .. }) => return None,
-        Err(e @ SimError::Numerical { .. }) => format!("stopped: {e}"),
+        Err(e @ SimError::Numerical { .. }) => {
+            format!("stopped: {}", e.describe(&sim.res.walls.name))
+        }
         Err(e) => format!("failed: {e}"),
     };
     let mut doc = crate::io::summary::summary(&mut sim, &status, 1);
@@ -138,8 +176,8 @@ pub(super) fn execute(plan: &Plan, i: usize, out: &Path) -> Option<State> {
         "wall_seconds": t0.elapsed().as_secs_f64(),
     });
     let text = serde_json::to_string_pretty(&doc).expect("summary serialises");
-    if let Err(e) = crate::io::output::atomic_write(&dir.join("summary.json"), text.as_bytes()) {
-        return Some(State::Failed(format!("writing summary.json: {e}")));
+    if let Err(e) = crate::io::atomic::write(&dir.join("summary.json"), text.as_bytes()) {
+        return Some(State::Failed(e.to_string()));
     }
     Some(State::Done(Row::of(&doc)))
 }
@@ -242,7 +280,20 @@ pub(super) fn open_out(out: &Path, plan: &Plan) -> Result<(), (String, u8)> {
             2,
         ));
     }
+    if let Err(e) = crate::io::paths::check_writable(out) {
+        return Err((format!("error: --out {}: {e}", out.display()), 4));
+    }
     let io = |e: std::io::Error| (format!("error: {}: {e}", out.display()), 4);
+    // Several processes may start on one --out at once: one sets it up at a
+    // time (the lock is the folder's; runs lock their own folders).
+    std::fs::create_dir_all(out).map_err(io)?;
+    let lock = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(out.join(crate::io::run_dir::LOCK))
+        .and_then(|f| f.lock().map(|()| f))
+        .map_err(io)?;
     let record = out.join("sweep.json");
     if record.exists() {
         let old: Option<Value> = std::fs::read_to_string(&record)
@@ -273,7 +324,11 @@ pub(super) fn open_out(out: &Path, plan: &Plan) -> Result<(), (String, u8)> {
         }
         return std::fs::create_dir_all(out.join("runs")).map_err(io);
     }
-    if out.is_dir() && std::fs::read_dir(out).is_ok_and(|mut d| d.next().is_some()) {
+    let holds_more = std::fs::read_dir(out).is_ok_and(|d| {
+        d.flatten()
+            .any(|e| e.file_name() != crate::io::run_dir::LOCK)
+    });
+    if holds_more {
         return Err((
             format!(
                 "error: --out {}: exists, is not empty and holds no sweep.json; refusing to write a sweep into it",
@@ -297,29 +352,15 @@ pub(super) fn open_out(out: &Path, plan: &Plan) -> Result<(), (String, u8)> {
         "list": plan.runs.iter().map(|r| json!({"index": r.index, "folder": r.folder, "sets": r.sets})).collect::<Vec<_>>(),
     });
     let text = serde_json::to_string_pretty(&doc).expect("json");
-    crate::io::output::atomic_write(&record, text.as_bytes()).map_err(io)
+    let r = crate::io::output::atomic_write(&record, text.as_bytes()).map_err(io);
+    drop(lock);
+    r
 }
 
-pub(super) fn default_out(sweep: &Path) -> PathBuf {
+pub fn default_out(sweep: &Path) -> PathBuf {
     let stem = sweep
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "sweep".into());
     PathBuf::from("runs").join(stem)
-}
-
-pub(super) fn progress_bar(len: u64, quiet: bool) -> indicatif::ProgressBar {
-    if quiet || !std::io::stderr().is_terminal() {
-        return indicatif::ProgressBar::hidden();
-    }
-    let bar = indicatif::ProgressBar::new(len);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{bar:40.cyan/blue} {pos}/{len} runs {msg} [{elapsed}, ETA {eta}]",
-        )
-        .expect("valid template"),
-    );
-    // Runs may take minutes: keep the clock moving between them.
-    bar.enable_steady_tick(Duration::from_millis(500));
-    bar
 }
