@@ -225,7 +225,14 @@ fn vtk_python() -> Option<&'static str> {
         std::env::var_os("SINTER_REQUIRE_VTK").is_none(),
         "SINTER_REQUIRE_VTK is set but {python} cannot import vtk (apt-get install python3-vtk9)"
     );
-    eprintln!("SKIPPED the real-VTK read-back: {python} cannot import vtk");
+    // Straight to the process's stderr: the test harness captures `eprintln!`
+    // of a passing test, so a skip would otherwise read as a plain "ok".
+    use std::io::Write as _;
+    let _ = writeln!(
+        std::io::stderr().lock(),
+        "\nSKIPPED the real-VTK read-back (tests/vtk_readback.py): {python} cannot import vtk; \
+         install python3-vtk9, or set SINTER_REQUIRE_VTK=1 to make this a failure (CI does)"
+    );
     None
 }
 
