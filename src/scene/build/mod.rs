@@ -2,20 +2,34 @@
 //! generators, body files, contraction, bonding, projectile aiming.
 //! Everything random is drawn from generators keyed by the scene seed and a
 //! stable key (body index, or the pair's ids), never by call order.
+//!
+//! Body files are `bodies.rs`, placement checks `checks.rs`, random packing
+//! `packing.rs`, bonding `bonds.rs`.
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use glam::{DQuat, DVec3};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::body_file::BodyFile;
 use super::schema::*;
 use super::{Locator, SceneSource};
 use crate::engine::components::{Motion, TensileLimit};
 use crate::engine::error::{SceneError, SceneIssue};
 use crate::laws::materials::MaterialTable;
+
+mod bodies;
+mod bonds;
+mod checks;
+mod packing;
+
+pub use bodies::{BodySummary, check_body_file};
+use bodies::{body_issues, check_memory, load_body_file};
+pub use bonds::make_bonds;
+use checks::check_built;
+use packing::pack;
+pub use packing::sphere_mass;
 
 /// A particle ready to spawn.
 #[derive(Debug, Clone, PartialEq)]
@@ -108,127 +122,6 @@ pub fn draw(d: &Dist, rng: &mut ChaCha8Rng) -> f64 {
     }
 }
 
-/// Refuse a particle count that cannot fit, before allocating anything.
-fn check_memory(count: u64, loc: &Locator, path: &str) -> Result<(), SceneError> {
-    let need = count as u128 * BYTES_PER_PARTICLE as u128;
-    let r = super::memory::fits(
-        need,
-        &format!("{count} particles ({BYTES_PER_PARTICLE} bytes per particle with its pairs)"),
-    )
-    .and_then(|()| {
-        if count > (u32::MAX as u64) / 2 {
-            Err(format!(
-                "{count} particles are more than sinter indexes ({})",
-                u32::MAX / 2
-            ))
-        } else {
-            Ok(())
-        }
-    });
-    r.map_err(|m| SceneError::single(loc.issue(path, m)))
-}
-
-/// What `sinter check` says about a body file.
-#[derive(Debug, Clone, Copy)]
-pub struct BodySummary {
-    pub particles: usize,
-    pub bonds: usize,
-    pub intact: usize,
-    /// The file and its includes.
-    pub files: usize,
-}
-
-/// Load a body file with its includes and check every particle and bond
-/// (materials are the loading scene's business and are not checked).
-pub fn check_body_file(path: &Path) -> Result<BodySummary, SceneError> {
-    let mut files = Vec::new();
-    load_body_file(path, &mut Vec::new(), &mut files)?;
-    let mut issues = Vec::new();
-    let mut sum = BodySummary {
-        particles: 0,
-        bonds: 0,
-        intact: 0,
-        files: files.len(),
-    };
-    for (bf, bpath) in &files {
-        let bloc = Locator::for_text(bpath, &super::read_text(bpath).unwrap_or_default());
-        if bf.particles.is_empty() && bf.include.is_empty() {
-            issues.push(bloc.issue("particles", "an empty body: no particles"));
-        }
-        issues.extend(body_issues(bf, &bloc));
-        sum.particles += bf.particles.len();
-        sum.bonds += bf.bonds.len();
-        sum.intact += bf.bonds.iter().filter(|b| b.intact).count();
-    }
-    if issues.is_empty() {
-        Ok(sum)
-    } else {
-        Err(SceneError { issues })
-    }
-}
-
-/// Problems with a body file's particles and bonds: duplicate ids,
-/// non-positive or non-finite sizes, bonds that do not join two of its particles.
-fn body_issues(bf: &BodyFile, bloc: &Locator) -> Vec<SceneIssue> {
-    use crate::io::num::Num;
-    let mut issues = Vec::new();
-    let mut seen = BTreeMap::new();
-    for (k, q) in bf.particles.iter().enumerate() {
-        let qp = format!("particles[{k}]");
-        if seen.insert(q.id, k).is_some() {
-            issues.push(bloc.issue(
-                &format!("{qp}.id"),
-                format!("particle id {} appears twice", q.id),
-            ));
-        }
-        if !(q.radius.is_finite() && q.radius > 0.0) {
-            issues.push(bloc.issue(
-                &format!("{qp}.radius"),
-                format!("must be > 0 m, got {}", Num(q.radius)),
-            ));
-        }
-        if !q.position.is_finite() || !q.velocity.is_finite() || !q.angular_velocity.is_finite() {
-            issues.push(bloc.issue(
-                &qp,
-                "position, velocity and angular_velocity must be finite",
-            ));
-        }
-        if let Some(m) = q.mass
-            && !(m.is_finite() && m > 0.0)
-        {
-            issues.push(bloc.issue(
-                &format!("{qp}.mass"),
-                format!("must be > 0 kg, got {}", Num(m)),
-            ));
-        }
-    }
-    for (k, bb) in bf.bonds.iter().enumerate() {
-        let qp = format!("bonds[{k}]");
-        if !seen.contains_key(&bb.a) || !seen.contains_key(&bb.b) || bb.a == bb.b {
-            issues.push(bloc.issue(
-                &qp,
-                format!(
-                    "bond ({}, {}) must join two different particles of this file",
-                    bb.a, bb.b
-                ),
-            ));
-            continue;
-        }
-        let ok = [bb.z, bb.rho0, bb.youngs, bb.area]
-            .iter()
-            .all(|v| v.is_finite() && *v > 0.0)
-            && bb.damping.is_finite()
-            && bb.damping >= 0.0;
-        if !ok {
-            issues.push(bloc.issue(
-                &qp,
-                "z, rho0, youngs, area must be > 0 and damping ≥ 0 (all finite)",
-            ));
-        }
-    }
-    issues
-}
-
 struct Raw {
     position: DVec3,
     velocity: DVec3,
@@ -247,74 +140,6 @@ fn motion_of(m: &MotionSpec) -> Motion {
         MotionSpec::Fixed { spin_free } => Motion::Fixed { spin_free },
         MotionSpec::Prescribed { velocity, spin } => Motion::Prescribed { velocity, spin },
     }
-}
-
-/// Load a body file and its includes (depth-first, cycle-checked).
-fn load_body_file(
-    path: &Path,
-    stack: &mut Vec<PathBuf>,
-    out: &mut Vec<(BodyFile, PathBuf)>,
-) -> Result<(), SceneError> {
-    let mut seen = Vec::new();
-    let mut total = 0u64;
-    load_body_tree(path, stack, &mut seen, &mut total, out)
-}
-
-/// The include tree of a body file: each file at most once (so an include
-/// "bomb" of repeated files cannot multiply), cycles named, and the
-/// particle total checked against memory as it grows.
-fn load_body_tree(
-    path: &Path,
-    stack: &mut Vec<PathBuf>,
-    seen: &mut Vec<PathBuf>,
-    total: &mut u64,
-    out: &mut Vec<(BodyFile, PathBuf)>,
-) -> Result<(), SceneError> {
-    let canon = std::fs::canonicalize(path).map_err(|e| {
-        SceneError::plain(
-            path,
-            if e.kind() == std::io::ErrorKind::NotFound {
-                "body file not found".to_string()
-            } else {
-                format!("cannot open body file: {e}")
-            },
-        )
-    })?;
-    if stack.contains(&canon) {
-        let chain = stack
-            .iter()
-            .chain(std::iter::once(&canon))
-            .map(|p| p.display().to_string())
-            .collect::<Vec<_>>()
-            .join(" → ");
-        return Err(SceneError::plain(
-            path,
-            format!("body files include each other in a cycle: {chain}"),
-        ));
-    }
-    if stack.len() >= 16 {
-        return Err(SceneError::plain(path, "body files nest more than 16 deep"));
-    }
-    if seen.contains(&canon) {
-        return Err(SceneError::plain(
-            path,
-            "this body file is included more than once in the same body; include each file once (use a body `offset` in the scene to place copies)",
-        ));
-    }
-    seen.push(canon.clone());
-    let text = super::read_text(path)?;
-    let body: BodyFile = super::parse(path, &text)?;
-    *total += body.particles.len() as u64;
-    let loc = Locator::for_text(path, &text);
-    check_memory(*total, &loc, "particles")?;
-    stack.push(canon);
-    let dir = path.parent().unwrap_or(Path::new("."));
-    for inc in &body.include {
-        load_body_tree(&dir.join(inc), stack, seen, total, out)?;
-    }
-    stack.pop();
-    out.push((body, path.to_path_buf()));
-    Ok(())
 }
 
 pub fn build(s: &Scene, src: &SceneSource, loc: &Locator) -> Result<Built, SceneError> {
@@ -721,282 +546,4 @@ pub fn build(s: &Scene, src: &SceneSource, loc: &Locator) -> Result<Built, Scene
         walls,
         body_names,
     })
-}
-
-/// Where a built particle came from, for error messages: (scene path, words).
-/// Projectiles follow all body particles, in scene order.
-fn origin(p: &BuiltParticle, ps: &[BuiltParticle], names: &[String]) -> (String, String) {
-    if p.projectile {
-        let k = ps.iter().filter(|q| q.projectile && q.id < p.id).count();
-        (format!("projectiles[{k}]"), format!("projectile {k}"))
-    } else {
-        (
-            format!("bodies[{}]", p.body),
-            format!("body \"{}\"", names[p.body as usize]),
-        )
-    }
-}
-
-/// Checks on the placed particles: every number finite after the body
-/// transforms, and no two unbonded particles overlapping beyond the stop guard
-/// (they would be stopped at the first step anyway; this says so up front).
-fn check_built(
-    s: &Scene,
-    ps: &[BuiltParticle],
-    bonds: &[BuiltBond],
-    names: &[String],
-    loc: &Locator,
-    issues: &mut Vec<SceneIssue>,
-) {
-    for p in ps {
-        let ok = p.position.is_finite()
-            && p.velocity.is_finite()
-            && p.angular_velocity.is_finite()
-            && p.mass.is_finite()
-            && p.mass > 0.0
-            && (p.radius * p.radius * p.radius).is_finite()
-            && (p.position.abs().max_element() + p.radius).is_finite();
-        if !ok {
-            let (path, what) = origin(p, ps, names);
-            issues.push(loc.issue(
-                &path,
-                format!(
-                    "particle {} ({what}) ends up with a non-finite or overflowing position, velocity, radius or mass after placement (position ({:e}, {:e}, {:e}), radius {:e}, mass {:e}); keep coordinates and sizes well inside the floating-point range",
-                    p.id, p.position.x, p.position.y, p.position.z, p.radius, p.mass
-                ),
-            ));
-            return;
-        }
-    }
-    // The neighbour grid needs a finite extent.
-    let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
-    for p in ps {
-        lo = lo.min(p.position);
-        hi = hi.max(p.position);
-    }
-    let span = (hi - lo).max_element();
-    if !(span.is_finite() && span <= super::validate::MAX_LENGTH) {
-        let far = ps
-            .iter()
-            .max_by(|a, b| {
-                a.position
-                    .abs()
-                    .max_element()
-                    .total_cmp(&b.position.abs().max_element())
-            })
-            .expect("non-empty");
-        let (path, what) = origin(far, ps, names);
-        issues.push(loc.issue(
-            &path,
-            format!(
-                "the particles span {span:e} m (particle {} of {what} is at ({:e}, {:e}, {:e})): too large, the extent must be finite and at most {:e} m",
-                far.id, far.position.x, far.position.y, far.position.z, super::validate::MAX_LENGTH
-            ),
-        ));
-        return;
-    }
-    let pos: Vec<DVec3> = ps.iter().map(|p| p.position).collect();
-    let rad: Vec<f64> = ps.iter().map(|p| p.radius).collect();
-    let bound = super::memory::pair_bound(&pos, &rad, 0.0);
-    if let Err(m) = super::memory::fits(
-        bound * super::memory::BYTES_PER_OVERLAP as u128,
-        &format!(
-            "the {} particles are packed so close together (up to {bound} overlapping pairs: are bodies placed on top of each other?) that listing the overlaps",
-            ps.len()
-        ),
-    ) {
-        issues.push(loc.issue("bodies", m));
-        return;
-    }
-    let bonded: std::collections::BTreeSet<(u64, u64)> = bonds.iter().map(|b| (b.a, b.b)).collect();
-    for (i, j) in crate::engine::geom::pairs_within(&pos, &rad, 0.0) {
-        let (a, b) = (&ps[i], &ps[j]);
-        if bonded.contains(&(a.id.min(b.id), a.id.max(b.id))) {
-            continue;
-        }
-        let x = a.radius + b.radius - (a.position - b.position).length();
-        let frac = x / a.radius.min(b.radius);
-        if frac > s.guards.stop {
-            let (path, what) = origin(a, ps, names);
-            let (_, what_b) = origin(b, ps, names);
-            issues.push(loc.issue(
-                &path,
-                format!(
-                    "particles {} ({what}) and {} ({what_b}) start with an overlap of {:.0} % of the smaller radius, beyond the stop guard ({:.0} %): the run would stop at its first step. Separate them, bond them, or raise `guards.stop`",
-                    a.id, b.id, 100.0 * frac, 100.0 * s.guards.stop
-                ),
-            ));
-            return;
-        }
-    }
-}
-
-pub fn sphere_mass(density: f64, r: f64) -> f64 {
-    density * 4.0 / 3.0 * std::f64::consts::PI * r * r * r
-}
-
-/// Sequential random placement with rejection on a cell grid. Positions are
-/// generated in cell order afterwards so ids start spatially coherent.
-fn pack(pk: &PackingSpec, seed: u64, body: u64) -> Result<Vec<(DVec3, f64, DVec3)>, String> {
-    let mut rng = keyed_rng(seed, 2, body);
-    let n = pk.count as usize;
-    let (rmin, rmax) = match pk.radius {
-        RadiusDist::Fixed(r) => (r, r),
-        RadiusDist::Uniform(a, b) => (a, b),
-    };
-    let lo = pk.min + DVec3::splat(rmax);
-    let hi = pk.max - DVec3::splat(rmax);
-    if lo.x > hi.x || lo.y > hi.y || lo.z > hi.z {
-        return Err("the box is smaller than one sphere".into());
-    }
-    let vol = (pk.max - pk.min).element_product();
-    let sphere_vol = 4.0 / 3.0 * std::f64::consts::PI * ((rmin + rmax) / 2.0).powi(3) * n as f64;
-    if sphere_vol > 0.5 * vol {
-        return Err(format!(
-            "{} spheres fill {:.0} % of the box; random sequential placement cannot exceed ~35 %: enlarge the box or place fewer",
-            n,
-            100.0 * sphere_vol / vol
-        ));
-    }
-    // Occupied cells only (a sparse map): a tiny sphere in a huge box must
-    // not allocate a cell per unit of volume.
-    let cell = 2.0 * rmax;
-    let key = |p: DVec3| -> (i64, i64, i64) {
-        let c = ((p - pk.min) / cell).floor();
-        (c.x as i64, c.y as i64, c.z as i64)
-    };
-    let mut grid: std::collections::HashMap<(i64, i64, i64), Vec<u32>> =
-        std::collections::HashMap::new();
-    let mut out: Vec<(DVec3, f64, DVec3)> = Vec::with_capacity(n);
-    let max_tries = 200 * n + 10_000;
-    let mut tries = 0;
-    while out.len() < n {
-        tries += 1;
-        if tries > max_tries {
-            return Err(format!(
-                "placed only {} of {} spheres: the box is too crowded",
-                out.len(),
-                n
-            ));
-        }
-        let r = if rmax > rmin {
-            rng.random_range(rmin..=rmax)
-        } else {
-            rmin
-        };
-        let p = DVec3::new(
-            rng.random_range(pk.min.x + r..=pk.max.x - r),
-            rng.random_range(pk.min.y + r..=pk.max.y - r),
-            rng.random_range(pk.min.z + r..=pk.max.z - r),
-        );
-        let (cx, cy, cz) = key(p);
-        let mut ok = true;
-        'scan: for z in cz - 1..=cz + 1 {
-            for y in cy - 1..=cy + 1 {
-                for x in cx - 1..=cx + 1 {
-                    for &q in grid.get(&(x, y, z)).map(|v| v.as_slice()).unwrap_or(&[]) {
-                        let (qp, qr, _) = out[q as usize];
-                        if (qp - p).length_squared() < (qr + r) * (qr + r) {
-                            ok = false;
-                            break 'scan;
-                        }
-                    }
-                }
-            }
-        }
-        if ok {
-            let v = if pk.speed > 0.0 {
-                loop {
-                    let v = DVec3::new(
-                        rng.random_range(-1.0..1.0),
-                        rng.random_range(-1.0..1.0),
-                        rng.random_range(-1.0..1.0),
-                    );
-                    if v.length_squared() <= 1.0 {
-                        break v * pk.speed;
-                    }
-                }
-            } else {
-                DVec3::ZERO
-            };
-            grid.entry((cx, cy, cz)).or_default().push(out.len() as u32);
-            out.push((p, r, v));
-        }
-    }
-    // Cell order (z, y, x, then placement order) gives spatially coherent ids.
-    let mut keyed: Vec<((i64, i64, i64), usize)> = out
-        .iter()
-        .enumerate()
-        .map(|(k, (p, _, _))| {
-            let (x, y, z) = key(*p);
-            ((z, y, x), k)
-        })
-        .collect();
-    keyed.sort_unstable();
-    Ok(keyed.into_iter().map(|(_, k)| out[k]).collect())
-}
-
-/// Bond a body's particles by `spec` (docs/physics.md §5).
-pub fn make_bonds(
-    spec: &BondSpec,
-    members: &[BuiltParticle],
-    materials: &MaterialTable,
-    seed: u64,
-) -> Result<Vec<BuiltBond>, String> {
-    let gap = match spec.rule {
-        BondRule::Overlapping => 0.0,
-        BondRule::WithinGap(g) => g,
-    };
-    let pos: Vec<DVec3> = members.iter().map(|p| p.position).collect();
-    let rad: Vec<f64> = members.iter().map(|p| p.radius).collect();
-    // A gap as wide as the body, or particles piled on each other, bond
-    // every pair with every other: count before listing them.
-    let bound = super::memory::pair_bound(&pos, &rad, gap);
-    super::memory::fits(
-        bound * super::memory::BYTES_PER_BOND as u128,
-        &format!(
-            "this bonding rule could bond up to {bound} pairs of the body's {} particles, which",
-            members.len()
-        ),
-    )?;
-    let mut out = Vec::new();
-    for (i, j) in crate::engine::geom::pairs_within(&pos, &rad, gap) {
-        let (a, b) = (&members[i], &members[j]);
-        let key = crate::engine::resources::pair_key(a.id, b.id);
-        let mut rng = keyed_rng(seed, 3, key);
-        let youngs = draw(&spec.youngs, &mut rng);
-        let s_eff = 0.5 * (a.radius + b.radius);
-        let area = std::f64::consts::PI * s_eff * s_eff;
-        let rho0 = (b.position - a.position).length();
-        let sum = a.radius + b.radius;
-        let k_n = materials.params(a.material, b.material).k_n;
-        let z = if rho0 < sum {
-            rho0 * youngs * area / (k_n * (sum - rho0) + youngs * area)
-        } else {
-            rho0
-        };
-        let limit = match &spec.limit {
-            LimitSpec::DefaultStrain => TensileLimit::Strain(sum / z - 1.0),
-            LimitSpec::Strain(d) => TensileLimit::Strain(draw(d, &mut rng)),
-            LimitSpec::Stress(d) => TensileLimit::Stress(draw(d, &mut rng)),
-        };
-        let mu = a.mass * b.mass / (a.mass + b.mass);
-        let damping = match spec.damping {
-            BondDampingSpec::Coefficient(g) => g,
-            BondDampingSpec::CriticalFraction(f) => f * (4.0 * mu * youngs * area / z).sqrt(),
-        };
-        out.push(BuiltBond {
-            a: a.id.min(b.id),
-            b: a.id.max(b.id),
-            z,
-            rho0,
-            youngs,
-            area,
-            damping,
-            limit,
-            repulsive: spec.repulsive,
-            intact: true,
-        });
-    }
-    Ok(out)
 }
