@@ -86,6 +86,7 @@ registry! {
     Cohesion => cohesion,
     VanDerWaals(van_der_waals::Spec) => van_der_waals,
     Tether(tether::Spec) => tether,
+    Mould(mould::Spec) => mould,
     Gravity(gravity::Spec) => gravity,
     FragmentLabel(fragment_label::Spec) => fragment_label,
 }
