@@ -86,6 +86,9 @@ pub enum Command {
     BuildTarget {
         /// Recipe file (RON).
         recipe: PathBuf,
+        /// Override a recipe field: --set seed=3 (a random target's seed)
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        sets: Vec<String>,
         /// Output directory for the stages and the final body file.
         #[arg(long)]
         out: Option<PathBuf>,
@@ -137,9 +140,12 @@ pub fn main() -> ExitCode {
             threads,
             quiet,
         } => crate::tools::sweep::main(&sweep, out, threads, quiet),
-        Command::BuildTarget { recipe, out, quiet } => {
-            crate::tools::build_target::main(&recipe, out, quiet)
-        }
+        Command::BuildTarget {
+            recipe,
+            sets,
+            out,
+            quiet,
+        } => crate::tools::build_target::main(&recipe, &sets, out, quiet),
         Command::Render(args) => crate::tools::render_cli::main(&args),
         Command::Report(args) => crate::tools::report::main(&args),
         Command::Accuracy(args) => crate::tools::accuracy::main(&args),

@@ -25,6 +25,12 @@
 //! Every product is also copied to `out/`; products of `result` stages are
 //! the finished targets and `out/target.json` reports their properties.
 //!
+//! A stage may also `fill`: pour seeded random beads into its scene's
+//! `Mould` before the scene runs ([`fill`]; the random targets of
+//! `scenes/target/random/`). The recipe's `seed` keys those draws, and
+//! `--set seed=N` (any recipe field, like a scene's `--set`) makes another
+//! target from the same recipe.
+//!
 //! The recipe, the syntax of every stage scene and every file a stage loads
 //! are checked before anything runs, so a typo in the last stage fails in a
 //! second, not after the whole build; a scene's values are checked (located,
@@ -33,6 +39,7 @@
 //! 2 bad input, 3 a numerical guard stopped a stage, 4 an I/O error, 130
 //! interrupted.
 
+pub mod fill;
 mod properties;
 mod stage;
 
@@ -58,6 +65,10 @@ pub struct Recipe {
     /// Free text, copied to `target.json`.
     #[serde(default)]
     pub name: String,
+    /// Seed of the random fills (`fill` stages): the same seed gives the same
+    /// target bit for bit; `--set seed=N` makes another. Default 0.
+    #[serde(default)]
+    pub seed: u64,
     /// The stages, run in this order.
     pub stages: Vec<StageSpec>,
 }
@@ -80,6 +91,9 @@ pub struct StageSpec {
     /// The product is a finished target: reported in `target.json`. Default false.
     #[serde(default)]
     pub result: bool,
+    /// Pour beads into the scene's `Mould` before it runs (see [`fill`]). Default none.
+    #[serde(default)]
+    pub fill: Option<fill::FillSpec>,
 }
 
 fn yes() -> bool {
@@ -148,6 +162,24 @@ pub struct StageReport {
     pub max_speed_at_end: f64,
     /// Largest overlap the guards saw, as a fraction of the smaller radius.
     pub max_overlap_fraction: f64,
+    /// What a `fill` stage poured. Absent for other stages.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fill: Option<FillReport>,
+}
+
+/// What a `fill` stage poured, and where.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct FillReport {
+    pub file: String,
+    pub count: u64,
+    pub radius: f64,
+    /// The recipe seed, and the stage index that keys this fill's draws.
+    pub seed: u64,
+    pub key: u64,
+    /// Where the region began along the mould axis (from the mould's centre
+    /// point) and its length \[m\].
+    pub base: f64,
+    pub height: f64,
 }
 
 /// A reported target: where it is and what it is.
@@ -162,6 +194,12 @@ pub struct TargetReport {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct BuildReport {
     pub recipe: String,
+    /// `--set` overrides applied to the recipe.
+    #[serde(default)]
+    pub sets: Vec<String>,
+    /// The recipe's seed (after overrides).
+    #[serde(default)]
+    pub seed: u64,
     pub name: String,
     pub sinter_version: String,
     pub git_commit: String,
@@ -181,12 +219,42 @@ struct Stage {
     inputs: Vec<String>,
     /// Contraction applied to the loaded bodies (for `porosity_as_packed`).
     contraction: f64,
+    /// A fill stage's beads, drawn at check time relative to the region's base.
+    fill: Option<PreparedFill>,
 }
 
-/// Read and check a recipe and all its stage scenes, without running anything.
-fn prepare(recipe: &Path) -> Result<(Recipe, Vec<Stage>), BuildError> {
-    let text = crate::scene::read_text(recipe)?;
-    let r: Recipe = crate::scene::parse(recipe, &text)?;
+struct PreparedFill {
+    spec: fill::FillSpec,
+    mould: crate::systems::mould::Spec,
+    placed: Vec<fill::Placed>,
+    seed: u64,
+    key: u64,
+}
+
+/// Read and check a recipe (after `--set` overrides) and all its stage
+/// scenes, without running anything.
+fn prepare(recipe: &Path, sets: &[String]) -> Result<(Recipe, Vec<Stage>), BuildError> {
+    let original = crate::scene::read_text(recipe)?;
+    let mut r: Recipe = crate::scene::parse(recipe, &original)?;
+    // Overrides one at a time, so an error one causes is blamed on it and
+    // not on a position in text the user never wrote.
+    let mut text = original.clone();
+    for s in sets {
+        let next = crate::scene::apply_sets(recipe, &text, std::slice::from_ref(s))?;
+        r = crate::scene::parse(recipe, &next).map_err(|mut e| {
+            for i in &mut e.issues {
+                i.message = format!(
+                    "`--set {s}` (overriding {}): {}",
+                    recipe.display(),
+                    i.message
+                );
+                i.file = PathBuf::from("--set");
+                i.at = None;
+            }
+            e
+        })?;
+        text = next;
+    }
     let loc = Locator::for_text(recipe, &text);
     let dir = recipe.parent().unwrap_or(Path::new("."));
     let mut issues: Vec<SceneIssue> = Vec::new();
@@ -261,9 +329,21 @@ fn prepare(recipe: &Path) -> Result<(Recipe, Vec<Stage>), BuildError> {
         }
         let mut inputs = Vec::new();
         let contraction = scene.bodies.iter().map(|b| b.contract).fold(0.0, f64::max);
+        let fill = match &sp.fill {
+            None => None,
+            Some(f) => match prepare_fill(f, &r, i, &products, &scene, &loc, &sloc) {
+                Ok(pf) => Some(pf),
+                Err(mut e) => {
+                    issues.append(&mut e);
+                    continue;
+                }
+            },
+        };
         for (bi, b) in scene.bodies.iter().enumerate() {
             if let BodySource::File(f) = &b.source {
-                if products.contains(f) {
+                if sp.fill.as_ref().is_some_and(|fl| &fl.file == f) {
+                    // Written by this stage's fill, checked by `prepare_fill`.
+                } else if products.contains(f) {
                     if !inputs.contains(f) {
                         inputs.push(f.clone());
                     }
@@ -291,12 +371,115 @@ fn prepare(recipe: &Path) -> Result<(Recipe, Vec<Stage>), BuildError> {
             product,
             inputs,
             contraction,
+            fill,
         });
     }
     if issues.is_empty() {
         Ok((r, stages))
     } else {
         Err(SceneError { issues }.into())
+    }
+}
+
+/// Check a stage's `fill` against its scene and draw its beads.
+fn prepare_fill(
+    f: &fill::FillSpec,
+    r: &Recipe,
+    index: usize,
+    products: &[String],
+    scene: &Scene,
+    loc: &Locator,
+    sloc: &Locator,
+) -> Result<PreparedFill, Vec<SceneIssue>> {
+    let at = |field: &str| format!("stages[{index}].fill.{field}");
+    let mut issues = Vec::new();
+    if !is_plain_body_name(&f.file) {
+        issues.push(loc.issue(
+            &at("file"),
+            format!("`{}`: the fill's body file must be a plain file name ending in .body.ron (it is written to the stage directory)", f.file),
+        ));
+    } else if products.contains(&f.file) || scene.output.body_file.as_ref() == Some(&f.file) {
+        issues.push(loc.issue(
+            &at("file"),
+            format!(
+                "`{}` is also a stage's product; name the fill's beads differently",
+                f.file
+            ),
+        ));
+    }
+    let loading: Vec<usize> = scene
+        .bodies
+        .iter()
+        .enumerate()
+        .filter(|(_, b)| matches!(&b.source, BodySource::File(x) if *x == f.file))
+        .map(|(bi, _)| bi)
+        .collect();
+    if loading.len() != 1 {
+        issues.push(sloc.issue(
+            "bodies",
+            format!(
+                "the recipe pours beads into `{}` for this scene (stages[{index}].fill.file), so exactly one body must load it with `source: File(\"{}\")`; {} do",
+                f.file,
+                f.file,
+                loading.len()
+            ),
+        ));
+    }
+    // The fill is drawn in the mould's frame from the files as written, so
+    // no body may move, turn or shrink what it loads.
+    for (bi, b) in scene.bodies.iter().enumerate() {
+        if b.offset != glam::DVec3::ZERO || b.rotate.is_some() || b.contract != 0.0 {
+            issues.push(sloc.issue(
+                &format!("bodies[{bi}]"),
+                "in a fill stage bodies are loaded as they are: remove `offset`, `rotate` and `contract` (the beads are poured into the mould where it stands)",
+            ));
+        }
+    }
+    let Some(mould) = fill::mould_of(scene) else {
+        issues.push(sloc.issue(
+            "effects",
+            "a fill stage pours beads into a mould: add `Mould(radius: .., k_n: ..)` to `effects`",
+        ));
+        return Err(issues);
+    };
+    let loads_products = scene
+        .bodies
+        .iter()
+        .any(|b| matches!(&b.source, BodySource::File(x) if products.contains(x)));
+    let a = mould.axis.normalize_or_zero();
+    let floor = scene
+        .walls
+        .iter()
+        .any(|w| w.normal.normalize_or_zero().dot(a) > 1.0 - 1e-9);
+    if !loads_products && !floor {
+        issues.push(sloc.issue(
+            "walls",
+            "nothing to pour onto: a fill stage needs a floor (a wall whose normal points along the mould's axis) or beads from an earlier stage",
+        ));
+    }
+    let key = index as u64;
+    let placed = match fill::scatter(f, mould.radius, r.seed, key) {
+        Ok(p) => p,
+        Err(e) => {
+            let field = match e {
+                fill::FillError::NoBeads => "count",
+                fill::FillError::BadRadius(_) | fill::FillError::TooWide { .. } => "radius",
+                fill::FillError::BadHeight { .. } | fill::FillError::NoRoom { .. } => "height",
+            };
+            issues.push(loc.issue(&at(field), e.to_string()));
+            Vec::new()
+        }
+    };
+    if issues.is_empty() {
+        Ok(PreparedFill {
+            spec: f.clone(),
+            mould: mould.clone(),
+            placed,
+            seed: r.seed,
+            key,
+        })
+    } else {
+        Err(issues)
     }
 }
 
@@ -333,8 +516,23 @@ pub fn default_out(recipe: &Path) -> PathBuf {
 
 /// Run a recipe into `out`. Nothing outside `out` is written.
 pub fn build(recipe: &Path, out: &Path, quiet: bool) -> Result<BuildReport, BuildError> {
+    build_with(recipe, &[], out, quiet)
+}
+
+/// [`build`] with `--set path=value` overrides of the recipe (e.g. `seed=3`).
+pub fn build_with(
+    recipe: &Path,
+    sets: &[String],
+    out: &Path,
+    quiet: bool,
+) -> Result<BuildReport, BuildError> {
     let t0 = Instant::now();
-    let (r, stages) = prepare(recipe)?;
+    let (r, stages) = prepare(recipe, sets)?;
+    // How the products say they were made.
+    let mut command = format!("sinter build-target {}", recipe.display());
+    for s in sets {
+        command.push_str(&format!(" --set {s}"));
+    }
     if out.exists() && !out.is_dir() {
         return Err(BuildError::Input(format!(
             "error: --out {}: exists and is not a directory",
@@ -346,9 +544,9 @@ pub fn build(recipe: &Path, out: &Path, quiet: bool) -> Result<BuildReport, Buil
     let mut reports = Vec::new();
     let mut targets = Vec::new();
     for (i, st) in stages.iter().enumerate() {
-        let (report, text) = run_stage(st, i, stages.len(), out, &carried, quiet)?;
+        let (report, text) = run_stage(st, i, stages.len(), out, &carried, &command, quiet)?;
         let product_path = out.join(&st.stem).join(&st.product);
-        let text = finish_product(&product_path, &text, &st.spec, &st.stem, recipe)?;
+        let text = finish_product(&product_path, &text, &st.spec, &st.stem, &command)?;
         let top = out.join(&st.product);
         crate::io::output::atomic_write(&top, text.as_bytes()).map_err(|e| io_err(&top, e))?;
         if st.spec.result {
@@ -364,6 +562,8 @@ pub fn build(recipe: &Path, out: &Path, quiet: bool) -> Result<BuildReport, Buil
     }
     let report = BuildReport {
         recipe: recipe.display().to_string(),
+        sets: sets.to_vec(),
+        seed: r.seed,
         name: r.name.clone(),
         sinter_version: env!("CARGO_PKG_VERSION").to_string(),
         git_commit: crate::io::summary::GIT_COMMIT.to_string(),
@@ -383,10 +583,10 @@ pub fn build(recipe: &Path, out: &Path, quiet: bool) -> Result<BuildReport, Buil
 }
 
 /// The `build-target` subcommand.
-pub fn main(recipe: &Path, out: Option<PathBuf>, quiet: bool) -> ExitCode {
+pub fn main(recipe: &Path, sets: &[String], out: Option<PathBuf>, quiet: bool) -> ExitCode {
     let out = out.unwrap_or_else(|| default_out(recipe));
     crate::engine::signals::install();
-    match build(recipe, &out, quiet) {
+    match build_with(recipe, sets, &out, quiet) {
         Ok(rep) => {
             if !quiet {
                 for t in &rep.targets {

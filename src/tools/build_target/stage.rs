@@ -7,10 +7,11 @@ use std::path::Path;
 
 use glam::DVec3;
 
-use super::{BuildError, Stage, StageReport, StageSpec, io_err};
+use super::{BuildError, FillReport, PreparedFill, Stage, StageReport, StageSpec, fill, io_err};
 use crate::engine::error::{SceneError, SimError};
 use crate::engine::sim::{RunOptions, Simulation};
 use crate::scene::body_file::BodyFile;
+use crate::scene::schema::Scene;
 
 /// The product as later stages see it: at rest and/or centred as the stage
 /// asks, its provenance naming the recipe and stage and what was done.
@@ -19,13 +20,11 @@ pub(super) fn finish_product(
     text: &str,
     spec: &StageSpec,
     stage: &str,
-    recipe: &Path,
+    command: &str,
 ) -> Result<String, BuildError> {
     let mut body: BodyFile = crate::scene::parse(path, text)?;
-    body.provenance.push_str(&format!(
-        "; stage {stage} of `sinter build-target {}`",
-        recipe.display()
-    ));
+    body.provenance
+        .push_str(&format!("; stage {stage} of `{command}`"));
     if spec.at_rest {
         for p in &mut body.particles {
             p.velocity = DVec3::ZERO;
@@ -80,6 +79,49 @@ fn blame_original(mut e: SceneError, copy: &Path, original: &Path) -> SceneError
     e
 }
 
+/// Write a fill stage's beads where its scene loads them: the region's
+/// base is the top of what the scene already holds, known only now.
+fn pour(
+    pf: &PreparedFill,
+    st: &Stage,
+    dir: &Path,
+    carried: &BTreeMap<String, String>,
+    command: &str,
+) -> Result<FillReport, BuildError> {
+    let scene: Scene = crate::scene::parse(&st.path, &st.text)?;
+    let mut loaded = Vec::new();
+    for name in &st.inputs {
+        loaded.push(crate::scene::parse::<BodyFile>(
+            &dir.join(name),
+            &carried[name],
+        )?);
+    }
+    let base = fill::base(&pf.mould, &scene, &loaded.iter().collect::<Vec<_>>())
+        .expect("checked: a fill stage has a floor or loads beads");
+    let f = &pf.spec;
+    let body = fill::body(
+        f,
+        &pf.mould,
+        base,
+        &pf.placed,
+        format!(
+            "random fill of stage {} of `{}`: {} beads of radius {:e} m scattered in the mould (radius {:e} m) over {:e} m above {:e} m along its axis, seed {}, key {}",
+            st.stem, command, f.count, f.radius, pf.mould.radius, f.height, base, pf.seed, pf.key
+        ),
+    );
+    let p = dir.join(&f.file);
+    crate::io::output::atomic_write(&p, body_text(&body).as_bytes()).map_err(|e| io_err(&p, e))?;
+    Ok(FillReport {
+        file: f.file.clone(),
+        count: f.count,
+        radius: f.radius,
+        seed: pf.seed,
+        key: pf.key,
+        base,
+        height: f.height,
+    })
+}
+
 /// Run one stage; returns its report and its product's text (as written).
 pub(super) fn run_stage(
     st: &Stage,
@@ -87,6 +129,7 @@ pub(super) fn run_stage(
     count: usize,
     out: &Path,
     carried: &BTreeMap<String, String>,
+    command: &str,
     quiet: bool,
 ) -> Result<(StageReport, String), BuildError> {
     let dir = out.join(&st.stem);
@@ -95,6 +138,10 @@ pub(super) fn run_stage(
         let p = dir.join(name);
         crate::io::output::atomic_write(&p, carried[name].as_bytes()).map_err(|e| io_err(&p, e))?;
     }
+    let fill = match &st.fill {
+        Some(pf) => Some(pour(pf, st, &dir, carried, command)?),
+        None => None,
+    };
     let file_name = st.path.file_name().expect("checked: a .ron file name");
     let copy = dir.join(file_name);
     crate::io::output::atomic_write(&copy, st.text.as_bytes()).map_err(|e| io_err(&copy, e))?;
@@ -166,6 +213,7 @@ pub(super) fn run_stage(
         wall_seconds: sim.wall_seconds,
         max_speed_at_end: max_speed(&product_path, &text)?,
         max_overlap_fraction: sim.res.guards.max_fraction,
+        fill,
     };
     if !quiet {
         eprintln!(
