@@ -203,7 +203,7 @@ impl WallHistory {
 /// Broken bonds per failure mode; whether bonds failed in tension or in
 /// shear is what tells the two tensile criteria apart (or shows they never
 /// came into play).
-fn break_modes(path: &Path) -> Result<Option<Vec<(String, usize)>>, ReportError> {
+pub(super) fn break_modes(path: &Path) -> Result<Option<Vec<(String, usize)>>, ReportError> {
     if !path.exists() {
         return Ok(None);
     }

@@ -143,12 +143,12 @@ impl ImpactReport {
 }
 
 /// How the impact point of a row is read.
-enum AimSource {
+pub(super) enum AimSource {
     Tuple(usize),
     Pair(usize, usize),
 }
 
-fn find_aim(csv: &Csv) -> Result<(AimSource, String, Option<usize>), ReportError> {
+pub(super) fn find_aim(csv: &Csv) -> Result<(AimSource, String, Option<usize>), ReportError> {
     let p = "projectiles[0].aim";
     let drawn = csv.col(p);
     if let Some(c) = csv.col(&format!("{p}:centre")) {
@@ -178,7 +178,7 @@ fn find_aim(csv: &Csv) -> Result<(AimSource, String, Option<usize>), ReportError
     ))
 }
 
-fn read_aim(csv: &Csv, row: usize, src: &AimSource) -> Result<(f64, f64), ReportError> {
+pub(super) fn read_aim(csv: &Csv, row: usize, src: &AimSource) -> Result<(f64, f64), ReportError> {
     let (line, cells) = &csv.rows[row];
     match *src {
         AimSource::Tuple(c) => match parse_tuple(&cells[c]).as_deref() {

@@ -18,6 +18,7 @@ use crate::io::csv::CsvError;
 use crate::tools::plot::PlotError;
 
 mod brazilian;
+mod discrimination;
 mod figures;
 mod impact;
 mod paper;
@@ -27,6 +28,10 @@ mod tables;
 pub use crate::io::csv::Csv;
 pub use brazilian::{
     BrazilianOpts, BrazilianReport, PlateGroup, PlateRun, WallHistory, brazilian, tensile_strength,
+};
+pub use discrimination::{
+    DiscriminationReport, ReadingImpact, ReadingPlate, discrimination, discrimination_markdown,
+    write_discrimination,
 };
 pub use figures::{write_brazilian, write_impact};
 pub use impact::{BEST_RUNS, EnsembleStats, ImpactReport, PointStats, ScoredRun, SetStats, impact};
@@ -75,6 +80,14 @@ pub enum ReportKind {
         #[arg(long, value_name = "M")]
         thickness: Option<f64>,
     },
+    /// Discrimination study: every reading of the bond model (the sweeps' `name` column) against the paper's impact and Brazilian results (docs/discrimination.md).
+    Discrimination {
+        /// A folder holding one `sinter sweep` output folder per experiment (impact sweeps and Brazilian sweeps).
+        dir: PathBuf,
+        /// Output folder. Default: DIR/report.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
 }
 
 pub fn main(args: &ReportArgs) -> ExitCode {
@@ -102,6 +115,10 @@ pub fn main(args: &ReportArgs) -> ExitCode {
                 write_brazilian(&r, &out).map(|files| (files, r.notes.clone()))
             })
         }
+        ReportKind::Discrimination { dir, out } => discrimination(dir).and_then(|r| {
+            let out = out.clone().unwrap_or_else(|| dir.join("report"));
+            write_discrimination(&r, &out).map(|files| (files, r.notes.clone()))
+        }),
     };
     match result {
         Ok((files, notes)) => {
