@@ -20,7 +20,7 @@ use crate::laws::contact::{Coeffs, Geom, Kin, Tally, evaluate};
 use crate::engine::error::SimError;
 use crate::engine::par::CHUNK;
 use crate::engine::resources::{ContactHistory, Dyn, FrictionOrder, NO_BOND, PairOut, Resources};
-use crate::engine::schedule::{Stage, System};
+use crate::engine::schedule::{Need, Stage, System};
 
 /// `Contact` takes no parameters: the laws come from the material pairs.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
@@ -47,8 +47,8 @@ impl System for Contact {
     fn stage(&self) -> Stage {
         Stage::Force
     }
-    fn requires(&self) -> &'static [&'static str] {
-        &["neighbour_search"]
+    fn requires(&self) -> &'static [Need] {
+        &[Need::Pairs]
     }
     fn neighbour_range(&self) -> Option<f64> {
         Some(0.0)

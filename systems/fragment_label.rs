@@ -6,7 +6,8 @@
 //! excluded from the target statistics (mass fractions are of the target).
 //!
 //! Runs at output intervals, at log intervals when a stop rule needs it, and
-//! at the end. It also evaluates the `FragmentsSeparated` stop rule.
+//! at the end. The `FragmentsSeparated` stop rule reads its labels
+//! (`stop_when`).
 
 use serde::{Deserialize, Serialize};
 
@@ -62,8 +63,6 @@ pub fn build(spec: &Spec, ctx: &BuildCtx) -> Result<Box<dyn System>, String> {
         every,
         log_every,
         stop,
-        last_break_time: 0.0,
-        seen_breaks: 0,
     }))
 }
 
@@ -72,8 +71,6 @@ pub struct FragmentLabel {
     every: Option<crate::engine::sim::Cadence>,
     log_every: crate::engine::sim::Cadence,
     stop: Option<StopRule>,
-    last_break_time: f64,
-    seen_breaks: usize,
 }
 
 impl System for FragmentLabel {
@@ -84,23 +81,11 @@ impl System for FragmentLabel {
         Stage::PostStep
     }
     fn run(&mut self, _world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
-        if res.breaks.len() > self.seen_breaks {
-            self.last_break_time = res.breaks.last().map_or(0.0, |b| b.time);
-            self.seen_breaks = res.breaks.len();
-        }
         let step = res.step;
         let at_output = res.priming || self.every.is_some_and(|e| e.due(step, res.time, res.h));
         let at_log = self.stop.is_some() && self.log_every.due(step, res.time, res.h);
         if at_output || at_log {
             res.fragments = Some(label(res, self.link));
-        }
-        if at_log
-            && !res.priming
-            && let Some(StopRule::FragmentsSeparated { quiet, min_time }) = self.stop
-        {
-            res.stop_requested = res.time >= min_time
-                && res.time - self.last_break_time >= quiet
-                && !fragments_touch(res);
         }
         Ok(())
     }
@@ -146,7 +131,7 @@ pub fn label(res: &Resources, link: Link) -> FragmentState {
 }
 
 /// Whether two different target fragments are in contact now.
-fn fragments_touch(res: &Resources) -> bool {
+pub fn fragments_touch(res: &Resources) -> bool {
     let Some(f) = &res.fragments else { return true };
     let st = &res.state;
     (0..res.pairs.len()).any(|k| {

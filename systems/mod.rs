@@ -16,11 +16,13 @@
 //! variant, the schedule slot and the timer label all come from that line.
 
 // Engine systems, scheduled by the engine itself.
+pub mod assemble;
 pub mod bond_break;
 pub mod drift;
 pub mod kick;
 pub mod neighbour_search;
 pub mod output;
+pub mod stop_when;
 
 use crate::engine::schedule::System;
 

@@ -40,9 +40,6 @@ pub struct Output {
     pub index: u64,
     /// The ledger at the last log row.
     pub last_ledger: EnergyLedger,
-    /// `WallForceDrop` stop rule: (wall name, min force, fraction) and the peak so far.
-    pub force_drop: Option<(String, f64, f64)>,
-    peak_force: f64,
     /// Stream lengths to cut back to and append from (resuming a checkpoint).
     resume: Option<OutputState>,
     /// VTK snapshot writer, called with (dir, state, snapshot index) at each snapshot.
@@ -63,7 +60,6 @@ pub type VtkHook = fn(&std::path::Path, &Resources, u64) -> std::io::Result<()>;
 struct OutputState {
     index: u64,
     streams: Vec<StreamMark>,
-    peak_force: f64,
     run_id: String,
     owned: BTreeSet<String>,
 }
@@ -86,8 +82,6 @@ impl Output {
             last_ledger: EnergyLedger::default(),
             resume: None,
             vtk: None,
-            force_drop: None,
-            peak_force: 0.0,
             scene: None,
             run_id: String::new(),
             owned: BTreeSet::new(),
@@ -171,15 +165,6 @@ impl Output {
             }
         }
         res.breaks_unflushed = res.breaks.len();
-        if let Some((wall, min_force, fraction)) = &self.force_drop
-            && let Some(k) = res.walls.name.iter().position(|n| n == wall)
-        {
-            let f = res.walls.force[k].length();
-            self.peak_force = self.peak_force.max(f);
-            if !res.priming && self.peak_force > *min_force && f < fraction * self.peak_force {
-                res.stop_requested = true;
-            }
-        }
         if let Some(w) = &mut self.walls {
             for k in 0..res.walls.len() {
                 let f = res.walls.force[k];
@@ -284,9 +269,27 @@ impl Output {
     }
 }
 
+impl crate::engine::schedule::RunWriter for Output {
+    fn run_id(&self) -> &str {
+        &self.run_id
+    }
+    fn dir(&self) -> Option<&std::path::Path> {
+        self.dir.as_deref()
+    }
+    fn marks(&self) -> Vec<StreamMark> {
+        Output::marks(self)
+    }
+    fn write_manifest(&self, state: &str, step: u64, extra: &[&str]) -> std::io::Result<()> {
+        Output::write_manifest(self, state, step, extra)
+    }
+}
+
 impl System for Output {
     fn name(&self) -> &'static str {
         "output"
+    }
+    fn run_writer(&self) -> Option<&dyn crate::engine::schedule::RunWriter> {
+        Some(self)
     }
     fn stage(&self) -> Stage {
         Stage::Output
@@ -352,7 +355,6 @@ impl System for Output {
         let st = OutputState {
             index: self.index,
             streams: self.marks(),
-            peak_force: self.peak_force,
             run_id: self.run_id.clone(),
             owned: self.owned.clone(),
         };
@@ -361,7 +363,6 @@ impl System for Output {
     fn load(&mut self, state: &[u8]) -> Result<(), String> {
         let st: OutputState = postcard::from_bytes(state).map_err(|e| e.to_string())?;
         self.index = st.index;
-        self.peak_force = st.peak_force;
         self.run_id = st.run_id.clone();
         self.owned = st.owned.clone();
         self.resume = Some(st);

@@ -14,7 +14,7 @@ use crate::laws::contact::{Coeffs, Geom, Kin, Tally, evaluate};
 use crate::engine::error::SimError;
 use crate::engine::par::CHUNK;
 use crate::engine::resources::{ContactHistory, FrictionOrder, PairOut, Resources};
-use crate::engine::schedule::{Stage, System};
+use crate::engine::schedule::{Need, Stage, System};
 
 /// `WallContact` takes no parameters: the laws come from the material pairs.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
@@ -40,8 +40,8 @@ impl System for WallContact {
     fn stage(&self) -> Stage {
         Stage::Force
     }
-    fn requires(&self) -> &'static [&'static str] {
-        &["neighbour_search"]
+    fn requires(&self) -> &'static [Need] {
+        &[Need::WallPairs]
     }
     fn run(&mut self, _world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
         let tally = match (self.rt, res.params.energy_ledger) {

@@ -198,7 +198,7 @@ pub fn capture(sim: &mut Simulation) -> Checkpoint {
     let output = output_of(sim);
     Checkpoint {
         sinter_version: env!("CARGO_PKG_VERSION").to_string(),
-        run_id: output.map_or(String::new(), |o| o.run_id.clone()),
+        run_id: output.map_or(String::new(), |o| o.run_id().to_string()),
         scene_path: crate::io::paths::absolute(&sim.loaded.source.path),
         scene_text: sim.loaded.source.text.clone(),
         scene_sha256: crate::io::summary::content_hash(&sim.loaded.source.text),
@@ -232,12 +232,9 @@ pub fn capture(sim: &mut Simulation) -> Checkpoint {
     }
 }
 
-/// The output system of `sim`, if it has one.
-pub fn output_of(sim: &Simulation) -> Option<&crate::systems::output::Output> {
-    sim.schedule
-        .systems
-        .iter()
-        .find_map(|s| s.as_any()?.downcast_ref::<crate::systems::output::Output>())
+/// The run's writer (the output system), if the schedule has one.
+pub fn output_of(sim: &Simulation) -> Option<&dyn crate::engine::schedule::RunWriter> {
+    sim.schedule.systems.iter().find_map(|s| s.run_writer())
 }
 
 /// Encode with the versioned header and the trailing checksum.
@@ -302,9 +299,7 @@ pub fn write(sim: &mut Simulation, path: &Path) -> std::io::Result<()> {
     crate::io::atomic::write(path, &encode(&c)).map_err(|e| e.into_io())?;
     if let Some(o) = output_of(sim) {
         let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
-        let own = name
-            .as_deref()
-            .filter(|_| o.dir.as_deref() == path.parent());
+        let own = name.as_deref().filter(|_| o.dir() == path.parent());
         o.write_manifest("checkpoint", c.step, own.as_slice())?;
     }
     Ok(())
@@ -454,7 +449,7 @@ pub fn restore_from(
 /// The dense particle, bond and wall arrays from the entities.
 fn fill_dense_state(sim: &mut Simulation) {
     let (world, res) = sim.entities_and_resources();
-    crate::systems::drift::rebuild_state(world, &mut res.state);
+    crate::engine::sync::rebuild_state(world, &mut res.state);
     let mut walls: Vec<(hecs::Entity, Wall, DVec3)> = world
         .query::<(hecs::Entity, &Wall, &WallForce)>()
         .iter()

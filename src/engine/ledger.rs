@@ -88,6 +88,13 @@ pub fn report(res: &mut Resources) -> EnergyLedger {
     } else {
         0.0
     };
+    out.energy_in_play =
+        l.max_kinetic + out.work_walls.abs() + out.work_prescribed.abs() + out.work_gravity.abs();
+    out.residual_in_play = if out.energy_in_play > 0.0 {
+        out.residual / out.energy_in_play
+    } else {
+        0.0
+    };
     out
 }
 

@@ -13,5 +13,6 @@ pub mod resources;
 pub mod schedule;
 pub mod signals;
 pub mod sim;
+pub mod sync;
 pub mod testkit;
 pub mod timestep;

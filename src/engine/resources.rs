@@ -360,6 +360,14 @@ pub struct EnergyLedger {
     /// residual / scale, scale = max(initial total, max kinetic seen, |work|, dissipated).
     pub relative_residual: f64,
     pub scale: f64,
+    /// The energy in play: the largest kinetic energy seen plus the work
+    /// done on the system (|walls| + |prescribed| + |gravity|). Unlike
+    /// `scale` it leaves out static stored energy (a bonded target's
+    /// pre-stress), which would otherwise hide the integrator's error.
+    pub energy_in_play: f64,
+    /// residual / energy_in_play: the integrator's own error, ~ (ω₀h)² for
+    /// a collision resolved with ω₀h per step.
+    pub residual_in_play: f64,
 }
 
 impl EnergyLedger {
@@ -387,7 +395,7 @@ impl EnergyLedger {
             + self.released_at_breaks
     }
     /// Column names and values for `energy.csv` / `summary.json`.
-    pub fn columns(&self) -> [(&'static str, f64); 23] {
+    pub fn columns(&self) -> [(&'static str, f64); 24] {
         [
             ("kinetic_translational", self.kinetic_translational),
             ("kinetic_rotational", self.kinetic_rotational),
@@ -415,6 +423,7 @@ impl EnergyLedger {
             ("initial_total", self.initial_total),
             ("residual", self.residual),
             ("relative_residual", self.relative_residual),
+            ("residual_in_play", self.residual_in_play),
         ]
     }
 }

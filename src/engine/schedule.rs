@@ -30,12 +30,39 @@ pub enum Stage {
     Output,
 }
 
+/// An engine service a system needs. The scene's schedule is assembled from
+/// these (`systems/assemble.rs`): a system never names another system, so a
+/// plug-in gets its neighbour list or bond breaking by saying it needs it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Need {
+    /// The particle pair list (`neighbour_search`).
+    Pairs,
+    /// The particle–wall pair list (`neighbour_search`).
+    WallPairs,
+    /// The scene's bonds, judged after the force stage (`bond_break`); a
+    /// scene whose bodies carry bonds must schedule a system that needs them.
+    Bonds,
+}
+
+/// What a checkpoint needs of the system that writes the run's files.
+pub trait RunWriter {
+    /// The run id the manifest and every stream carry.
+    fn run_id(&self) -> &str;
+    /// The run directory (None: the run writes nothing).
+    fn dir(&self) -> Option<&std::path::Path>;
+    /// Each stream's length and the hash of those bytes, as of now.
+    fn marks(&self) -> Vec<crate::io::output::StreamMark>;
+    /// Record the run's state (`"checkpoint"` and its step) in the manifest,
+    /// listing `extra` files as the run's own.
+    fn write_manifest(&self, state: &str, step: u64, extra: &[&str]) -> std::io::Result<()>;
+}
+
 /// A scheduled unit of work.
 pub trait System: Send {
     /// Registry name == file stem in `systems/` == timer label.
     fn name(&self) -> &'static str;
-    /// Systems that must also be in the schedule (checked when it is built).
-    fn requires(&self) -> &'static [&'static str] {
+    /// The engine services this system needs.
+    fn requires(&self) -> &'static [Need] {
         &[]
     }
     fn stage(&self) -> Stage;
@@ -67,6 +94,11 @@ pub trait System: Send {
     fn load(&mut self, _state: &[u8]) -> Result<(), String> {
         Ok(())
     }
+    /// The run's writer, for the system that is one (`output`): checkpoints
+    /// record its stream lengths and update its manifest through this.
+    fn run_writer(&self) -> Option<&dyn RunWriter> {
+        None
+    }
     /// Downcasting hook for systems that expose state to tools and tests.
     fn as_any(&self) -> Option<&dyn std::any::Any> {
         None
@@ -79,21 +111,15 @@ pub struct Schedule {
 }
 
 impl Schedule {
-    /// Sort by stage (stable, so registry order holds inside a stage) and check `requires`.
-    pub fn new(mut systems: Vec<Box<dyn System>>) -> Result<Schedule, String> {
+    /// Sort by stage (stable, so registry order holds inside a stage).
+    pub fn new(mut systems: Vec<Box<dyn System>>) -> Schedule {
         systems.sort_by_key(|s| s.stage());
-        for s in &systems {
-            for r in s.requires() {
-                if !systems.iter().any(|o| o.name() == *r) {
-                    return Err(format!(
-                        "system `{}` requires `{}`, which the scene does not schedule",
-                        s.name(),
-                        r
-                    ));
-                }
-            }
-        }
-        Ok(Schedule { systems })
+        Schedule { systems }
+    }
+
+    /// Whether any scheduled system needs `n`.
+    pub fn needs(systems: &[Box<dyn System>], n: Need) -> bool {
+        systems.iter().any(|s| s.requires().contains(&n))
     }
 
     pub fn names(&self) -> Vec<&'static str> {

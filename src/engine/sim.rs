@@ -1,20 +1,18 @@
 //! A simulation: the world, the shared resources and the schedule built
 //! from a loaded scene, and the step loop.
 
-use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::time::Instant;
 
 use glam::DVec3;
 
 use crate::engine::components::*;
-use crate::engine::error::{SceneError, SimError};
+use crate::engine::error::SimError;
 use crate::engine::resources::*;
-use crate::engine::schedule::{Schedule, System};
+use crate::engine::schedule::Schedule;
 use crate::engine::timestep::DtAnalysis;
 use crate::scene::Loaded;
 use crate::scene::schema::Span;
-use crate::systems::{self, BuildCtx};
 
 /// How a run writes and reports.
 #[derive(Debug, Clone, Default)]
@@ -27,7 +25,7 @@ pub struct Simulation {
     /// The entities. Read it through [`Simulation::world`] (which first writes
     /// the dense state back) and edit it through [`Simulation::world_mut`]
     /// (which also makes the next step re-read it).
-    world: hecs::World,
+    pub(crate) world: hecs::World,
     pub res: Resources,
     pub schedule: Schedule,
     pub loaded: Loaded,
@@ -37,7 +35,7 @@ pub struct Simulation {
     pub primed: bool,
     /// Rebuilt from a checkpoint: no priming pass, streams are appended to.
     pub resumed: bool,
-    initialised: bool,
+    pub(crate) initialised: bool,
     /// Checkpoint cadence in steps, and where to write it.
     pub checkpoint_every: Option<u64>,
     pub out_dir: Option<PathBuf>,
@@ -124,216 +122,6 @@ pub fn span_steps(s: &Span, dt: f64) -> u64 {
 }
 
 impl Simulation {
-    /// Spawn the scene and build its schedule.
-    pub fn new(loaded: Loaded, opts: &RunOptions) -> Result<Simulation, SceneError> {
-        let dt = crate::engine::timestep::analyse(&loaded.scene, &loaded.built);
-        if !(dt.dt.is_finite() && dt.dt > 0.0) {
-            return Err(SceneError::single(crate::scene::Locator::new(&loaded.source).issue(
-                "run.dt",
-                format!("the resolved time step {:e} s is not a positive finite number; check the stiffnesses and masses", dt.dt),
-            )));
-        }
-        if !dt.errors.is_empty() {
-            return Err(SceneError {
-                issues: dt
-                    .errors
-                    .iter()
-                    .map(|e| crate::scene::Locator::new(&loaded.source).issue("run.dt", e.clone()))
-                    .collect(),
-            });
-        }
-        let scene = &loaded.scene;
-        let built = &loaded.built;
-        let mut world = hecs::World::new();
-        let mut entity_of = BTreeMap::new();
-        for p in &built.particles {
-            let e = spawn_particle(&mut world, p);
-            entity_of.insert(p.id, e);
-        }
-        for b in &built.bonds {
-            world.spawn((Bond {
-                a: entity_of[&b.a],
-                b: entity_of[&b.b],
-                id_a: ParticleId(b.a),
-                id_b: ParticleId(b.b),
-                z: b.z,
-                rho0: b.rho0,
-                youngs: b.youngs,
-                area: b.area,
-                damping: b.damping,
-                limit: b.limit,
-                repulsive: b.repulsive,
-                intact: b.intact,
-            },));
-        }
-        for w in &built.walls {
-            world.spawn((
-                Wall {
-                    name: w.name.clone(),
-                    point: w.point,
-                    normal: w.normal,
-                    velocity: w.velocity,
-                    material: MaterialId(w.material),
-                },
-                WallForce::default(),
-            ));
-        }
-        let r_min = built
-            .particles
-            .iter()
-            .map(|p| p.radius)
-            .fold(f64::INFINITY, f64::min);
-        let materials = built.materials.clone();
-        let friction_orders = materials.any(|p| p.needs_impulses());
-        let mut res = Resources::new(Params {
-            dt: dt.dt,
-            materials,
-            guards: scene.guards,
-            skin: scene.neighbour.skin * if r_min.is_finite() { r_min } else { 1.0 },
-            extra_range: 0.0,
-            energy_ledger: scene.run.energy_ledger,
-            seed: scene.run.seed,
-            parallel: built.particles.len() >= crate::engine::par::PARALLEL_MIN_PARTICLES,
-        });
-        res.friction_orders = friction_orders;
-        // Effects become systems; their needs decide the engine systems.
-        let mut effects: Vec<&systems::Effect> = scene.effects.iter().collect();
-        effects.sort_by_key(|e| e.order());
-        let mut list: Vec<Box<dyn System>> = Vec::new();
-        let mut issues = Vec::new();
-        for e in effects {
-            let ctx = BuildCtx {
-                scene,
-                res: &res,
-                dt: &dt,
-            };
-            match e.build(&ctx) {
-                Ok(s) => list.push(s),
-                Err(msg) => {
-                    let i = scene
-                        .effects
-                        .iter()
-                        .position(|x| std::ptr::eq(x, e))
-                        .unwrap_or(0);
-                    issues.push(
-                        crate::scene::Locator::new(&loaded.source)
-                            .issue(&format!("effects[{i}]"), msg),
-                    );
-                }
-            }
-        }
-        if !built.bonds.is_empty() && !list.iter().any(|s| s.name() == "cohesion") {
-            issues.push(crate::scene::Locator::new(&loaded.source).issue(
-                "effects",
-                format!(
-                    "the scene's bodies carry {} bonds (from a body file) but `effects` does not name `Cohesion`: add it, or the bonds would have no effect",
-                    built.bonds.len()
-                ),
-            ));
-        }
-        if !issues.is_empty() {
-            return Err(SceneError { issues });
-        }
-        let pairs = list.iter().any(|s| s.name() == "contact")
-            || list.iter().any(|s| s.neighbour_range().is_some());
-        let walls = list.iter().any(|s| s.name() == "wall_contact");
-        res.params.extra_range = list
-            .iter()
-            .filter_map(|s| s.neighbour_range())
-            .fold(0.0, f64::max);
-        if res.params.extra_range > 0.0 {
-            crate::scene::memory::check_neighbours(built, res.params.skin + res.params.extra_range)
-                .map_err(|m| {
-                    SceneError::single(
-                        crate::scene::Locator::new(&loaded.source).issue("effects", m),
-                    )
-                })?;
-        }
-        list.push(Box::new(systems::drift::Drift));
-        if pairs || walls {
-            list.push(Box::new(systems::neighbour_search::NeighbourSearch::new(
-                pairs, walls,
-            )));
-        }
-        if list.iter().any(|s| s.name() == "cohesion") {
-            list.push(Box::new(systems::bond_break::BondBreak::default()));
-        }
-        list.push(Box::new(systems::kick::Kick));
-        let log_every = log_cadence(scene, &dt);
-        let output_every = scene
-            .run
-            .output_interval
-            .as_ref()
-            .map(|s| Cadence::new(s, &dt));
-        let mut output =
-            systems::output::Output::new(opts.out_dir.clone(), output_every, log_every);
-        output.body_file = scene.output.body_file.clone();
-        output.scene = Some(crate::io::run_dir::SceneId::of(&loaded.source));
-        if let Some(crate::scene::schema::StopRule::WallForceDrop {
-            wall,
-            min_force,
-            fraction,
-        }) = &scene.run.stop_when
-        {
-            output.force_drop = Some((wall.clone(), *min_force, *fraction));
-        }
-        if scene.output.vtk {
-            output.vtk = Some(crate::io::vtk_output::write_snapshot);
-        }
-        list.push(Box::new(output));
-        let schedule =
-            Schedule::new(list).map_err(|m| SceneError::plain(&loaded.source.path, m))?;
-        let loc = crate::scene::Locator::new(&loaded.source);
-        // Step counts must be finite and sane before anything is allocated or written.
-        for (path, span) in [
-            ("run.duration", Some(&scene.run.duration)),
-            ("run.output_interval", scene.run.output_interval.as_ref()),
-            ("run.log_interval", scene.run.log_interval.as_ref()),
-            ("run.checkpoint_every", scene.run.checkpoint_every.as_ref()),
-        ] {
-            let n = match span {
-                Some(Span::Time(t)) => t / dt.dt,
-                Some(Span::Steps(n)) => *n as f64,
-                None => continue,
-            };
-            if !(n.is_finite() && n <= MAX_STEPS as f64) {
-                return Err(SceneError::single(loc.issue(
-                    path,
-                    format!(
-                        "this is {n:.3e} steps at dt = {:.3e} s; at most {MAX_STEPS:.0e} steps are allowed",
-                        dt.dt
-                    ),
-                )));
-            }
-        }
-        let (end_step, end_time) = match (scene.run.duration, dt.coarse_dt) {
-            (Span::Time(t), Some(_)) => (MAX_STEPS, Some(t)),
-            _ => (span_steps(&scene.run.duration, dt.dt), None),
-        };
-        let checkpoint_every = scene
-            .run
-            .checkpoint_every
-            .as_ref()
-            .map(|s| span_steps(s, dt.dt));
-        Ok(Simulation {
-            world,
-            res,
-            schedule,
-            loaded,
-            dt,
-            end_step,
-            primed: false,
-            resumed: false,
-            initialised: false,
-            checkpoint_every,
-            out_dir: opts.out_dir.clone(),
-            wall_seconds: 0.0,
-            end_time,
-            fine_steps: 0,
-            coarse_steps: 0,
-        })
-    }
-
     /// Initialise every system once (opens output files).
     fn init_once(&mut self) -> Result<(), SimError> {
         if !self.initialised {
@@ -397,7 +185,7 @@ impl Simulation {
             let st = &mut self.res.state;
             std::mem::swap(&mut st.dy, &mut st.dy_prev);
             self.res.time = t;
-            systems::drift::write_back(&mut self.world, &self.res);
+            crate::engine::sync::write_back(&mut self.world, &self.res);
         }
         r
     }
@@ -435,13 +223,13 @@ impl Simulation {
 
     /// The entities, brought up to date with the dense state.
     pub fn world(&mut self) -> &hecs::World {
-        systems::drift::write_back(&mut self.world, &self.res);
+        crate::engine::sync::write_back(&mut self.world, &self.res);
         &self.world
     }
 
     /// The entities for editing; the next step re-reads particles and walls from them.
     pub fn world_mut(&mut self) -> &mut hecs::World {
-        systems::drift::write_back(&mut self.world, &self.res);
+        crate::engine::sync::write_back(&mut self.world, &self.res);
         self.res.world_dirty = true;
         &mut self.world
     }
@@ -493,7 +281,7 @@ impl Simulation {
         }
         self.wall_seconds += t0.elapsed().as_secs_f64();
         // Final outputs describe the last good state even after an error.
-        systems::drift::write_back(&mut self.world, &self.res);
+        crate::engine::sync::write_back(&mut self.world, &self.res);
         let f = self.schedule.finish(&mut self.world, &mut self.res);
         result.and(f)
     }

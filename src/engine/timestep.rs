@@ -54,7 +54,7 @@ fn rows_for(scene: &Scene, built: &Built) -> Vec<PairReport> {
     let effects: Vec<&str> = scene
         .effects
         .iter()
-        .map(|e| crate::systems::Effect::all_names()[e.order()])
+        .map(|e| crate::scene::schema::Effect::all_names()[e.order()])
         .collect();
     let contact = effects.contains(&"Contact");
     let walls = effects.contains(&"WallContact");
@@ -62,7 +62,7 @@ fn rows_for(scene: &Scene, built: &Built) -> Vec<PairReport> {
         .effects
         .iter()
         .find_map(|e| match e {
-            crate::systems::Effect::Gravity(s) => Some(s.g.length()),
+            crate::scene::schema::Effect::Gravity(s) => Some(s.g.length()),
             _ => None,
         })
         .unwrap_or(0.0);

@@ -15,7 +15,7 @@ use rayon::prelude::*;
 use crate::engine::error::SimError;
 use crate::engine::par::CHUNK;
 use crate::engine::resources::{BondTable, Dyn, Incidence, PairOut, Resources};
-use crate::engine::schedule::{Stage, System};
+use crate::engine::schedule::{Need, Stage, System};
 use crate::laws::materials::PairParams;
 
 /// Where a law's pairs come from.
@@ -74,8 +74,10 @@ pub struct PairResult {
 
 /// A pair force law.
 pub trait PairLaw: Send + Sync + 'static {
-    /// Per-pair state, carried by pair key when the list changes.
-    type State: Copy + Default + Send + Sync;
+    /// Per-pair state, carried by pair key when the list changes and
+    /// through checkpoints (so it must serialise: a restart must find every
+    /// pair's state as the step left it, or it would not be bit-identical).
+    type State: Copy + Default + Send + Sync + serde::Serialize + serde::de::DeserializeOwned;
     /// Schedule name (== file stem in `systems/`).
     const NAME: &'static str;
     const LEDGER: LedgerKind;
@@ -138,11 +140,39 @@ impl<L: PairLaw> System for PairForceSystem<L> {
     fn stage(&self) -> Stage {
         Stage::Force
     }
+    fn requires(&self) -> &'static [Need] {
+        match self.law.source() {
+            PairSource::Neighbours { .. } => &[Need::Pairs],
+            PairSource::Bonds => &[Need::Bonds],
+        }
+    }
     fn neighbour_range(&self) -> Option<f64> {
         match self.law.source() {
             PairSource::Neighbours { range } => Some(range),
             PairSource::Bonds => None,
         }
+    }
+    /// Per-pair state by pair key. A law whose state is `()` still writes
+    /// its key list: small, and it keeps one code path.
+    fn save(&self) -> Option<Vec<u8>> {
+        postcard::to_allocvec(&(&self.keys, &self.states)).ok()
+    }
+    fn load(&mut self, state: &[u8]) -> Result<(), String> {
+        let (keys, states): (Vec<u64>, Vec<L::State>) =
+            postcard::from_bytes(state).map_err(|e| format!("`{}` pair state: {e}", L::NAME))?;
+        if keys.len() != states.len() {
+            return Err(format!(
+                "`{}` pair state: {} keys but {} states",
+                L::NAME,
+                keys.len(),
+                states.len()
+            ));
+        }
+        self.keys = keys;
+        self.states = states;
+        // Realigned against the restored list on the first run, by key.
+        self.generation = None;
+        Ok(())
     }
     fn run(&mut self, _world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
         let source = self.law.source();
@@ -291,5 +321,44 @@ impl<L: PairLaw> PairForceSystem<L> {
         } else {
             self.align(&res.pairs.key, res.pairs.generation);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A stateful plug-in: counts the steps each pair has been in range.
+    struct Counting;
+    impl PairLaw for Counting {
+        type State = (u32, f64);
+        const NAME: &'static str = "counting";
+        const LEDGER: LedgerKind = LedgerKind::Other;
+        fn source(&self) -> PairSource {
+            PairSource::Neighbours { range: 0.0 }
+        }
+        fn compute(&self, _: &PairCtx, s: &mut Self::State) -> PairResult {
+            s.0 += 1;
+            PairResult::default()
+        }
+    }
+
+    /// A checkpoint carries every pair's state by key, and a restored
+    /// system realigns it with the restored list as the running one would:
+    /// without this a stateful plug-in would restart from default state.
+    #[test]
+    fn pair_state_survives_save_and_load_by_key() {
+        let mut a = PairForceSystem::new(Counting);
+        a.align(&[3, 7, 11], 1);
+        a.states = vec![(1, 0.5), (2, -1.0), (3, 1e-300)];
+        let saved = a.save().expect("saved");
+        let mut b = PairForceSystem::new(Counting);
+        b.load(&saved).expect("loaded");
+        // The list after restart: pair 3 gone, pair 9 new.
+        b.align(&[7, 9, 11], 4);
+        a.align(&[7, 9, 11], 4);
+        assert_eq!(b.states, a.states);
+        assert_eq!(b.states, vec![(2, -1.0), (0, 0.0), (3, 1e-300)]);
+        assert!(b.load(&saved[..saved.len() / 2]).is_err());
     }
 }

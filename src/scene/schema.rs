@@ -25,7 +25,7 @@ pub struct Scene {
     pub pairs: Vec<PairOverride>,
     /// The effects this scene needs; each one becomes a scheduled system and
     /// nothing else runs (no `Gravity` here means no gravity system).
-    pub effects: Vec<crate::systems::Effect>,
+    pub effects: Vec<Effect>,
     /// Neighbour-search settings.
     #[serde(default)]
     pub neighbour: NeighbourSpec,
@@ -172,6 +172,9 @@ pub use crate::laws::normal::NormalSpec;
 pub use crate::laws::rolling::RollingSpec;
 pub use crate::laws::tangential::TangentialSpec;
 pub use crate::laws::twisting::TwistingSpec;
+/// The effects a scene can name: one per entry of the registry in
+/// `systems/mod.rs` (a plug-in system adds its own).
+pub use crate::systems::Effect;
 
 /// Parameters for one material pair; each given slot replaces the mixed one.
 #[derive(Debug, Clone, Deserialize, Serialize)]

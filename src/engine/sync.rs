@@ -1,0 +1,146 @@
+//! The one sync between the entities and the dense state.
+//!
+//! The entities (hecs) are the scene's record: what a user, a test or a
+//! tool reads and edits. The step runs on the dense arrays of
+//! [`ParticleState`] in ParticleId order. The direction is fixed:
+//! entities → dense state only when something outside the step changed them
+//! ([`rebuild_state`] when the particle set changed, [`gather`] and
+//! [`gather_walls`] when components were edited — `Resources::structure_dirty`
+//! / `world_dirty`, read by `drift`); dense state → entities ([`write_back`])
+//! whenever the world is observed (`Simulation::world`, outputs that need it,
+//! checkpoints, the end of a run). Nothing else copies between the two.
+
+use glam::DVec3;
+
+use crate::engine::components::*;
+use crate::engine::resources::{Dyn, ParticleState, Resources};
+
+/// Dynamic fields, entity → slot (into the current buffer, which becomes
+/// the "previous" state when the step swaps).
+pub fn gather(world: &mut hecs::World, st: &mut ParticleState) {
+    for (slot, x, v, w, f, t) in world.query_mut::<(
+        &Slot,
+        &Position,
+        &Velocity,
+        &AngularVelocity,
+        &Force,
+        &Torque,
+    )>() {
+        let d = &mut st.dy[slot.0 as usize];
+        d.pos = x.0;
+        d.vel = v.0;
+        d.omega = w.0;
+        d.force = f.0;
+        d.torque = t.0;
+    }
+}
+
+/// Walls, indexed by name order (never spawn history).
+pub fn gather_walls(world: &mut hecs::World, res: &mut Resources) {
+    let mut walls: Vec<(hecs::Entity, Wall)> = world
+        .query::<(hecs::Entity, &Wall)>()
+        .iter()
+        .map(|(e, w)| (e, w.clone()))
+        .collect();
+    walls.sort_by(|a, b| a.1.name.cmp(&b.1.name));
+    let ws = &mut res.walls;
+    let n = walls.len();
+    ws.entity = walls.iter().map(|w| w.0).collect();
+    ws.name = walls.iter().map(|w| w.1.name.clone()).collect();
+    ws.point = walls.iter().map(|w| w.1.point).collect();
+    ws.normal = walls.iter().map(|w| w.1.normal.normalize()).collect();
+    ws.velocity = walls.iter().map(|w| w.1.velocity).collect();
+    ws.material = walls.iter().map(|w| w.1.material.0).collect();
+    if ws.force.len() != n {
+        ws.force = vec![DVec3::ZERO; n];
+    }
+}
+
+/// Write the dense state (current buffer) back to the entities.
+pub fn write_back(world: &mut hecs::World, res: &Resources) {
+    let st = &res.state;
+    for (slot, x, v, w, f, t) in world.query_mut::<(
+        &Slot,
+        &mut Position,
+        &mut Velocity,
+        &mut AngularVelocity,
+        &mut Force,
+        &mut Torque,
+    )>() {
+        let d = &st.dy[slot.0 as usize];
+        x.0 = d.pos;
+        v.0 = d.vel;
+        w.0 = d.omega;
+        f.0 = d.force;
+        t.0 = d.torque;
+    }
+    for k in 0..res.walls.len() {
+        let e = res.walls.entity[k];
+        if let Ok(mut wall) = world.get::<&mut Wall>(e) {
+            wall.point = res.walls.point[k];
+        }
+        if let Ok(mut f) = world.get::<&mut WallForce>(e) {
+            f.0 = res.walls.force[k];
+        }
+    }
+}
+
+/// Rebuild the dense arrays from scratch in ParticleId order and rewrite every `Slot`.
+pub fn rebuild_state(world: &mut hecs::World, st: &mut ParticleState) {
+    let mut rows: Vec<(u64, hecs::Entity)> = world
+        .query::<(hecs::Entity, &ParticleId)>()
+        .iter()
+        .map(|(e, id)| (id.0, e))
+        .collect();
+    rows.sort_unstable_by_key(|r| r.0);
+    *st = ParticleState::default();
+    let max_eid = rows
+        .iter()
+        .map(|r| r.1.id() as usize + 1)
+        .max()
+        .unwrap_or(0);
+    st.slot_of = vec![u32::MAX; max_eid];
+    for (s, &(id, e)) in rows.iter().enumerate() {
+        st.slot_of[e.id() as usize] = s as u32;
+        let ent = world.entity(e).expect("queried");
+        let motion = *ent.get::<&Motion>().expect("particles carry Motion");
+        let mass = ent.get::<&Mass>().expect("particles carry Mass").0;
+        let inertia = ent.get::<&Inertia>().expect("particles carry Inertia").0;
+        let vel = ent.get::<&Velocity>().expect("Velocity").0;
+        let omega = ent.get::<&AngularVelocity>().expect("AngularVelocity").0;
+        st.entity.push(e);
+        st.id.push(id);
+        st.dy.push(Dyn {
+            pos: ent.get::<&Position>().expect("Position").0,
+            vel,
+            vel_pred: vel,
+            omega,
+            omega_pred: omega,
+            force: ent.get::<&Force>().map(|f| f.0).unwrap_or_default(),
+            torque: ent.get::<&Torque>().map(|f| f.0).unwrap_or_default(),
+        });
+        st.radius.push(ent.get::<&Radius>().expect("Radius").0);
+        st.mass.push(mass);
+        st.inertia.push(inertia);
+        st.inv_mass.push(if motion.translates_freely() {
+            1.0 / mass
+        } else {
+            0.0
+        });
+        st.inv_inertia.push(if motion.rotates_freely() {
+            1.0 / inertia
+        } else {
+            0.0
+        });
+        st.material
+            .push(ent.get::<&MaterialId>().expect("MaterialId").0);
+        st.motion.push(motion);
+        st.projectile.push(ent.has::<Projectile>());
+        st.body
+            .push(ent.get::<&BodyId>().map(|b| b.0).unwrap_or(u32::MAX));
+    }
+    st.dy_prev = st.dy.clone();
+    for (s, &(_, e)) in rows.iter().enumerate() {
+        world.insert_one(e, Slot(s as u32)).expect("entity exists");
+    }
+}
