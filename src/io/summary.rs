@@ -31,6 +31,7 @@ pub fn summary(sim: &mut Simulation, status: &str, threads: usize) -> Value {
         energy.insert(n.to_string(), json!(v));
     }
     energy.insert("scale".into(), json!(ledger.scale));
+    energy.insert("energy_in_play".into(), json!(ledger.energy_in_play));
     let src = &sim.loaded.source;
     let walls = &res.walls.name;
     // Walls appear in id pairs as `u64::MAX - w`: name them instead.
