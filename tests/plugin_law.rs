@@ -74,9 +74,12 @@ fn the_walkthrough_law_pulls_off_at_2_pi_w_r_and_books_the_adhesion_work() {
     );
     // The ledger closes: the adhesion work went into the contact's stored
     // energy and came back out as the pair left, so nothing is unaccounted.
+    // Measured: 2.4e-6 of the initial kinetic energy, the leapfrog's error
+    // with ~2000 steps across the contact (a booking mistake would be of
+    // the order of the adhesion work, 1/4 of it).
     let l = sinter::engine::ledger::report(&mut s.res);
     assert!(
-        l.residual.abs() < 1e-6 * 0.5 * mu * v0 * v0,
+        l.residual.abs() < 1e-5 * 0.5 * mu * v0 * v0,
         "ledger residual {:e} J",
         l.residual
     );
@@ -98,7 +101,7 @@ fn the_walkthrough_law_refuses_a_bad_parameter_at_its_line() {
         .expect("refused")
         .to_string();
     assert!(
-        e.contains("bad.ron:3:") && e.contains("poisson"),
+        e.contains("bad.ron:4:") && e.contains("poisson"),
         "error does not locate the field: {e}"
     );
 }

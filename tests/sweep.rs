@@ -772,6 +772,8 @@ fn every_shipped_sweep_plans_and_every_run_loads() {
         ("scenes/brazilian/brazilian_sweep.ron", 20),
         ("scenes/brazilian/brazilian_mu_s.ron", 4),
         ("scenes/sweep_example.ron", 1008),
+        ("scenes/discrimination/aim_spread_finalists.ron", 200),
+        ("scenes/discrimination/impact2_finalists.ron", 56),
         ("scenes/discrimination/brazilian_finalists.ron", 2),
         ("scenes/discrimination/impact1_bond_mu_fine.ron", 672),
         ("scenes/discrimination/brazilian_bond_mu.ron", 6),
