@@ -16,7 +16,9 @@ use serde::{Deserialize, Serialize};
 
 use super::BuildCtx;
 use crate::laws::bond_model::BondedTrial;
-use crate::laws::contact::{Coeffs, Geom, Kin, Tally, evaluate};
+use glam::DVec3;
+
+use crate::laws::contact::{Coeffs, Geom, Kin, Tally, evaluate, evaluate_apart};
 use crate::engine::error::SimError;
 use crate::engine::par::CHUNK;
 use crate::engine::resources::{ContactHistory, Dyn, FrictionOrder, NO_BOND, PairOut, Resources};
@@ -85,6 +87,8 @@ struct Ctx<'a> {
     materials: &'a crate::laws::materials::MaterialTable,
     guards: &'a crate::scene::schema::GuardSpec,
     h: f64,
+    /// `run.contact_onset: Exact`.
+    exact: bool,
 }
 
 /// Result of one overlapping pair.
@@ -127,6 +131,9 @@ impl<'a> Ctx<'a> {
             if hist.active {
                 *hist = ContactHistory::default();
             }
+            if self.exact && self.bond[k] == NO_BOND {
+                return self.apart::<LEDGER>(k, di, dj, tally);
+            }
             return None;
         };
         let kin = Kin::spheres(
@@ -155,6 +162,7 @@ impl<'a> Ctx<'a> {
             &kin,
             hist,
             bonded,
+            self.exact && !bonded,
             self.h,
         );
         if LEDGER {
@@ -195,6 +203,35 @@ impl<'a> Ctx<'a> {
     }
 }
 
+impl Ctx<'_> {
+    /// `contact_onset: Exact` for pair k whose surfaces are apart: the part
+    /// of the kick in which they overlap, if any (the pair's normal force only).
+    #[inline(never)]
+    fn apart<const LEDGER: bool>(&self, k: usize, di: &Dyn, dj: &Dyn, tally: &mut Tally) -> Option<Hit> {
+        let [ri, rj] = self.radii[k];
+        let g = Geom::spheres_any(dj.pos - di.pos, ri, rj)?;
+        // Spin terms of the contact-point velocity are tangent to n̂.
+        let un = (dj.vel_pred - di.vel_pred).dot(g.n);
+        let p = self.materials.by_index(self.mat[k] as usize);
+        let e = evaluate_apart(p, self.c_n[k], &g, un, self.h)?;
+        if LEDGER {
+            tally.add_eval(&e);
+        }
+        Some(Hit {
+            out: PairOut {
+                f: e.f,
+                m_i: DVec3::ZERO,
+                m_j: DVec3::ZERO,
+            },
+            trial: BondedTrial::default(),
+            order: FrictionOrder {
+                n: g.n,
+                ..FrictionOrder::default()
+            },
+        })
+    }
+}
+
 macro_rules! split_ctx {
     ($res:ident) => {{
         let pl = &mut $res.pairs;
@@ -213,6 +250,7 @@ macro_rules! split_ctx {
                 materials: &$res.params.materials,
                 guards: &$res.params.guards,
                 h: $res.h,
+                exact: $res.params.exact_onset,
             },
             &mut pl.hist,
             &mut pl.out,
@@ -311,8 +349,6 @@ fn parallel<const RT: bool, const LEDGER: bool>(res: &mut Resources) -> Tally {
 
 #[cfg(test)]
 mod tests {
-    use glam::DVec3;
-
     use super::*;
     use crate::systems::{drift::Drift, neighbour_search::NeighbourSearch};
     use crate::engine::testkit;

@@ -10,7 +10,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::BuildCtx;
-use crate::laws::contact::{Coeffs, Geom, Kin, Tally, evaluate};
+use crate::laws::contact::{Coeffs, Geom, Kin, Tally, evaluate, evaluate_apart};
 use crate::engine::error::SimError;
 use crate::engine::par::CHUNK;
 use crate::engine::resources::{ContactHistory, FrictionOrder, PairOut, Resources};
@@ -65,6 +65,7 @@ fn run<const RT: bool, const LEDGER: bool>(res: &mut Resources) -> Tally {
     let materials = &res.params.materials;
     let guards = &res.params.guards;
     let want_orders = res.friction_orders;
+    let exact = res.params.exact_onset;
     let eval = |k: usize, hist: &mut ContactHistory, t: &mut Tally| -> Option<(PairOut, FrictionOrder)> {
         let s = wl.slot[k] as usize;
         let w = wl.wall[k] as usize;
@@ -72,13 +73,34 @@ fn run<const RT: bool, const LEDGER: bool>(res: &mut Resources) -> Tally {
         let r = st.radius[s];
         let nrm = ws.normal[w];
         let dist = (d.pos - ws.point[w]).dot(nrm);
+        let vw = ws.velocity[w];
         let Some(g) = Geom::wall(dist, r, nrm) else {
             if hist.active {
                 *hist = ContactHistory::default();
             }
-            return None;
+            if !exact {
+                return None;
+            }
+            // Apart now, but possibly touching (or just parted) within the kick.
+            let g = Geom::wall_any(dist, r, nrm);
+            let un = (vw - d.vel_pred).dot(g.n);
+            let e = evaluate_apart(materials.by_index(wl.mat[k] as usize), wl.c_n[k], &g, un, h)?;
+            if LEDGER {
+                t.add_eval(&e);
+                t.powers.walls += e.f.dot(vw);
+            }
+            return Some((
+                PairOut {
+                    f: e.f,
+                    m_i: DVec3::ZERO,
+                    m_j: DVec3::ZERO,
+                },
+                FrictionOrder {
+                    n: g.n,
+                    ..FrictionOrder::default()
+                },
+            ));
         };
-        let vw = ws.velocity[w];
         let kin = Kin::spheres(
             &g,
             d.vel_pred,
@@ -100,6 +122,7 @@ fn run<const RT: bool, const LEDGER: bool>(res: &mut Resources) -> Tally {
             &kin,
             hist,
             false,
+            exact,
             h,
         );
         if LEDGER {

@@ -525,6 +525,8 @@ pub struct Params {
     /// Extra neighbour range requested by non-contact pair laws \[m\].
     pub extra_range: f64,
     pub energy_ledger: bool,
+    /// `run.contact_onset: Exact`: integrate onset and release within the kick.
+    pub exact_onset: bool,
     pub seed: u64,
     /// Use the chunked parallel kernels (decided from the scene size alone).
     pub parallel: bool,

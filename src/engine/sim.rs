@@ -192,6 +192,7 @@ impl Simulation {
             skin: scene.neighbour.skin * if r_min.is_finite() { r_min } else { 1.0 },
             extra_range: 0.0,
             energy_ledger: scene.run.energy_ledger,
+            exact_onset: scene.run.contact_onset == crate::scene::schema::ContactOnset::Exact,
             seed: scene.run.seed,
             parallel: built.particles.len() >= crate::engine::par::PARALLEL_MIN_PARTICLES,
         });

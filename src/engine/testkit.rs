@@ -33,6 +33,7 @@ pub fn resources(materials: MaterialTable, dt: f64) -> Resources {
         skin: 0.5e-3,
         extra_range: 0.0,
         energy_ledger: true,
+        exact_onset: false,
         seed: 0,
         parallel: false,
     })

@@ -66,6 +66,23 @@ impl Geom {
         if dist2 >= sum * sum || dist2 == 0.0 {
             return None;
         }
+        Some(Self::spheres_at(d, dist2, si, sj))
+    }
+
+    /// As [`Geom::spheres`] whether or not they overlap (x ≤ 0 when apart);
+    /// None only for coincident centres.
+    #[inline(always)]
+    pub fn spheres_any(d: DVec3, si: f64, sj: f64) -> Option<Geom> {
+        let dist2 = d.length_squared();
+        if dist2 == 0.0 {
+            return None;
+        }
+        Some(Self::spheres_at(d, dist2, si, sj))
+    }
+
+    #[inline(always)]
+    fn spheres_at(d: DVec3, dist2: f64, si: f64, sj: f64) -> Geom {
+        let sum = si + sj;
         let dist = dist2.sqrt();
         // One division for the whole geometry: divisions are the kernel's
         // longest-latency operations.
@@ -73,7 +90,7 @@ impl Geom {
         let n = d * inv;
         let l_i = 0.5 * (si * si - sj * sj + dist2) * inv;
         let l_j = dist - l_i;
-        Some(Geom {
+        Geom {
             n,
             dist,
             x: sum - dist,
@@ -83,19 +100,25 @@ impl Geom {
             r_star_num: sj,
             r_star_den: sum,
             l_roll: l_i.min(l_j).max(0.0),
-        })
+        }
     }
 
     /// Geometry of a sphere of radius `s` whose centre is at signed distance
     /// `d` from a wall with unit normal `wall_normal` (pointing to the sphere's side).
     #[inline(always)]
     pub fn wall(d: f64, s: f64, wall_normal: DVec3) -> Option<Geom> {
-        let x = s - d;
-        if x <= 0.0 {
+        if s - d <= 0.0 {
             return None;
         }
+        Some(Self::wall_any(d, s, wall_normal))
+    }
+
+    /// As [`Geom::wall`] whether or not the sphere touches it (x ≤ 0 when apart).
+    #[inline(always)]
+    pub fn wall_any(d: f64, s: f64, wall_normal: DVec3) -> Geom {
+        let x = s - d;
         let l_i = d;
-        Some(Geom {
+        Geom {
             n: -wall_normal,
             dist: d,
             x,
@@ -105,7 +128,7 @@ impl Geom {
             r_star_num: 1.0,
             r_star_den: 1.0,
             l_roll: l_i.max(0.0),
-        })
+        }
     }
 }
 
@@ -219,7 +242,11 @@ pub struct Eval {
 /// because a bond at rest carries zero net normal force.
 /// `RT`: whether the scene uses any rolling/twisting law; when false that
 /// code is compiled out of the kernel.
+/// `exact`: `contact_onset: Exact` (never for bonded pairs, which are not
+/// released mid-step): the normal force and the tangential dashpot act only
+/// over the part of the kick in which the pair overlaps.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 pub fn evaluate<const RT: bool>(
     p: &PairParams,
     c: &Coeffs,
@@ -227,6 +254,7 @@ pub fn evaluate<const RT: bool>(
     k: &Kin,
     hist: &mut ContactHistory,
     bonded: bool,
+    exact: bool,
     h: f64,
 ) -> Eval {
     let n = g.n;
@@ -236,9 +264,11 @@ pub fn evaluate<const RT: bool>(
     // (positive pulls), after the law's own limit.
     let un = k.u.dot(n);
     // The linear law, by far the most used, gets its own straight-line path.
-    let ne = match &p.normal {
-        Normal::Linear(l) => l.evaluate(g, c.c_n, p.eta_scales, un),
-        other => other.evaluate(g, c.c_n, p.eta_scales, un),
+    let ne = match (&p.normal, exact) {
+        (Normal::Linear(l), false) => l.evaluate(g, c.c_n, p.eta_scales, un),
+        (Normal::Linear(l), true) => l.evaluate_window(g, c.c_n, p.eta_scales, un, h),
+        (other, false) => other.evaluate(g, c.c_n, p.eta_scales, un),
+        (other, true) => other.evaluate_window(g, c.c_n, p.eta_scales, un, h),
     };
     let (nf, eta, f_el, fn_scalar) = (ne.nf, ne.eta, ne.f_el, ne.fn_scalar);
     let f_normal = fn_scalar * n;
@@ -286,7 +316,9 @@ pub fn evaluate<const RT: bool>(
         let uh_t = k.u_half - k.u_half.dot(n) * n;
         hist.s += uh_t * dt_spring;
         k_t = cl.k_t;
-        c_t = cl.c_t.unwrap_or(eta);
+        // The dashpot acts over the overlapping part of the kick only, as
+        // the normal one does (× 1, exactly, but at an Exact onset or release).
+        c_t = cl.c_t.unwrap_or(eta) * ne.window;
         mu_s = cl.mu_s;
         let trial = k_t * hist.s + c_t * u_t;
         let trial_mag = trial.length();
@@ -359,6 +391,30 @@ pub fn evaluate<const RT: bool>(
     hist.n_prev = n;
     hist.age += h;
     e
+}
+
+/// `contact_onset: Exact` for a pair whose surfaces are apart at this
+/// evaluation (`g.x` ≤ 0) but overlap during part of the kick around it —
+/// about to touch, or just parted: the normal slot's window force, or None
+/// when the surfaces stay apart over the whole kick. Nothing else acts and
+/// no history is kept: the tangential spring starts when the surfaces
+/// touch, and a parted contact's history is already cleared (the Coulomb
+/// cap, μ_s times this small force, bounds what that leaves out).
+/// `un`: the normal relative speed at the predicted velocities.
+#[inline(never)]
+pub fn evaluate_apart(p: &PairParams, c_n: f64, g: &Geom, un: f64, h: f64) -> Option<Eval> {
+    let reach = 0.5 * h * un.abs();
+    if g.x + reach <= 0.0 {
+        return None;
+    }
+    let ne = p.normal.evaluate_partial(g, c_n, p.eta_scales, un, reach);
+    Some(Eval {
+        f: ne.fn_scalar * g.n,
+        f_n: ne.f_cap,
+        kx: ne.nf.f,
+        p_normal_damping: (ne.fn_scalar - ne.f_el) * un,
+        ..Eval::default()
+    })
 }
 
 /// What a kernel pass sums besides forces: powers and stored energies for
@@ -535,7 +591,7 @@ mod tests {
             for k in 1..=200 {
                 let n = DQuat::from_axis_angle(axis, 0.005 * k as f64) * n0;
                 let g = Geom::spheres(n * 4.7e-3, 2.4e-3, 2.4e-3).unwrap();
-                let e = evaluate::<false>(&p, &c, &g, &zero, &mut hist, false, 1e-6);
+                let e = evaluate::<false>(&p, &c, &g, &zero, &mut hist, false, false, 1e-6);
                 let f_t = e.f - e.f.dot(g.n) * g.n;
                 assert!(e.f.dot(g.n).abs() > 0.0);
                 assert!(

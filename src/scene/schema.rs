@@ -76,6 +76,22 @@ pub struct RunSpec {
     /// Stop early when a condition holds (checked at log intervals). Default: none.
     #[serde(default)]
     pub stop_when: Option<StopRule>,
+    /// How a contact that starts or ends inside a step is integrated. Default `Step`.
+    #[serde(default)]
+    pub contact_onset: ContactOnset,
+}
+
+/// How the kick applies a contact force whose overlap begins or ends
+/// inside the step (docs/physics.md §4).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize, Serialize)]
+pub enum ContactOnset {
+    /// The force at the evaluated overlap acts over the whole kick (zero if
+    /// the surfaces are apart): a first-order error in ε_n at onset and release.
+    #[default]
+    Step,
+    /// The impulse is integrated over only the part of the kick in which the
+    /// pair overlaps, the overlap taken linear in time: second order.
+    Exact,
 }
 
 fn yes() -> bool {

@@ -113,4 +113,9 @@ impl NormalModel for Law {
     fn load_overlap(&self, f: f64, r: f64) -> f64 {
         hertz_load_overlap(self.e_star, f, r)
     }
+    /// The Hertz means (2/5 and 4/5 of the end values) less the constant pull.
+    fn onset_mean(&self, x: f64, r: f64) -> (f64, f64) {
+        let h = hertz(self.e_star, x, r);
+        (0.4 * h.f - self.pull_off(r), 0.8 * h.damping_scale)
+    }
 }

@@ -192,6 +192,11 @@ impl NormalModel for Law {
     fn load_overlap(&self, f: f64, r: f64) -> f64 {
         hertz_load_overlap(self.e_star, f, r)
     }
+    /// F ∝ ξ^{3/2} and the damping scale ∝ ξ^{1/4} average to 2/5 and 4/5 of their end values.
+    fn onset_mean(&self, x: f64, r: f64) -> (f64, f64) {
+        let h = hertz(self.e_star, x, r);
+        (0.4 * h.f, 0.8 * h.damping_scale)
+    }
 }
 
 #[cfg(test)]

@@ -107,4 +107,9 @@ impl NormalModel for Law {
     fn load_overlap(&self, f: f64, _: f64) -> f64 {
         f / self.k_n
     }
+    /// ∫₀ˣ k_n ξ dξ / x.
+    #[inline(always)]
+    fn onset_mean(&self, x: f64, _: f64) -> (f64, f64) {
+        (0.5 * self.k_n * x, 1.0)
+    }
 }

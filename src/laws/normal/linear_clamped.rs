@@ -68,4 +68,8 @@ impl NormalModel for Law {
     fn load_overlap(&self, f: f64, r: f64) -> f64 {
         self.0.load_overlap(f, r)
     }
+    #[inline(always)]
+    fn onset_mean(&self, x: f64, r: f64) -> (f64, f64) {
+        self.0.onset_mean(x, r)
+    }
 }

@@ -39,7 +39,20 @@ pub struct NormalEval {
     pub fn_scalar: f64,
     /// The normal force the caps read \[N\].
     pub f_cap: f64,
+    /// Fraction of the kick during which the pair overlaps (1 but at the
+    /// onset and release of a `contact_onset: Exact` contact): the tangential
+    /// dashpot acts over this part only.
+    pub window: f64,
 }
+
+/// 5-point Gauss–Legendre nodes on [0, 1] and their weights.
+const GL5: [(f64, f64); 5] = [
+    (0.046_910_077_030_668_0, 0.118_463_442_528_094_5),
+    (0.230_765_344_947_158_5, 0.239_314_335_249_683_2),
+    (0.5, 0.284_444_444_444_444_4),
+    (0.769_234_655_052_841_5, 0.239_314_335_249_683_2),
+    (0.953_089_922_969_332_0, 0.118_463_442_528_094_5),
+];
 
 /// What every normal law provides. Dispatched without a virtual call by
 /// [`Normal`]; every method is evaluated for the pair's reduced radius R*
@@ -83,6 +96,84 @@ pub trait NormalModel {
     /// Overlap under a static load `f` \[N\].
     fn load_overlap(&self, f: f64, r: f64) -> f64;
 
+    /// While the overlap grows linearly in time from 0 to `x` > 0: the mean
+    /// elastic force \[N\] and the mean damping scale. What
+    /// `contact_onset: Exact` integrates over the overlapping part of a kick.
+    /// This default integrates numerically (5-point Gauss–Legendre, enough
+    /// for a term that acts over a fraction of one step); laws with a closed
+    /// form override it.
+    fn onset_mean(&self, x: f64, r: f64) -> (f64, f64) {
+        let s_ref = self.stiffness_ref();
+        let (mut f, mut s) = (0.0, 0.0);
+        for (t, w) in GL5 {
+            let xt = t * x;
+            f += w * self.elastic(xt, r);
+            s += w * (self.stiffness_at(xt, r) / s_ref).max(0.0).sqrt();
+        }
+        (f, s)
+    }
+
+    /// [`NormalModel::evaluate`] for `contact_onset: Exact`: the force the
+    /// kick applies is the mean over the kick's window [t − h/2, t + h/2]
+    /// around this evaluation, with the overlap linear in time at rate −`un`
+    /// and no force where it is negative. A window wholly in contact gives
+    /// exactly `evaluate` (the mean of a linear law over a linear overlap is
+    /// its midpoint value), so only pairs that touch or part within half a
+    /// step of this evaluation — also ones whose surfaces are still apart,
+    /// `g.x` ≤ 0 — take the other path.
+    #[inline(always)]
+    fn evaluate_window(&self, g: &Geom, c_n: f64, eta_scales: bool, un: f64, h: f64) -> NormalEval {
+        let reach = 0.5 * h * un.abs();
+        if g.x >= reach && g.x > 0.0 {
+            return self.evaluate(g, c_n, eta_scales, un);
+        }
+        self.evaluate_partial(g, c_n, eta_scales, un, reach)
+    }
+
+    /// The partial-window branch of [`NormalModel::evaluate_window`]: the
+    /// overlap reaches `x_end` = x + `reach` at the window's touching end and
+    /// is positive for the fraction x_end / (2 reach) of it.
+    #[inline(never)]
+    fn evaluate_partial(
+        &self,
+        g: &Geom,
+        c_n: f64,
+        eta_scales: bool,
+        un: f64,
+        reach: f64,
+    ) -> NormalEval {
+        let x_end = g.x + reach;
+        if x_end <= 0.0 || reach <= 0.0 {
+            return NormalEval::default();
+        }
+        let window = (x_end / (2.0 * reach)).min(1.0);
+        let (f_mean, s_mean) = self.onset_mean(x_end, g.r_star());
+        let eta = if eta_scales { c_n * s_mean } else { c_n };
+        let f_el = -window * f_mean;
+        let fn_scalar = self.clamp(f_el + window * eta * un);
+        // The stored energy, stiffness and contact radius stay those at the
+        // evaluated overlap (the ledger reads the state, not the window).
+        let nf = if g.x > 0.0 {
+            NormalForce {
+                f: window * f_mean,
+                ..self.force(g)
+            }
+        } else {
+            NormalForce {
+                f: window * f_mean,
+                ..NormalForce::default()
+            }
+        };
+        NormalEval {
+            nf,
+            eta,
+            f_el,
+            fn_scalar,
+            f_cap: self.cap_force(fn_scalar, g),
+            window,
+        }
+    }
+
     /// The whole normal slot for one contact in one dispatch: elastic force,
     /// dashpot (η = c_n, or c_n × damping scale when `eta_scales`), the
     /// law's limit and the cap force, at normal relative speed `un`.
@@ -102,6 +193,7 @@ pub trait NormalModel {
             f_el,
             fn_scalar,
             f_cap: self.cap_force(fn_scalar, g),
+            window: 1.0,
         }
     }
 }
@@ -136,6 +228,9 @@ crate::slot! {
         fn collision_time(mu: f64, r: f64, v: f64, eta: f64, load: f64) -> f64 = (mu, r, v, eta, load);
         fn peak_overlap(mu: f64, r: f64, v: f64) -> f64 = (mu, r, v);
         fn load_overlap(f: f64, r: f64) -> f64 = (f, r);
+        fn onset_mean(x: f64, r: f64) -> (f64, f64) = (x, r);
+        fn evaluate_window(g: &Geom, c_n: f64, eta_scales: bool, un: f64, h: f64) -> NormalEval = (g, c_n, eta_scales, un, h);
+        fn evaluate_partial(g: &Geom, c_n: f64, eta_scales: bool, un: f64, reach: f64) -> NormalEval = (g, c_n, eta_scales, un, reach);
     }
 }
 

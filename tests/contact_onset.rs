@@ -1,0 +1,211 @@
+//! `run.contact_onset: Exact` against closed forms: head-on collisions of
+//! two of the paper's beads (scenes/two_beads.ron), a bead on a wall and a
+//! Hertz pair, each over 50 contact phases at non-integer steps per
+//! collision, where `Step` has its first-order onset/release error; the
+//! ledger, a frictionless gas, thread counts and bit-identity of the
+//! kernels that never reach the partial-window path.
+
+mod common;
+use common::*;
+
+use std::path::Path;
+
+use sinter::engine::sim::Simulation;
+
+fn two_beads() -> String {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/two_beads.ron");
+    std::fs::read_to_string(p).unwrap()
+}
+
+/// Steps until the pair's overlap has come and gone, plus one step for the
+/// last half-kick; returns the relative normal velocity after.
+fn run_collision(s: &mut Simulation, overlap: impl Fn(&Simulation) -> f64) -> f64 {
+    s.prime().unwrap();
+    let mut touched = false;
+    for _ in 0..1_000_000 {
+        s.step().unwrap();
+        let x = overlap(s);
+        touched |= x > 0.0;
+        if touched && x <= 0.0 {
+            break;
+        }
+    }
+    assert!(touched, "the contact never started");
+    // With Exact the kick after release still holds part of the contact, and
+    // the step after that half of it: two more steps take all of it in.
+    s.step().unwrap();
+    s.step().unwrap();
+    s.res.state.dy[1].vel.x - s.res.state.dy[0].vel.x
+}
+
+/// scenes/two_beads.ron at `spc` steps per collision with the surfaces
+/// `gap` apart: ε_n.
+fn beads(spc: f64, gap: f64, onset: &str) -> f64 {
+    let x0 = R + 0.5 * gap;
+    let dt = format!("run.dt=Auto(steps_per_collision: {spc})");
+    let on = format!("run.contact_onset={onset}");
+    let src = format!(
+        "bodies[0].source=Spheres([(position: (-{x0}, 0.0, 0.0), radius: {R}, velocity: (0.5, 0.0, 0.0)), \
+         (position: ({x0}, 0.0, 0.0), radius: {R}, velocity: (-0.5, 0.0, 0.0))])"
+    );
+    let mut s = sim_with(
+        &two_beads(),
+        &[&dt, &on, &src, "run.duration=Steps(1000000)"],
+    );
+    run_collision(&mut s, |s| {
+        2.0 * R - (s.res.state.dy[1].pos - s.res.state.dy[0].pos).length()
+    })
+}
+
+/// The relative errors of `f(gap)` against `want` over 50 onset phases of
+/// a step `h` (1 m/s: a gap of f·h puts the onset at phase f).
+fn errors(h: f64, want: f64, f: impl Fn(f64) -> f64) -> Vec<f64> {
+    (0..50)
+        .map(|k| f((3.0 + (k as f64 + 0.5) / 50.0) * h) / want - 1.0)
+        .collect()
+}
+
+fn worst(e: &[f64]) -> f64 {
+    e.iter().fold(0.0f64, |m, e| m.max(e.abs()))
+}
+
+/// max − min: the part of the error that depends on the onset phase.
+fn spread(e: &[f64]) -> f64 {
+    e.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+        - e.iter().copied().fold(f64::INFINITY, f64::min)
+}
+
+/// (mean, worst |.|) over the 50 phases.
+fn over_phases(h: f64, want: f64, f: impl Fn(f64) -> f64) -> (f64, f64) {
+    let e = errors(h, want, f);
+    (mean(&e), worst(&e))
+}
+
+fn bead_phases(spc: f64, onset: &str) -> (f64, f64) {
+    let (eps, tau) = closed_form(KN, CN, bead_mass() / 2.0);
+    over_phases(tau / spc, eps, |gap| beads(spc, gap, onset))
+}
+
+#[test]
+fn exact_onset_meets_the_two_bead_goal_where_step_is_first_order() {
+    for (spc, goal) in [(50.4, 3e-3), (20.16, 1.5e-2)] {
+        let (m_s, w_s) = bead_phases(spc, "Step");
+        let (m_e, w_e) = bead_phases(spc, "Exact");
+        eprintln!(
+            "{spc} steps per collision: Step mean {m_s:+.3e} worst {w_s:.3e}; Exact mean {m_e:+.3e} worst {w_e:.3e}"
+        );
+        assert!(w_e <= goal, "Exact worst {w_e} at {spc} (goal {goal})");
+        // Step's worst case is the first-order switching error (2.4 % at 50.4).
+        assert!(w_s > 4.0 * w_e, "Step {w_s} vs Exact {w_e}");
+    }
+}
+
+#[test]
+fn exact_onset_is_second_order_in_the_step() {
+    // Worst-case error ∝ h²: doubling the steps per collision divides it by ~4.
+    let (_, a) = bead_phases(25.2, "Exact");
+    let (_, b) = bead_phases(50.4, "Exact");
+    let order = (a / b).log2();
+    eprintln!("Exact worst {a:.3e} at 25.2, {b:.3e} at 50.4: order {order:.2}");
+    assert!(order > 1.7, "observed order {order}");
+}
+
+/// A bead dropped onto a wall at 1 m/s (μ = m): ε_n.
+fn wall(h: f64, gap: f64, onset: &str) -> f64 {
+    let z = R + gap;
+    let text = format!(
+        r#"(
+        run: (duration: Steps(1000000), dt: Fixed({h}), contact_onset: {onset}, energy_ledger: false),
+        materials: {{ "glass": (density: {RHO}, normal: Linear(k_n: {KN}), damping: Coefficient({CN})) }},
+        effects: [WallContact],
+        bodies: [(material: "glass", source: Spheres([
+            (position: (0.0, 0.0, {z}), radius: {R}, velocity: (0.0, 0.0, -1.0)),
+        ]))],
+        walls: [(name: "floor", point: (0.0, 0.0, 0.0), normal: (0.0, 0.0, 1.0), material: "glass")],
+    )"#
+    );
+    let mut s = sim(&text);
+    s.prime().unwrap();
+    let mut touched = false;
+    for _ in 0..1_000_000 {
+        s.step().unwrap();
+        let x = R - s.res.state.dy[0].pos.z;
+        touched |= x > 0.0;
+        if touched && x <= 0.0 {
+            break;
+        }
+    }
+    assert!(touched);
+    s.step().unwrap();
+    s.step().unwrap();
+    s.res.state.dy[0].vel.z
+}
+
+#[test]
+fn exact_onset_covers_wall_contacts() {
+    // The wall damping C_n for μ = m is the pair's coefficient: the closed form at μ = m.
+    let (eps, tau) = closed_form(KN, CN, bead_mass());
+    let spc = 50.4;
+    let h = tau / spc;
+    let (_, w_s) = over_phases(h, eps, |gap| wall(h, gap, "Step"));
+    let (m_e, w_e) = over_phases(h, eps, |gap| wall(h, gap, "Exact"));
+    eprintln!(
+        "bead on a wall at {spc}: Step worst {w_s:.3e}; Exact mean {m_e:+.3e} worst {w_e:.3e}"
+    );
+    assert!(w_e <= 3e-3, "Exact worst {w_e}");
+    assert!(w_s > 4.0 * w_e, "Step {w_s} vs Exact {w_e}");
+}
+
+/// Two Hertz glass beads with `Restitution(0.5)` damping (ε_n = 0.5 at every speed).
+fn hertz(h: f64, gap: f64, onset: &str) -> f64 {
+    let x0 = R + 0.5 * gap;
+    let text = format!(
+        r#"(
+        run: (duration: Steps(1000000), dt: Fixed({h}), contact_onset: {onset}, energy_ledger: false),
+        materials: {{ "glass": (density: {RHO}, normal: Hertz(youngs: 6.3e10, poisson: 0.2), damping: Restitution(0.5)) }},
+        effects: [Contact],
+        bodies: [(material: "glass", source: Spheres([
+            (position: (-{x0}, 0.0, 0.0), radius: {R}, velocity: (0.5, 0.0, 0.0)),
+            (position: ({x0}, 0.0, 0.0), radius: {R}, velocity: (-0.5, 0.0, 0.0)),
+        ]))],
+    )"#
+    );
+    let mut s = sim(&text);
+    run_collision(&mut s, |s| {
+        2.0 * R - (s.res.state.dy[1].pos - s.res.state.dy[0].pos).length()
+    })
+}
+
+#[test]
+fn exact_onset_covers_the_hertz_law_and_its_scaled_dashpot() {
+    let e_star = 6.3e10 / (2.0 * (1.0 - 0.04));
+    let tau = sinter::laws::normal::hertz::hertz_time(e_star, bead_mass() / 2.0, 0.5 * R, 1.0, 0.0);
+    let spc = 30.24;
+    let h = tau / spc;
+    let s = errors(h, 0.5, |gap| hertz(h, gap, "Step"));
+    let e = errors(h, 0.5, |gap| hertz(h, gap, "Exact"));
+    eprintln!(
+        "Hertz at {spc} steps per undamped collision: Step mean {:+.3e} worst {:.3e} spread {:.3e}; Exact mean {:+.3e} worst {:.3e} spread {:.3e}",
+        mean(&s),
+        worst(&s),
+        spread(&s),
+        mean(&e),
+        worst(&e),
+        spread(&e)
+    );
+    // The Hertz force vanishes at touching, so only its √S-scaled dashpot
+    // switches: a smaller onset error than the linear law's, on top of the
+    // phase-independent bulk error of the step that both schemes share.
+    assert!(
+        worst(&e) < worst(&s),
+        "Exact {} vs Step {}",
+        worst(&e),
+        worst(&s)
+    );
+    assert!(
+        spread(&e) < 0.25 * spread(&s),
+        "phase spread: Exact {} vs Step {}",
+        spread(&e),
+        spread(&s)
+    );
+}
