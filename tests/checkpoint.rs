@@ -10,10 +10,14 @@ use std::time::{Duration, Instant};
 /// twisting friction, fragments and every output, so every piece of state
 /// must survive the checkpoint.
 fn scene(dir: &Path, steps: u64, checkpoint: u64) -> PathBuf {
+    scene_with(dir, steps, checkpoint, "Step")
+}
+
+fn scene_with(dir: &Path, steps: u64, checkpoint: u64, onset: &str) -> PathBuf {
     let text = format!(
         r#"(
     run: (duration: Steps({steps}), dt: Auto(steps_per_collision: 50), output_interval: Steps(500),
-          log_interval: Steps(50), checkpoint_every: Steps({checkpoint})),
+          log_interval: Steps(50), checkpoint_every: Steps({checkpoint}), contact_onset: {onset}),
     materials: {{
         "glass": (density: 2500.0, normal: Linear(k_n: 5.91e4), damping: Coefficient(1.16),
                   tangential: Spring(mu_s: 0.14, c_t: 1.3), rolling: ConstantTorque(mu_r: 0.1), twisting: Beta(mu_t: 0.05)),
@@ -79,8 +83,17 @@ fn run_to_end(scene: &Path, out: &Path) {
 
 #[test]
 fn resumed_run_is_bit_identical_to_an_uninterrupted_one() {
-    let d = tmp("api");
-    let s = scene(&d, 3000, 1000);
+    resumed_run_is_bit_identical("Step");
+}
+
+#[test]
+fn resumed_run_is_bit_identical_with_exact_contact_onset() {
+    resumed_run_is_bit_identical("Exact");
+}
+
+fn resumed_run_is_bit_identical(onset: &str) {
+    let d = tmp(&format!("api-{onset}"));
+    let s = scene_with(&d, 3000, 1000, onset);
     let full = d.join("full");
     run_to_end(&s, &full);
     // Run the first 1500 steps, checkpoint there, drop everything, resume.

@@ -209,3 +209,132 @@ fn exact_onset_covers_the_hertz_law_and_its_scaled_dashpot() {
         spread(&s)
     );
 }
+
+/// Largest |ledger residual| (relative) over one damped two-bead collision at
+/// `spc` steps per collision, onset at phase 0.37 of a step.
+fn two_bead_residual(spc: f64, onset: &str) -> f64 {
+    let (_, tau) = closed_form(KN, CN, bead_mass() / 2.0);
+    let x0 = R + 0.5 * 3.37 * tau / spc;
+    let dt = format!("run.dt=Auto(steps_per_collision: {spc})");
+    let on = format!("run.contact_onset={onset}");
+    let src = format!(
+        "bodies[0].source=Spheres([(position: (-{x0}, 0.0, 0.0), radius: {R}, velocity: (0.5, 0.0, 0.0)), \
+         (position: ({x0}, 0.0, 0.0), radius: {R}, velocity: (-0.5, 0.0, 0.0))])"
+    );
+    let mut s = sim_with(
+        &two_beads(),
+        &[&dt, &on, &src, "run.duration=Steps(1000000)"],
+    );
+    s.prime().unwrap();
+    let mut worst = 0.0f64;
+    for _ in 0..(3.0 * spc) as usize {
+        s.step().unwrap();
+        let l = sinter::engine::ledger::report(&mut s.res);
+        worst = worst.max(l.relative_residual.abs());
+    }
+    worst
+}
+
+#[test]
+fn the_ledger_residual_does_not_grow_with_exact_onset() {
+    for spc in [20.16, 50.4] {
+        let st = two_bead_residual(spc, "Step");
+        let ex = two_bead_residual(spc, "Exact");
+        eprintln!("two beads at {spc}: max relative ledger residual Step {st:.3e}, Exact {ex:.3e}");
+        assert!(ex <= st, "Exact {ex} vs Step {st}");
+    }
+}
+
+/// Largest |ΔE|/E of a frictionless, undamped gas of 300 beads in a walled
+/// box (25 % solid fraction) over 300 collision times at 20 steps per collision.
+fn gas_energy(onset: &str) -> f64 {
+    let n = 300;
+    let side = (n as f64 * 4.0 / 3.0 * std::f64::consts::PI * R.powi(3) / 0.25).cbrt();
+    let text = format!(
+        r#"(
+        run: (duration: Steps(100000000), dt: Auto(steps_per_collision: 20), seed: 3, contact_onset: {onset}),
+        materials: {{ "glass": (density: {RHO}, normal: Linear(k_n: {KN})) }},
+        effects: [Contact, WallContact],
+        bodies: [(name: "gas", material: "glass",
+            source: RandomPacking(count: {n}, radius: Fixed({R}), min: (0.0, 0.0, 0.0), max: ({side}, {side}, {side}), speed: 1.0))],
+        walls: [
+            (name: "x0", point: (0.0, 0.0, 0.0), normal: (1.0, 0.0, 0.0), material: "glass"),
+            (name: "x1", point: ({side}, 0.0, 0.0), normal: (-1.0, 0.0, 0.0), material: "glass"),
+            (name: "y0", point: (0.0, 0.0, 0.0), normal: (0.0, 1.0, 0.0), material: "glass"),
+            (name: "y1", point: (0.0, {side}, 0.0), normal: (0.0, -1.0, 0.0), material: "glass"),
+            (name: "z0", point: (0.0, 0.0, 0.0), normal: (0.0, 0.0, 1.0), material: "glass"),
+            (name: "z1", point: (0.0, 0.0, {side}), normal: (0.0, 0.0, -1.0), material: "glass"),
+        ],
+    )"#
+    );
+    let mut s = sim(&text);
+    s.prime().unwrap();
+    let mut worst = 0.0f64;
+    let mut contacts = 0;
+    for k in 1..=6000 {
+        s.step().unwrap();
+        contacts += s.res.pairs.hist.iter().filter(|h| h.active).count();
+        if k % 2 == 0 {
+            let l = sinter::engine::ledger::report(&mut s.res);
+            worst = worst.max(((l.total() - l.initial_total) / l.initial_total).abs());
+        }
+    }
+    assert!(
+        contacts > 1000,
+        "the gas must collide: {contacts} contact-steps"
+    );
+    worst
+}
+
+#[test]
+fn a_frictionless_gas_keeps_its_energy_at_least_as_well_with_exact_onset() {
+    // Undamped, the linear force vanishes at touching, so Step's switching
+    // error is already second order here and both schemes show the same
+    // bounded fluctuation (measured 3.2e-4 Step, 2.6e-4 Exact); a window
+    // booked wrongly (a missing or doubled part of an onset impulse) is a
+    // first-order error per collision and drifts far past it.
+    let st = gas_energy("Step");
+    let ex = gas_energy("Exact");
+    eprintln!("gas of 300 at 20 steps per collision: max |ΔE|/E Step {st:.3e}, Exact {ex:.3e}");
+    assert!(ex <= st, "Exact {ex} vs Step {st}");
+    assert!(ex < 1e-3, "{ex}");
+}
+
+#[test]
+fn step_onset_is_bit_identical_to_a_scene_without_the_field() {
+    // Step is the default: naming it changes nothing.
+    let run = |sets: &[&str]| {
+        let mut s = sim_with(&two_beads(), sets);
+        s.prime().unwrap();
+        for _ in 0..300 {
+            s.step().unwrap();
+        }
+        s.res
+            .state
+            .dy
+            .iter()
+            .map(|d| (d.pos, d.vel))
+            .collect::<Vec<_>>()
+    };
+    assert!(run(&[]) == run(&["run.contact_onset=Step"]));
+    assert!(run(&[]) != run(&["run.contact_onset=Exact"]));
+}
+
+#[test]
+fn a_bad_contact_onset_is_refused_with_its_location_and_the_valid_values() {
+    let text = two_beads().replace(
+        "log_interval: Steps(1),",
+        "log_interval: Steps(1), contact_onset: Smooth,",
+    );
+    let e = sinter::scene::load_str(Path::new("two_beads.ron"), &text, &[])
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(
+        e.contains("two_beads.ron:")
+            && e.contains("Smooth")
+            && e.contains("Step")
+            && e.contains("Exact"),
+        "{e}"
+    );
+}

@@ -6,10 +6,21 @@ mod common;
 use sinter::io::output::{ParticleExtras, particles_csv};
 
 fn run_bed(n: u64, threads: usize, steps: u64, force_parallel: Option<bool>) -> String {
+    run_bed_with(n, threads, steps, force_parallel, "Step")
+}
+
+fn run_bed_with(
+    n: u64,
+    threads: usize,
+    steps: u64,
+    force_parallel: Option<bool>,
+    onset: &str,
+) -> String {
     sinter::cli::with_threads(Some(threads), || {
+        let on = format!("run.contact_onset={onset}");
         let mut s = common::sim_with(
             &sinter::tools::bench::bed_scene(n, false),
-            &["bodies[0].source.speed=2.0"],
+            &["bodies[0].source.speed=2.0", &on],
         );
         if let Some(p) = force_parallel {
             s.res.params.parallel = p;
@@ -46,4 +57,21 @@ fn serial_scatter_and_parallel_gather_agree_bit_for_bit() {
     let a = run_bed(3_000, 2, 300, Some(false));
     let b = run_bed(3_000, 2, 300, Some(true));
     assert!(a == b, "serial and parallel kernels differ");
+}
+
+#[test]
+fn exact_onset_is_identical_for_any_thread_count_and_either_kernel() {
+    // Onset and release windows (pairs still apart get a force) on many chunks.
+    let a = run_bed_with(3_000, 1, 300, Some(true), "Exact");
+    let b = run_bed_with(3_000, 2, 300, Some(true), "Exact");
+    let c = run_bed_with(3_000, 2, 300, Some(false), "Exact");
+    assert!(
+        a == b,
+        "Exact: particles.csv differs between 1 and 2 threads"
+    );
+    assert!(a == c, "Exact: serial and parallel kernels differ");
+    assert!(
+        a != run_bed(3_000, 2, 300, Some(true)),
+        "Exact must change the run"
+    );
 }

@@ -16,7 +16,21 @@ fn scenes() -> std::path::PathBuf {
 
 #[test]
 fn the_78_m_per_s_impact_stays_finite_within_guards_and_closes_its_ledger() {
-    let loaded = sinter::scene::load(&scenes().join("impact78.ron"), &[]).unwrap();
+    the_78_m_per_s_impact_stays_finite_within_guards_and_closes_its_ledger_with("Step");
+}
+
+/// The same with `run.contact_onset: Exact`.
+#[test]
+fn the_78_m_per_s_impact_stays_finite_within_guards_and_closes_its_ledger_with_exact_onset() {
+    the_78_m_per_s_impact_stays_finite_within_guards_and_closes_its_ledger_with("Exact");
+}
+
+fn the_78_m_per_s_impact_stays_finite_within_guards_and_closes_its_ledger_with(onset: &str) {
+    let loaded = sinter::scene::load(
+        &scenes().join("impact78.ron"),
+        &[format!("run.contact_onset={onset}")],
+    )
+    .unwrap();
     let mut s = sinter::engine::sim::Simulation::new(loaded, &Default::default()).unwrap();
     s.run(|_| {}).expect("no numerical failure");
     let l = sinter::engine::ledger::report(&mut s.res);
@@ -59,10 +73,20 @@ fn the_78_m_per_s_impact_stays_finite_within_guards_and_closes_its_ledger() {
 
 #[test]
 fn a_bad_packing_started_thirty_percent_overlapping_relaxes_without_blowing_up() {
+    a_bad_packing_started_thirty_percent_overlapping_relaxes_without_blowing_up_with("Step");
+}
+
+/// The same with `run.contact_onset: Exact`.
+#[test]
+fn a_bad_packing_started_thirty_percent_overlapping_relaxes_without_blowing_up_with_exact_onset() {
+    a_bad_packing_started_thirty_percent_overlapping_relaxes_without_blowing_up_with("Exact");
+}
+
+fn a_bad_packing_started_thirty_percent_overlapping_relaxes_without_blowing_up_with(onset: &str) {
     // A 5×5×5 lattice at spacing 1.7 s: every neighbour pair overlaps by 0.3 s.
     let text = format!(
         r#"(
-        run: (duration: Steps(20000), dt: Auto(steps_per_collision: 50)),
+        run: (duration: Steps(20000), dt: Auto(steps_per_collision: 50), contact_onset: {onset}),
         materials: {{ "glass": (density: {RHO}, normal: Linear(k_n: {KN}), damping: Coefficient({CN}),
                       tangential: Spring(mu_s: 0.5, c_t: 1.3)) }},
         effects: [Contact],
@@ -94,12 +118,22 @@ fn a_bad_packing_started_thirty_percent_overlapping_relaxes_without_blowing_up()
 
 #[test]
 fn a_thousandfold_mass_ratio_and_tenfold_radius_ratio_collide_stably() {
+    a_thousandfold_mass_ratio_and_tenfold_radius_ratio_collide_stably_with("Step");
+}
+
+/// The same with `run.contact_onset: Exact`.
+#[test]
+fn a_thousandfold_mass_ratio_and_tenfold_radius_ratio_collide_stably_with_exact_onset() {
+    a_thousandfold_mass_ratio_and_tenfold_radius_ratio_collide_stably_with("Exact");
+}
+
+fn a_thousandfold_mass_ratio_and_tenfold_radius_ratio_collide_stably_with(onset: &str) {
     // A 0.24 mm bead (1000× lighter) hitting a 2.4 mm bead at 1 m/s, undamped:
     // the automatic step follows the smaller reduced mass; energy is conserved.
     let r = 0.24e-3;
     let text = format!(
         r#"(
-        run: (duration: Steps(1000000), dt: Auto(steps_per_collision: 50)),
+        run: (duration: Steps(1000000), dt: Auto(steps_per_collision: 50), contact_onset: {onset}),
         materials: {{ "glass": (density: {RHO}, normal: Linear(k_n: {KN})) }},
         effects: [Contact],
         bodies: [(material: "glass", source: Spheres([
@@ -138,12 +172,22 @@ fn a_thousandfold_mass_ratio_and_tenfold_radius_ratio_collide_stably() {
 
 #[test]
 fn stiff_bonds_get_a_stable_automatic_step() {
+    stiff_bonds_get_a_stable_automatic_step_with("Step");
+}
+
+/// The same with `run.contact_onset: Exact`.
+#[test]
+fn stiff_bonds_get_a_stable_automatic_step_with_exact_onset() {
+    stiff_bonds_get_a_stable_automatic_step_with("Exact");
+}
+
+fn stiff_bonds_get_a_stable_automatic_step_with(onset: &str) {
     // Y = 100 MPa: k_eff ≈ 25× the paper's; Auto dt must resolve the bond.
     let rho0 = 0.9 * 2.0 * R;
     let x = 0.5 * rho0;
     let text = format!(
         r#"(
-        run: (duration: Steps(100000), dt: Auto(steps_per_collision: 50)),
+        run: (duration: Steps(100000), dt: Auto(steps_per_collision: 50), contact_onset: {onset}),
         materials: {{ "glass": (density: {RHO}, normal: Linear(k_n: {KN})) }},
         effects: [Contact, Cohesion],
         bodies: [(material: "glass", bonds: (youngs: Fixed(1e8)), source: Spheres([
@@ -199,13 +243,23 @@ fn stiff_bonds_get_a_stable_automatic_step() {
 
 #[test]
 fn a_million_frictionless_undamped_steps_keep_energy_bounded() {
+    a_million_frictionless_undamped_steps_keep_energy_bounded_with("Step");
+}
+
+/// The same with `run.contact_onset: Exact`.
+#[test]
+fn a_million_frictionless_undamped_steps_keep_energy_bounded_with_exact_onset() {
+    a_million_frictionless_undamped_steps_keep_energy_bounded_with("Exact");
+}
+
+fn a_million_frictionless_undamped_steps_keep_energy_bounded_with(onset: &str) {
     // A small dense gas in a box: 10^6 steps, the energy error stays bounded
     // with no secular drift (symplectic leapfrog; contacts are conservative).
     let n = 27u64;
     let side = 6.0 * R * 2.0;
     let text = format!(
         r#"(
-        run: (duration: Steps(1000000), dt: Auto(steps_per_collision: 50), seed: 9, energy_ledger: true),
+        run: (duration: Steps(1000000), dt: Auto(steps_per_collision: 50), seed: 9, energy_ledger: true, contact_onset: {onset}),
         materials: {{ "glass": (density: {RHO}, normal: Linear(k_n: {KN})) }},
         effects: [Contact, WallContact],
         bodies: [(name: "gas", material: "glass", source: RandomPacking(count: {n}, radius: Fixed({R}),

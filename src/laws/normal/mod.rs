@@ -282,3 +282,69 @@ pub fn moduli_problems(youngs: f64, poisson: f64) -> crate::laws::check::Problem
     crate::laws::check::in_open(&mut p, "poisson", poisson, -1.0, 0.5);
     p
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Hertz without its closed-form `onset_mean`: the trait's default quadrature.
+    struct Numeric(hertz::Law);
+
+    impl NormalModel for Numeric {
+        fn force(&self, g: &Geom) -> NormalForce {
+            self.0.force(g)
+        }
+        fn elastic(&self, x: f64, r: f64) -> f64 {
+            self.0.elastic(x, r)
+        }
+        fn energy(&self, x: f64, r: f64) -> f64 {
+            self.0.energy(x, r)
+        }
+        fn stiffness_at(&self, x: f64, r: f64) -> f64 {
+            self.0.stiffness_at(x, r)
+        }
+        fn constant_stiffness(&self) -> Option<f64> {
+            None
+        }
+        fn stiffness_ref(&self) -> f64 {
+            self.0.stiffness_ref()
+        }
+        fn restitution_beta(&self, e: f64) -> f64 {
+            self.0.restitution_beta(e)
+        }
+        fn clamp(&self, f: f64) -> f64 {
+            f
+        }
+        fn cap_force(&self, f: f64, g: &Geom) -> f64 {
+            self.0.cap_force(f, g)
+        }
+        fn reach(&self, _: f64) -> f64 {
+            0.0
+        }
+        fn collision_time(&self, mu: f64, r: f64, v: f64, eta: f64, load: f64) -> f64 {
+            self.0.collision_time(mu, r, v, eta, load)
+        }
+        fn peak_overlap(&self, mu: f64, r: f64, v: f64) -> f64 {
+            self.0.peak_overlap(mu, r, v)
+        }
+        fn load_overlap(&self, f: f64, r: f64) -> f64 {
+            self.0.load_overlap(f, r)
+        }
+    }
+
+    #[test]
+    fn the_default_onset_quadrature_matches_the_closed_forms() {
+        let law = hertz::Law { e_star: 3.3e10 };
+        let (r, x) = (1.2e-3, 3e-6);
+        let (f, s) = law.onset_mean(x, r);
+        let (fq, sq) = Numeric(law).onset_mean(x, r);
+        // F ∝ x^{3/2} is smooth enough for 5 points; the x^{1/4} scale has
+        // an infinite slope at 0, which the quadrature resolves to ~1 %.
+        assert!((fq / f - 1.0).abs() < 1e-3, "{fq} vs {f}");
+        assert!((sq / s - 1.0).abs() < 2e-2, "{sq} vs {s}");
+        // The energy is the antiderivative: the mean force is E(x)/x.
+        assert!((f - law.energy(x, r) / x).abs() < 1e-12 * f);
+        let lin = linear::Law { k_n: 5.91e4 };
+        assert_eq!(lin.onset_mean(x, r), (0.5 * 5.91e4 * x, 1.0));
+    }
+}
