@@ -12,7 +12,8 @@
 //! `impact WARMUP STEPS` (scenes/impact78.ron at its fine step), and
 //! `lattice N WARMUP STEPS` (N touching beads on a jittered cubic lattice:
 //! a dense contact network from the first step, the contact kernel's case). Prints the
-//! wall time of the measured steps too.
+//! wall time of the measured steps too. A trailing `exact` runs the workload
+//! with `run.contact_onset: Exact`.
 use std::time::Instant;
 
 use sinter::engine::sim::Simulation;
@@ -64,6 +65,9 @@ fn main() {
             (sim, arg(3, 2000), arg(4, 200))
         }
     };
+    if args.last().is_some_and(|a| a == "exact") {
+        sim.res.params.exact_onset = true;
+    }
     sim.prime().expect("primes");
     warm_up(&mut sim, warmup);
     let t0 = Instant::now();

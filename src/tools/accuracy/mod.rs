@@ -27,7 +27,7 @@
 //!
 //! Layout: this file holds the command line, the errors, the shared
 //! context and the driver; `runs` builds, edits and times the small runs,
-//! `steps` is part 1, `impact` the impact ensembles the impact parts share,
+//! `steps` is part 1, `onset` part 1b, `impact` the impact ensembles the impact parts share,
 //! `impact_parts` parts 2, 3 and 4c, `knobs` parts 4a, 4b and 4d, and
 //! `report` renders `accuracy-cost.md`.
 
@@ -45,6 +45,7 @@ use crate::tools::plot::PlotError;
 mod impact;
 mod impact_parts;
 mod knobs;
+mod onset;
 mod report;
 mod runs;
 mod steps;
@@ -53,8 +54,9 @@ use impact::{Impact, ImpactRun};
 use report::today;
 
 /// The parts of the study, in report order: `--only` name and section title.
-pub const PARTS: [(&str, &str); 7] = [
+pub const PARTS: [(&str, &str); 8] = [
     ("steps", "1. Steps per collision: reference problems"),
+    ("onset", "1b. Contact onset and release: Step vs Exact"),
     (
         "stiffness",
         "2. Projectile–bead stiffness for the 78 m/s impact",
@@ -66,8 +68,9 @@ pub const PARTS: [(&str, &str); 7] = [
     ("ledger", "4d. Energy ledger on or off"),
 ];
 
-const PART_NAMES: [&str; 7] = [
+const PART_NAMES: [&str; 8] = [
     "steps",
+    "onset",
     "stiffness",
     "impact-steps",
     "skin",
@@ -294,6 +297,7 @@ fn run(args: &AccuracyArgs) -> Res<()> {
         let cpu0 = cpu_seconds();
         let out = match name {
             "steps" => steps::part_steps(&mut ctx)?,
+            "onset" => onset::part_onset(&mut ctx)?,
             "stiffness" => impact_parts::part_stiffness(&mut ctx)?,
             "impact-steps" => impact_parts::part_impact_steps(&mut ctx)?,
             "skin" => knobs::part_skin(&mut ctx)?,

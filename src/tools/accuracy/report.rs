@@ -121,7 +121,7 @@ pub(super) fn render(stored: &BTreeMap<String, Value>, ctx: &Ctx) -> String {
                     },
                     p["ensemble"]
                         .as_u64()
-                        .filter(|_| !matches!(name, "steps" | "skin"))
+                        .filter(|_| !matches!(name, "steps" | "onset" | "skin"))
                         .map_or(String::new(), |n| format!(" · ensembles of {n} runs")),
                 );
                 md.push_str(p["markdown"].as_str().unwrap_or(""));
@@ -190,6 +190,49 @@ pub(super) fn recommend(stored: &BTreeMap<String, Value>) -> String {
             }
             md.push_str(" The worst-case restitution error is first order in h, so halving it doubles the cost; 20 steps per collision is the floor for a 10 % per-collision restitution budget.\n");
         }
+    }
+    if let Some(s) = facts("onset") {
+        let needs = s["needs"].as_array().cloned().unwrap_or_default();
+        let need = |scheme: &str, t: f64| {
+            needs
+                .iter()
+                .find(|n| n["scheme"] == scheme && f(&n["target"]) == t)
+                .and_then(|n| n["spc"].as_f64().map(|s| (s, f(&n["per_collision"]))))
+        };
+        let rows = s["rows"].as_array().cloned().unwrap_or_default();
+        let r50 = rows.iter().find(|r| f(&r["nominal"]) == 50.0);
+        if let Some(r) = r50 {
+            let _ = write!(
+                md,
+                "- **`run.contact_onset: Exact`** takes the worst two-bead ε_n error at {:.1} steps per collision from {} (Step) to {}.",
+                f(&r["spc"]),
+                pct_abs(f(&r["worst"][0])),
+                pct_abs(f(&r["worst"][1])),
+            );
+        }
+        for t in [1e-2, 3e-3] {
+            if let (Some(a), Some(b)) = (need("Step", t), need("Exact", t)) {
+                let _ = write!(
+                    md,
+                    " For a worst error ≤ {}: Step needs {:.0} steps per collision, Exact {:.0} ({:.1}× less wall time).",
+                    pct_abs(t),
+                    a.0,
+                    b.0,
+                    a.1 / b.1
+                );
+            }
+        }
+        if let (Some(r20), Some(r50)) = (rows.iter().find(|r| f(&r["nominal"]) == 20.0), r50) {
+            let _ = write!(
+                md,
+                " Exact at {:.1} steps per collision: worst {} (Step at {:.1}: {}).",
+                f(&r20["spc"]),
+                pct_abs(f(&r20["worst"][1])),
+                f(&r50["spc"]),
+                pct_abs(f(&r50["worst"][0])),
+            );
+        }
+        md.push('\n');
     }
     if let Some(s) = facts("stiffness") {
         let cases = s["cases"].as_array().cloned().unwrap_or_default();
