@@ -12,8 +12,10 @@
 //! `impact WARMUP STEPS` (scenes/impact78.ron at its fine step), and
 //! `lattice N WARMUP STEPS` (N touching beads on a jittered cubic lattice:
 //! a dense contact network from the first step, the contact kernel's case). Prints the
-//! wall time of the measured steps too. A trailing `exact` runs the workload
-//! with `run.contact_onset: Exact`.
+//! wall time of the measured steps too. Trailing words: `exact` runs the
+//! workload with `run.contact_onset: Exact`; `serial` forces the serial
+//! kernels, whose work stays on the calling thread, where callgrind's
+//! `--toggle-collect` counts it (rayon's workers are not counted).
 use std::time::Instant;
 
 use sinter::engine::sim::Simulation;
@@ -65,8 +67,11 @@ fn main() {
             (sim, arg(3, 2000), arg(4, 200))
         }
     };
-    if args.last().is_some_and(|a| a == "exact") {
+    if args[1..].iter().any(|a| a == "exact") {
         sim.res.params.exact_onset = true;
+    }
+    if args[1..].iter().any(|a| a == "serial") {
+        sim.res.params.parallel = false;
     }
     sim.prime().expect("primes");
     warm_up(&mut sim, warmup);

@@ -127,11 +127,16 @@ impl<'a> Ctx<'a> {
         tally: &mut Tally,
     ) -> Option<Hit> {
         let [ri, rj] = self.radii[k];
-        let Some(g) = Geom::spheres(dj.pos - di.pos, ri, rj) else {
-            if hist.active {
+        let d = dj.pos - di.pos;
+        let Some(g) = Geom::spheres(d, ri, rj) else {
+            let parted = hist.active;
+            if parted {
                 *hist = ContactHistory::default();
             }
-            if self.exact && self.bond[k] == NO_BOND {
+            if self.exact
+                && self.bond[k] == NO_BOND
+                && (parted || self.may_touch(d, ri + rj, dj.vel_pred - di.vel_pred))
+            {
                 return self.apart::<LEDGER>(k, di, dj, tally);
             }
             return None;
@@ -204,6 +209,23 @@ impl<'a> Ctx<'a> {
 }
 
 impl Ctx<'_> {
+    /// Whether a pair apart at centre offset `d`, radius sum `sum`, relative
+    /// velocity `dv` can touch within the next half step: a necessary
+    /// condition without square root or division, since most listed pairs
+    /// are apart and this runs for each of them every step. Touching needs
+    /// |ρ| − sum < (h/2)|a|/|ρ| < (h/2)|a|/sum =: t with a = dv·ρ < 0, so
+    /// |ρ|² < sum² + h|a| + t². (A pair parting is caught by its history.)
+    #[inline(always)]
+    fn may_touch(&self, d: DVec3, sum: f64, dv: DVec3) -> bool {
+        let a = dv.dot(d);
+        if a >= 0.0 {
+            return false;
+        }
+        let s2 = sum * sum;
+        let ha = -self.h * a;
+        (d.length_squared() - s2 - ha) * 4.0 * s2 < ha * ha
+    }
+
     /// `contact_onset: Exact` for pair k whose surfaces are apart: the part
     /// of the kick in which they overlap, if any (the pair's normal force only).
     #[inline(never)]
