@@ -16,7 +16,9 @@ use serde::{Deserialize, Serialize};
 
 use super::BuildCtx;
 use crate::laws::bond_model::BondedTrial;
-use crate::laws::contact::{Coeffs, Geom, Kin, Tally, evaluate};
+use glam::DVec3;
+
+use crate::laws::contact::{Coeffs, Geom, Kin, Tally, evaluate, evaluate_apart};
 use crate::engine::error::SimError;
 use crate::engine::par::CHUNK;
 use crate::engine::resources::{ContactHistory, Dyn, FrictionOrder, NO_BOND, PairOut, Resources};
@@ -85,6 +87,8 @@ struct Ctx<'a> {
     materials: &'a crate::laws::materials::MaterialTable,
     guards: &'a crate::scene::schema::GuardSpec,
     h: f64,
+    /// `run.contact_onset: Exact`.
+    exact: bool,
 }
 
 /// Result of one overlapping pair.
@@ -123,9 +127,17 @@ impl<'a> Ctx<'a> {
         tally: &mut Tally,
     ) -> Option<Hit> {
         let [ri, rj] = self.radii[k];
-        let Some(g) = Geom::spheres(dj.pos - di.pos, ri, rj) else {
-            if hist.active {
+        let d = dj.pos - di.pos;
+        let Some(g) = Geom::spheres(d, ri, rj) else {
+            let parted = hist.active;
+            if parted {
                 *hist = ContactHistory::default();
+            }
+            if self.exact
+                && self.bond[k] == NO_BOND
+                && (parted || self.may_touch(d, ri + rj, dj.vel_pred - di.vel_pred))
+            {
+                return self.apart::<LEDGER>(k, di, dj, tally);
             }
             return None;
         };
@@ -155,6 +167,7 @@ impl<'a> Ctx<'a> {
             &kin,
             hist,
             bonded,
+            self.exact && !bonded,
             self.h,
         );
         if LEDGER {
@@ -195,6 +208,52 @@ impl<'a> Ctx<'a> {
     }
 }
 
+impl Ctx<'_> {
+    /// Whether a pair apart at centre offset `d`, radius sum `sum`, relative
+    /// velocity `dv` can touch within the next half step: a necessary
+    /// condition without square root or division, since most listed pairs
+    /// are apart and this runs for each of them every step. Touching needs
+    /// |ρ| − sum < (h/2)|a|/|ρ| < (h/2)|a|/sum =: t with a = dv·ρ < 0, so
+    /// |ρ|² < sum² + h|a| + t². (A pair parting is caught by its history.)
+    #[inline(always)]
+    fn may_touch(&self, d: DVec3, sum: f64, dv: DVec3) -> bool {
+        let a = dv.dot(d);
+        if a >= 0.0 {
+            return false;
+        }
+        let s2 = sum * sum;
+        let ha = -self.h * a;
+        (d.length_squared() - s2 - ha) * 4.0 * s2 < ha * ha
+    }
+
+    /// `contact_onset: Exact` for pair k whose surfaces are apart: the part
+    /// of the kick in which they overlap, if any (the pair's normal force only).
+    #[inline(never)]
+    fn apart<const LEDGER: bool>(&self, k: usize, di: &Dyn, dj: &Dyn, tally: &mut Tally) -> Option<Hit> {
+        let [ri, rj] = self.radii[k];
+        let g = Geom::spheres_any(dj.pos - di.pos, ri, rj)?;
+        // Spin terms of the contact-point velocity are tangent to n̂.
+        let un = (dj.vel_pred - di.vel_pred).dot(g.n);
+        let p = self.materials.by_index(self.mat[k] as usize);
+        let e = evaluate_apart(p, self.c_n[k], &g, un, self.h)?;
+        if LEDGER {
+            tally.add_eval(&e);
+        }
+        Some(Hit {
+            out: PairOut {
+                f: e.f,
+                m_i: DVec3::ZERO,
+                m_j: DVec3::ZERO,
+            },
+            trial: BondedTrial::default(),
+            order: FrictionOrder {
+                n: g.n,
+                ..FrictionOrder::default()
+            },
+        })
+    }
+}
+
 macro_rules! split_ctx {
     ($res:ident) => {{
         let pl = &mut $res.pairs;
@@ -213,6 +272,7 @@ macro_rules! split_ctx {
                 materials: &$res.params.materials,
                 guards: &$res.params.guards,
                 h: $res.h,
+                exact: $res.params.exact_onset,
             },
             &mut pl.hist,
             &mut pl.out,
@@ -311,8 +371,6 @@ fn parallel<const RT: bool, const LEDGER: bool>(res: &mut Resources) -> Tally {
 
 #[cfg(test)]
 mod tests {
-    use glam::DVec3;
-
     use super::*;
     use crate::systems::{drift::Drift, neighbour_search::NeighbourSearch};
     use crate::engine::testkit;
