@@ -3,6 +3,7 @@
 
 pub mod contact;
 pub mod frame;
+pub mod gravity;
 pub mod materials;
 pub mod pair_force;
 pub mod rolling;
