@@ -5,6 +5,11 @@
 //! depend on order or threads. Projectiles keep their own id as label and are
 //! excluded from the target statistics (mass fractions are of the target).
 //!
+//! With `link: Bound(..)` the bonded-or-touching clumps are then merged
+//! while they are gravitationally bound to each other as two point masses
+//! (`src/analysis/bound.rs`): the clumps a self-gravitating aggregate
+//! reaccumulates into, or that orbit each other, count as one.
+//!
 //! Runs at output intervals, at log intervals when a stop rule needs it, and
 //! at the end. It also evaluates the `FragmentsSeparated` stop rule.
 
@@ -37,6 +42,15 @@ pub enum Link {
         #[serde(default = "default_factor")]
         factor: f64,
     },
+    /// Intact bonds and touching (`factor`, default 1.1), then clumps merged
+    /// while their mutual two-body energy is negative. `g_const` \[m³ kg⁻¹ s⁻²\]
+    /// defaults to the scene's `SelfGravity` one (one of the two is required).
+    Bound {
+        #[serde(default = "default_factor")]
+        factor: f64,
+        #[serde(default)]
+        g_const: Option<f64>,
+    },
 }
 
 fn default_factor() -> f64 {
@@ -44,10 +58,27 @@ fn default_factor() -> f64 {
 }
 
 pub fn build(spec: &Spec, ctx: &BuildCtx) -> Result<Box<dyn System>, String> {
-    if let Link::BondsAndTouching { factor } = spec.link
+    let mut link = spec.link;
+    if let Link::BondsAndTouching { factor } | Link::Bound { factor, .. } = link
         && !(factor.is_finite() && (1.0..=3.0).contains(&factor))
     {
         return Err(format!("`link.factor` must be in [1, 3], got {factor}"));
+    }
+    if let Link::Bound { g_const, .. } = &mut link {
+        let scene_g = ctx.scene.effects.iter().find_map(|e| match e {
+            crate::systems::Effect::SelfGravity(s) => Some(s.g_const),
+            _ => None,
+        });
+        match g_const.or(scene_g) {
+            Some(g) if g.is_finite() && g > 0.0 => *g_const = Some(g),
+            Some(g) => return Err(format!("`link.g_const` must be finite and > 0, got {g}")),
+            None => {
+                return Err(
+                    "`link: Bound` needs G: name `SelfGravity` in `effects` or give `link.g_const`"
+                        .into(),
+                );
+            }
+        }
     }
     let dt = ctx.dt;
     let run = &ctx.scene.run;
@@ -58,7 +89,7 @@ pub fn build(spec: &Spec, ctx: &BuildCtx) -> Result<Box<dyn System>, String> {
     let stop = run.stop_when.clone();
     let log_every = crate::engine::sim::log_cadence(ctx.scene, dt);
     Ok(Box::new(FragmentLabel {
-        link: spec.link,
+        link,
         every,
         log_every,
         stop,
@@ -110,7 +141,8 @@ impl System for FragmentLabel {
     }
 }
 
-/// Label the current state.
+/// Label the current state. (`Bound` without a `g_const` merges nothing
+/// beyond touching; `build` always resolves it.)
 pub fn label(res: &Resources, link: Link) -> FragmentState {
     let st = &res.state;
     let mut uf = UnionFind::new(st.id.clone());
@@ -119,7 +151,7 @@ pub fn label(res: &Resources, link: Link) -> FragmentState {
             let _ = uf.union(res.bonds.i[k] as usize, res.bonds.j[k] as usize);
         }
     }
-    if let Link::BondsAndTouching { factor } = link {
+    if let Link::BondsAndTouching { factor } | Link::Bound { factor, .. } = link {
         for k in 0..res.pairs.len() {
             let (i, j) = (res.pairs.i[k] as usize, res.pairs.j[k] as usize);
             if st.projectile[i] || st.projectile[j] {
@@ -131,10 +163,18 @@ pub fn label(res: &Resources, link: Link) -> FragmentState {
             }
         }
     }
+    let include: Vec<bool> = st.projectile.iter().map(|p| !p).collect();
+    if let Link::Bound {
+        g_const: Some(g), ..
+    } = link
+    {
+        let pos: Vec<glam::DVec3> = st.dy.iter().map(|d| d.pos).collect();
+        let vel: Vec<glam::DVec3> = st.dy.iter().map(|d| d.vel).collect();
+        crate::analysis::bound::merge_bound(&mut uf, &st.mass, &pos, &vel, &include, g);
+    }
     let labels = uf.labels();
     let pos: Vec<[f64; 3]> = st.dy.iter().map(|d| d.pos.to_array()).collect();
     let vel: Vec<[f64; 3]> = st.dy.iter().map(|d| d.vel.to_array()).collect();
-    let include: Vec<bool> = st.projectile.iter().map(|p| !p).collect();
     let list = fragments_from_labels(&labels, &st.mass, &pos, &vel, &include).unwrap_or_default();
     let summary = FragmentSummary::from_fragments(&list);
     FragmentState {
@@ -208,6 +248,24 @@ mod tests {
         assert_eq!(f.labels, vec![10, 11, 11, 13, 13, 13, 16, 17, 17]);
         assert_eq!(f.summary.fragment_count, 5);
         assert!((f.summary.largest_fraction - 3.0 / 9.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn bound_clumps_merge_and_unbound_ones_do_not() {
+        // Three beads 1 m apart, never touching: with a huge G the slow ones
+        // are bound; the third is shot away faster than escape speed.
+        let mut res = with_bonds(3, &[]);
+        res.state.dy[2].vel = DVec3::new(0.0, 50.0, 0.0);
+        let m = res.state.mass[0];
+        // Escape speed from the first two at d ≈ 1.5 m: v² = 2 G (3m)/1.5.
+        let g = 10.0 / m;
+        assert_eq!(label(&res, Link::BondsAndTouching { factor: 1.1 }).summary.fragment_count, 3);
+        let f = label(&res, Link::Bound { factor: 1.1, g_const: Some(g) });
+        assert_eq!(f.labels, vec![10, 10, 12]);
+        res.state.dy[2].vel = DVec3::new(0.0, 1.0, 0.0);
+        let f = label(&res, Link::Bound { factor: 1.1, g_const: Some(g) });
+        assert_eq!(f.labels, vec![10, 10, 10]);
+        assert_eq!(f.summary.fragment_count, 1);
     }
 
     #[test]

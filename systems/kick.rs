@@ -216,7 +216,8 @@ fn update_ledger(res: &mut Resources, h: f64) {
         other_total,
         walls,
         prescribed,
-        gravity
+        gravity,
+        external
     );
     l.last = now;
 }

@@ -87,5 +87,7 @@ registry! {
     VanDerWaals(van_der_waals::Spec) => van_der_waals,
     Tether(tether::Spec) => tether,
     Gravity(gravity::Spec) => gravity,
+    SelfGravity(self_gravity::Spec) => self_gravity,
+    SpinUp(spin_up::Spec) => spin_up,
     FragmentLabel(fragment_label::Spec) => fragment_label,
 }

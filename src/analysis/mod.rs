@@ -9,6 +9,7 @@
 //!
 //! All results are deterministic: no hashing, fixed summation orders.
 
+pub mod bound;
 pub mod fidelity;
 pub mod fragments;
 

@@ -55,9 +55,11 @@ pub fn report(res: &mut Resources) -> EnergyLedger {
         elastic_twisting: el.twisting,
         elastic_bond: el.bond,
         elastic_other: el.other,
+        potential_gravity: el.gravity,
         work_walls: int.walls,
         work_prescribed: int.prescribed,
         work_gravity: int.gravity,
+        work_external: int.external,
         dissipated_normal_damping: int.normal_damping,
         dissipated_tangential_damping: int.tangential_damping,
         dissipated_sliding: int.tangential_total
@@ -81,7 +83,12 @@ pub fn report(res: &mut Resources) -> EnergyLedger {
         .initial_total
         .abs()
         .max(l.max_kinetic)
-        .max(out.work_walls.abs() + out.work_prescribed.abs() + out.work_gravity.abs())
+        .max(
+            out.work_walls.abs()
+                + out.work_prescribed.abs()
+                + out.work_gravity.abs()
+                + out.work_external.abs(),
+        )
         .max(out.dissipated().abs());
     out.relative_residual = if out.scale > 0.0 {
         out.residual / out.scale
@@ -96,7 +103,14 @@ pub fn initialise(res: &mut Resources) {
     let (kt, kr) = kinetic(res);
     let el = res.elastic;
     res.ledger.initial_elastic = el;
-    res.ledger.initial_total =
-        kt + kr + el.normal + el.tangential + el.rolling + el.twisting + el.bond + el.other;
+    res.ledger.initial_total = kt
+        + kr
+        + el.normal
+        + el.tangential
+        + el.rolling
+        + el.twisting
+        + el.bond
+        + el.other
+        + el.gravity;
     res.ledger.max_kinetic = kt + kr;
 }

@@ -337,10 +337,14 @@ pub struct EnergyLedger {
     pub elastic_twisting: f64,
     pub elastic_bond: f64,
     pub elastic_other: f64,
+    /// Gravitational potential energy of the particles' mutual attraction (`SelfGravity`), ≤ 0.
+    pub potential_gravity: f64,
     /// Work done on the particles by moving walls, prescribed particles and gravity.
     pub work_walls: f64,
     pub work_prescribed: f64,
     pub work_gravity: f64,
+    /// Work of external driving torques (`SpinUp`).
+    pub work_external: f64,
     pub dissipated_normal_damping: f64,
     pub dissipated_tangential_damping: f64,
     pub dissipated_sliding: f64,
@@ -368,9 +372,10 @@ impl EnergyLedger {
             + self.elastic_twisting
             + self.elastic_bond
             + self.elastic_other
+            + self.potential_gravity
     }
     pub fn work(&self) -> f64 {
-        self.work_walls + self.work_prescribed + self.work_gravity
+        self.work_walls + self.work_prescribed + self.work_gravity + self.work_external
     }
     pub fn dissipated(&self) -> f64 {
         self.dissipated_normal_damping
@@ -383,7 +388,7 @@ impl EnergyLedger {
             + self.released_at_breaks
     }
     /// Column names and values for `energy.csv` / `summary.json`.
-    pub fn columns(&self) -> [(&'static str, f64); 23] {
+    pub fn columns(&self) -> [(&'static str, f64); 25] {
         [
             ("kinetic_translational", self.kinetic_translational),
             ("kinetic_rotational", self.kinetic_rotational),
@@ -393,9 +398,11 @@ impl EnergyLedger {
             ("elastic_twisting", self.elastic_twisting),
             ("elastic_bond", self.elastic_bond),
             ("elastic_other", self.elastic_other),
+            ("potential_gravity", self.potential_gravity),
             ("work_walls", self.work_walls),
             ("work_prescribed", self.work_prescribed),
             ("work_gravity", self.work_gravity),
+            ("work_external", self.work_external),
             ("dissipated_normal_damping", self.dissipated_normal_damping),
             (
                 "dissipated_tangential_damping",
@@ -431,6 +438,7 @@ pub struct PowerSums {
     pub walls: f64,
     pub prescribed: f64,
     pub gravity: f64,
+    pub external: f64,
 }
 
 impl PowerSums {
@@ -447,6 +455,7 @@ impl PowerSums {
         self.walls += o.walls;
         self.prescribed += o.prescribed;
         self.gravity += o.gravity;
+        self.external += o.external;
     }
 }
 
@@ -459,6 +468,8 @@ pub struct ElasticSums {
     pub twisting: f64,
     pub bond: f64,
     pub other: f64,
+    /// Self-gravity's potential energy.
+    pub gravity: f64,
 }
 
 impl ElasticSums {
@@ -469,6 +480,7 @@ impl ElasticSums {
         self.twisting += o.twisting;
         self.bond += o.bond;
         self.other += o.other;
+        self.gravity += o.gravity;
     }
 }
 

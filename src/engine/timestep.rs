@@ -167,6 +167,7 @@ fn rows_for(scene: &Scene, built: &Built) -> Vec<PairReport> {
             rows.push(row("bonds (k_eff)".into(), k, mu, tau, 0.0, 0.0, r));
         }
     }
+    rows.extend(crate::systems::self_gravity::dt_row(scene, built));
     rows
 }
 
@@ -196,6 +197,16 @@ fn finish(scene: &Scene, built: &Built, mut rows: Vec<PairReport>) -> DtAnalysis
     let mut errors = Vec::new();
     for r in &mut rows {
         r.steps_per_collision = r.tau / dt;
+        if r.pair.starts_with(crate::systems::self_gravity::DT_ROW) {
+            // An orbit resolved coarsely drifts; it does not blow up like a stiff contact.
+            if r.steps_per_collision < 20.0 {
+                warnings.push(format!(
+                    "{}: {:.1} steps per dynamical time (τ = {:.3e} s, dt = {:.3e} s); orbits and collapses want ≥ 20, 50 recommended",
+                    r.pair, r.steps_per_collision, r.tau, dt
+                ));
+            }
+            continue;
+        }
         if r.steps_per_collision < 5.0 {
             let msg = format!(
                 "{}: {:.2} steps per collision (τ = {:.3e} s, dt = {:.3e} s); at least 5 are needed, 50 recommended{}",

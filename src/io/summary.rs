@@ -70,6 +70,7 @@ pub fn summary(sim: &mut Simulation, status: &str, threads: usize) -> Value {
             "max_overlap_pair": [res.guards.max_ids.0, res.guards.max_ids.1],
         },
         "time_step": serde_json::to_value(&sim.dt).unwrap_or(Value::Null),
+        "spin_up": crate::systems::spin_up::summary(&sim.schedule),
         "fragments": res.fragments.as_ref().map(|f| json!({
             "step": f.step,
             "count": f.summary.fragment_count,

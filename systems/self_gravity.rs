@@ -1,0 +1,269 @@
+//! `self_gravity`: Newtonian gravity between every pair of particles, by a
+//! Barnes–Hut octree with quadrupole moments (`method: Tree`, the default)
+//! or by exact pairwise summation (`method: Direct`, for checks); the
+//! kernels are in `src/laws/gravity/`.
+//!
+//! Every particle feels and exerts gravity, driven ones included: the
+//! potential energy is booked as stored energy (`potential_gravity`), so the
+//! force on a prescribed particle must be part of the work the kick books
+//! for it, or the ledger would not close.
+//!
+//! The tree is rebuilt from the positions at every force evaluation, so
+//! the system carries no state between steps and needs none in a
+//! checkpoint: a resumed run rebuilds exactly the tree the uninterrupted
+//! run built at that step (the build depends on positions and masses alone).
+
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+use super::BuildCtx;
+use crate::engine::error::SimError;
+use crate::engine::resources::Resources;
+use crate::engine::schedule::{Stage, System};
+use crate::engine::timestep::PairReport;
+use crate::laws::gravity::{self, Field, Kernel, Octree};
+
+/// `SelfGravity(theta: 0.5, softening: 0.0, g_const: 1.0)` (tree) or
+/// `SelfGravity(method: Direct, softening: 0.0)` (exact pairwise sum).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Spec {
+    /// `Tree` (Barnes–Hut, quadrupole) or `Direct` (O(N²)). Default `Tree`.
+    #[serde(default)]
+    pub method: Method,
+    /// Opening angle θ ∈ (0, 1] of the tree: a node of side s is used whole
+    /// when the target is farther than s/θ + δ from its centre of mass.
+    /// Default 0.5. Only with `method: Tree`.
+    #[serde(default)]
+    pub theta: Option<f64>,
+    /// Plummer softening length ε \[m\]: the pair potential is −G m m' / √(r² + ε²).
+    pub softening: f64,
+    /// Gravitational constant G \[m³ kg⁻¹ s⁻²\]. Default 6.674e-11; scaled lab
+    /// scenes raise it to make gravity matter on lab scales.
+    #[serde(default = "g_si")]
+    pub g_const: f64,
+}
+
+fn g_si() -> f64 {
+    gravity::G_SI
+}
+
+/// How the field is summed.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Method {
+    #[default]
+    Tree,
+    Direct,
+}
+
+/// θ when the scene gives none.
+pub const DEFAULT_THETA: f64 = 0.5;
+
+impl Spec {
+    pub fn theta(&self) -> f64 {
+        self.theta.unwrap_or(DEFAULT_THETA)
+    }
+    pub fn kernel(&self) -> Kernel {
+        Kernel::new(self.g_const, self.softening)
+    }
+}
+
+/// Why a `SelfGravity` spec is refused.
+#[derive(Debug, thiserror::Error)]
+pub enum SpecError {
+    #[error(transparent)]
+    Param(#[from] gravity::GravityError),
+    #[error("`theta` applies to `method: Tree` only; remove it or use the tree")]
+    ThetaWithDirect,
+}
+
+pub fn check(spec: &Spec) -> Result<(), SpecError> {
+    if spec.method == Method::Direct && spec.theta.is_some() {
+        return Err(SpecError::ThetaWithDirect);
+    }
+    gravity::check_params(Some(spec.theta()), spec.softening, spec.g_const)?;
+    Ok(())
+}
+
+pub fn build(spec: &Spec, _: &BuildCtx) -> Result<Box<dyn System>, String> {
+    check(spec).map_err(|e| e.to_string())?;
+    Ok(Box::new(SelfGravity {
+        spec: spec.clone(),
+        tree: Octree::new(),
+        pos: Vec::new(),
+    }))
+}
+
+pub struct SelfGravity {
+    pub spec: Spec,
+    tree: Octree,
+    /// Positions gathered from the dense state (scratch).
+    pos: Vec<DVec3>,
+}
+
+impl SelfGravity {
+    /// The field of the current positions in `res` (also used by tools).
+    pub fn field(&mut self, res: &Resources) -> Field {
+        let st = &res.state;
+        self.pos.clear();
+        self.pos.extend(st.dy.iter().map(|d| d.pos));
+        let k = self.spec.kernel();
+        // Per-target sums never cross threads, so parallel evaluation gives
+        // the same numbers; it pays from a few hundred particles.
+        let parallel = st.len() >= 256;
+        match self.spec.method {
+            Method::Direct => {
+                gravity::direct(&self.pos, &st.mass, k, parallel).expect("dense arrays agree")
+            }
+            Method::Tree => {
+                self.tree
+                    .build(&self.pos, &st.mass, self.spec.theta())
+                    .expect("θ checked at build");
+                self.tree.field(k, parallel)
+            }
+        }
+    }
+}
+
+impl System for SelfGravity {
+    fn name(&self) -> &'static str {
+        "self_gravity"
+    }
+    fn stage(&self) -> Stage {
+        Stage::Force
+    }
+    fn run(&mut self, _world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
+        let f = self.field(res);
+        let st = &mut res.state;
+        for k in 0..st.len() {
+            st.dy[k].force += f.acc[k] * st.mass[k];
+        }
+        res.elastic.gravity += f.potential_energy(&st.mass);
+        Ok(())
+    }
+    fn as_any(&self) -> Option<&dyn std::any::Any> {
+        Some(self)
+    }
+}
+
+/// Label of the time-step row (`sinter check`); the analysis warns on it but never refuses.
+pub const DT_ROW: &str = "self-gravity";
+
+/// The time-step row of a scene with `SelfGravity`: the shortest of
+/// - τ_dyn = √(R³/(G M)), R the largest extent of a particle from the centre
+///   of mass (for a ball of bulk density ρ this is 1/√(4πGρ/3), the inverse of
+///   the orbital spin rate at its surface);
+/// - with `Contact`, the free-fall time of two touching spheres,
+///   min_k √((2 s_k)³/(2 G m_k)), which bounds it when the particles are spread out;
+/// - without `Contact` and with ε > 0, the period scale of the softened core,
+///   √(ε³/(2 G m_max)), which bounds close encounters.
+///
+/// Its "steps" column is then steps per dynamical time.
+pub fn dt_row(scene: &crate::scene::schema::Scene, built: &crate::scene::Built) -> Option<PairReport> {
+    let spec = scene.effects.iter().find_map(|e| match e {
+        crate::systems::Effect::SelfGravity(s) => Some(s),
+        _ => None,
+    })?;
+    let ps = &built.particles;
+    let g = spec.g_const;
+    let m: f64 = ps.iter().map(|p| p.mass).sum();
+    if ps.len() < 2 || !(m > 0.0 && g > 0.0) {
+        return None;
+    }
+    let com = ps.iter().map(|p| p.position * p.mass).sum::<DVec3>() / m;
+    let r = ps
+        .iter()
+        .map(|p| (p.position - com).length() + p.radius)
+        .fold(0.0, f64::max);
+    let mut best = ((r * r * r / (g * m)).sqrt(), "τ_dyn");
+    let contact = scene
+        .effects
+        .iter()
+        .any(|e| matches!(e, crate::systems::Effect::Contact));
+    if contact {
+        let t = ps
+            .iter()
+            .map(|p| ((2.0 * p.radius).powi(3) / (2.0 * g * p.mass)).sqrt())
+            .fold(f64::INFINITY, f64::min);
+        if t < best.0 {
+            best = (t, "touching free fall");
+        }
+    } else if spec.softening > 0.0 {
+        let m_max = ps.iter().map(|p| p.mass).fold(0.0, f64::max);
+        let t = (spec.softening.powi(3) / (2.0 * g * m_max)).sqrt();
+        if t < best.0 {
+            best = (t, "softened core");
+        }
+    }
+    Some(PairReport {
+        pair: format!("{DT_ROW} ({})", best.1),
+        k: 0.0,
+        mu: m,
+        tau: best.0,
+        steps_per_collision: 0.0,
+        approach_speed: 0.0,
+        overlap_kinetic: 0.0,
+        load: 0.0,
+        overlap_load: 0.0,
+        overlap_fraction: 0.0,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::engine::testkit;
+    use crate::systems::drift::Drift;
+
+    #[test]
+    fn the_system_applies_newton_s_law_and_books_the_potential() {
+        let mut world = testkit::world(&[
+            testkit::bead(0, DVec3::ZERO, DVec3::ZERO),
+            testkit::bead(1, DVec3::new(0.1, 0.0, 0.0), DVec3::ZERO),
+        ]);
+        let mut res = testkit::resources(testkit::glass(None), 1e-6);
+        res.h = 0.0;
+        Drift.run(&mut world, &mut res).unwrap();
+        let m = res.state.mass[0];
+        for method in [Method::Tree, Method::Direct] {
+            let spec = Spec {
+                method,
+                theta: None,
+                softening: 0.0,
+                g_const: 2.0,
+            };
+            let mut s = SelfGravity {
+                spec,
+                tree: Octree::new(),
+                pos: Vec::new(),
+            };
+            res.elastic = Default::default();
+            for d in &mut res.state.dy {
+                d.force = DVec3::ZERO;
+            }
+            s.run(&mut world, &mut res).unwrap();
+            let f = 2.0 * m * m / 0.01;
+            assert!((res.state.dy[0].force.x - f).abs() < 1e-12 * f);
+            assert_eq!(res.state.dy[1].force, -res.state.dy[0].force);
+            assert!((res.elastic.gravity + 2.0 * m * m / 0.1).abs() < 1e-12 * f);
+        }
+    }
+
+    #[test]
+    fn specs_outside_their_range_are_refused_with_the_reason() {
+        let ok = Spec {
+            method: Method::Tree,
+            theta: Some(0.5),
+            softening: 0.0,
+            g_const: 1.0,
+        };
+        assert!(check(&ok).is_ok());
+        let e = check(&Spec { theta: Some(2.0), ..ok.clone() }).unwrap_err().to_string();
+        assert!(e.contains("`theta` must be in (0, 1]"), "{e}");
+        let e = check(&Spec { method: Method::Direct, ..ok.clone() }).unwrap_err().to_string();
+        assert!(e.contains("applies to `method: Tree` only"), "{e}");
+        assert!(check(&Spec { method: Method::Direct, theta: None, ..ok.clone() }).is_ok());
+        let e = check(&Spec { g_const: -1.0, ..ok }).unwrap_err().to_string();
+        assert!(e.contains("`g_const`"), "{e}");
+    }
+}

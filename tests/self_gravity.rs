@@ -1,0 +1,422 @@
+//! Self-gravity: a Kepler orbit against its closed form, the tree against
+//! the direct sum, determinism across thread counts and through a
+//! checkpoint, the ledger's potential-energy column, the time-step row and
+//! the input checks.
+
+mod common;
+
+use std::f64::consts::PI;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use glam::DVec3;
+
+fn exe() -> &'static str {
+    env!("CARGO_BIN_EXE_sinter")
+}
+
+fn tmp(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("sinter-sg-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Two bodies (0.6 and 0.4 kg, G = 1) on an orbit of semi-major axis 1 and
+/// eccentricity 0.5, started at apocentre with the centre of mass at rest at the origin.
+fn kepler(duration: &str, dt: &str, gravity: &str) -> String {
+    let (m1, m2, a, e) = (0.6, 0.4, 1.0, 0.5);
+    let ra: f64 = a * (1.0 + e);
+    let v: f64 = ((m1 + m2) * (1.0 - e) / (a * (1.0 + e))).sqrt();
+    format!(
+        r#"(
+    name: "kepler",
+    run: (duration: {duration}, dt: {dt}),
+    materials: {{"rock": (density: 1000.0, normal: Linear(k_n: 1.0))}},
+    effects: [{gravity}],
+    bodies: [(name: "pair", material: "rock", source: Spheres([
+        (position: ({x1:e}, 0.0, 0.0), radius: 0.01, mass: {m1}, velocity: (0.0, {v1:e}, 0.0)),
+        (position: ({x2:e}, 0.0, 0.0), radius: 0.01, mass: {m2}, velocity: (0.0, {v2:e}, 0.0)),
+    ]))],
+)"#,
+        x1 = -m2 * ra,
+        x2 = m1 * ra,
+        v1 = -m2 * v,
+        v2 = m1 * v,
+    )
+}
+
+const TREE: &str = "SelfGravity(theta: 0.5, softening: 0.0, g_const: 1.0)";
+
+fn angular_momentum(sim: &sinter::engine::sim::Simulation) -> DVec3 {
+    let st = &sim.res.state;
+    (0..st.len())
+        .map(|k| st.dy[k].pos.cross(st.dy[k].vel) * st.mass[k])
+        .sum()
+}
+
+#[test]
+fn a_kepler_orbit_keeps_its_period_energy_and_angular_momentum_over_100_orbits() {
+    let period = 2.0 * PI; // 2π √(a³ / (G (m₁ + m₂))) with a = G = m₁ + m₂ = 1
+    let orbits = 100;
+    let mut sim = common::sim(&kepler(
+        &format!("Time({})", (orbits as f64 + 0.25) * period),
+        "Fixed(1e-3)",
+        TREE,
+    ));
+    sim.prime().unwrap();
+    let e0 = sinter::engine::ledger::report(&mut sim.res);
+    let energy0 = e0.total();
+    assert!(e0.potential_gravity < 0.0);
+    // W = −G m₁ m₂ / r at apocentre r = 1.5.
+    assert!(
+        (e0.potential_gravity + 0.24 / 1.5).abs() < 1e-15,
+        "{}",
+        e0.potential_gravity
+    );
+    let l0 = angular_momentum(&sim);
+    let rel = |s: &sinter::engine::sim::Simulation| {
+        let st = &s.res.state;
+        st.dy[1].pos - st.dy[0].pos
+    };
+    // Crossings of the apocentre direction (+x), counter-clockwise, interpolated in time.
+    let mut crossings = Vec::new();
+    let mut prev = rel(&sim);
+    let (mut worst_e, mut worst_l) = (0.0f64, 0.0f64);
+    while !sim.finished() {
+        let t0 = sim.res.time;
+        sim.step().unwrap();
+        let d = rel(&sim);
+        if prev.y < 0.0 && d.y >= 0.0 && d.x > 0.0 {
+            let f = -prev.y / (d.y - prev.y);
+            crossings.push(t0 + f * (sim.res.time - t0));
+        }
+        prev = d;
+        if sim.res.step.is_multiple_of(997) {
+            let l = sinter::engine::ledger::report(&mut sim.res);
+            worst_e = worst_e.max(((l.total() - energy0) / energy0).abs());
+            worst_l = worst_l.max((angular_momentum(&sim) - l0).length() / l0.length());
+        }
+    }
+    assert_eq!(crossings.len(), orbits, "{crossings:?}");
+    let measured = crossings[orbits - 1] / orbits as f64;
+    assert!(
+        ((measured - period) / period).abs() < 2e-6,
+        "period {measured} vs {period}"
+    );
+    assert!(worst_e < 1e-5, "energy drift {worst_e:e}");
+    assert!(worst_l < 1e-12, "angular momentum drift {worst_l:e}");
+    let l = sinter::engine::ledger::report(&mut sim.res);
+    assert!(l.relative_residual.abs() < 1e-5, "{l:?}");
+}
+
+#[test]
+fn auto_dt_resolves_the_dynamical_time_and_check_prints_the_row() {
+    // R = 0.9 + 0.01 (largest extent from the centre of mass), M = G = 1.
+    let sim = common::sim(&kepler("Time(10.0)", "Auto(steps_per_collision: 50)", TREE));
+    let tau = 0.91f64.powf(1.5);
+    assert!(
+        (sim.res.params.dt - tau / 50.0).abs() < 1e-15,
+        "{}",
+        sim.res.params.dt
+    );
+    let d = tmp("check");
+    let p = d.join("kepler.ron");
+    // A coarse fixed step only warns.
+    std::fs::write(&p, kepler("Time(10.0)", "Fixed(0.1)", TREE)).unwrap();
+    let o = Command::new(exe()).arg("check").arg(&p).output().unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{out}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(out.contains("self-gravity (τ_dyn)"), "{out}");
+    assert!(out.contains("8.7 steps per dynamical time"), "{out}");
+    assert!(
+        out.contains("schedule: drift → self_gravity → kick → output"),
+        "{out}"
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn the_ledger_and_summary_carry_the_potential_energy() {
+    let d = tmp("ledger");
+    let p = d.join("kepler.ron");
+    std::fs::write(&p, kepler("Time(63.0)", "Fixed(1e-3)", TREE)).unwrap();
+    let out = d.join("out");
+    let o = Command::new(exe())
+        .args(["run", "--quiet", "--out"])
+        .arg(&out)
+        .arg(&p)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let e = &s["energy"];
+    let w = e["potential_gravity"].as_f64().unwrap();
+    let k = e["kinetic_translational"].as_f64().unwrap();
+    assert!(w < 0.0 && k > 0.0);
+    // The total is conserved: kinetic + potential = the initial total.
+    let init = e["initial_total"].as_f64().unwrap();
+    assert!(
+        (init - (-0.24 / 1.5 + 0.5 * 0.24 * (1.0f64 / 3.0))).abs() < 1e-12,
+        "{init}"
+    );
+    assert!(((k + w - init) / init).abs() < 1e-6);
+    assert!(e["relative_residual"].as_f64().unwrap().abs() < 1e-6);
+    let csv = std::fs::read_to_string(out.join("energy.csv")).unwrap();
+    assert!(csv.lines().next().unwrap().contains("potential_gravity"));
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// Seeded points: a dense core and a sparse halo, as scene `Spheres`.
+fn cloud(n: usize, seed: u64) -> Vec<(DVec3, f64)> {
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    (0..n)
+        .map(|i| {
+            let s = if i % 4 == 0 { 0.2 } else { 1.0 };
+            let p = DVec3::new(
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+            ) * s;
+            (p, 1.0 + (i % 3) as f64)
+        })
+        .collect()
+}
+
+fn cloud_scene(n: usize, gravity: &str) -> String {
+    let spheres: String = cloud(n, 3)
+        .iter()
+        .map(|(p, m)| {
+            format!(
+                "(position: ({:e}, {:e}, {:e}), radius: 1e-3, mass: {m}),\n",
+                p.x, p.y, p.z
+            )
+        })
+        .collect();
+    format!(
+        r#"(
+    run: (duration: Steps(10), dt: Fixed(1e-3)),
+    materials: {{"rock": (density: 1000.0, normal: Linear(k_n: 1.0))}},
+    effects: [{gravity}],
+    bodies: [(material: "rock", source: Spheres([{spheres}]))],
+)"#
+    )
+}
+
+#[test]
+fn the_tree_agrees_with_the_direct_sum() {
+    let n = 1500;
+    let forces = |g: &str| {
+        let mut sim = common::sim(&cloud_scene(n, g));
+        sim.prime().unwrap();
+        let l = sinter::engine::ledger::report(&mut sim.res);
+        let f: Vec<DVec3> = sim.res.state.dy.iter().map(|d| d.force).collect();
+        (f, l.potential_gravity)
+    };
+    let (exact, w_exact) = forces("SelfGravity(method: Direct, softening: 0.01, g_const: 1.0)");
+    let mut last = f64::INFINITY;
+    // Quadrupole order: the error falls at least as θ³.
+    for theta in [1.0f64, 0.8, 0.5, 0.3] {
+        let (tree, w) = forces(&format!(
+            "SelfGravity(theta: {theta}, softening: 0.01, g_const: 1.0)"
+        ));
+        let mut err: Vec<f64> = tree
+            .iter()
+            .zip(&exact)
+            .map(|(a, b)| (*a - *b).length() / b.length())
+            .collect();
+        err.sort_by(f64::total_cmp);
+        let (med, p99) = (err[n / 2], err[n * 99 / 100]);
+        let t3 = theta.powi(3);
+        assert!(
+            med < 1e-2 * t3 && p99 < 5e-2 * t3,
+            "θ {theta}: median {med:e}, p99 {p99:e}"
+        );
+        assert!(med < last, "θ {theta}: median {med:e} not below {last:e}");
+        last = med;
+        assert!(
+            ((w - w_exact) / w_exact).abs() < 1e-3 * t3,
+            "θ {theta}: W {w} vs {w_exact}"
+        );
+    }
+}
+
+/// A cubic-lattice ball of spheres of radius `r` (touching neighbours), in
+/// scaled lab units: ρ = 2000 kg/m³ with G raised so the ball's dynamical
+/// time is ~100 collision times.
+fn ball(radius_in_r: f64, r: f64) -> String {
+    let n = radius_in_r.ceil() as i64;
+    let mut s = String::new();
+    for i in -n..=n {
+        for j in -n..=n {
+            for k in -n..=n {
+                let p = DVec3::new(i as f64, j as f64, k as f64) * (2.0 * r);
+                if p.length() <= radius_in_r * 2.0 * r {
+                    s += &format!(
+                        "(position: ({:e}, {:e}, {:e}), radius: {r:e}),\n",
+                        p.x, p.y, p.z
+                    );
+                }
+            }
+        }
+    }
+    s
+}
+
+fn pile_scene(extra_effects: &str, duration: u64, checkpoint: Option<u64>) -> String {
+    let ck = checkpoint.map_or(String::new(), |c| {
+        format!("checkpoint_every: Steps({c}), output_interval: Steps(500),")
+    });
+    format!(
+        r#"(
+    run: (duration: Steps({duration}), dt: Auto(steps_per_collision: 30), log_interval: Steps(50), {ck}),
+    materials: {{"rock": (density: 2000.0, normal: Linear(k_n: 2e3), damping: Restitution(0.5),
+                          tangential: Spring(mu_s: 0.5))}},
+    effects: [Contact, Cohesion, SelfGravity(theta: 0.5, softening: 0.0, g_const: 5e-3){extra_effects}],
+    bodies: [(name: "pile", material: "rock", contract: 0.02,
+              bonds: (youngs: Fixed(2e4), limit: Stress(Fixed(3e2))),
+              source: Spheres([{}]))],
+)"#,
+        ball(4.5, 0.05)
+    )
+}
+
+#[test]
+fn results_are_bit_identical_on_one_and_two_threads() {
+    let text = pile_scene(", SpinUp(rate: 0.5)", 300, None);
+    let run = |threads: usize| {
+        sinter::cli::with_threads(Some(threads), || {
+            let mut sim = common::sim(&text);
+            for _ in 0..300 {
+                sim.step().unwrap();
+            }
+            assert!(
+                sim.res.state.len() >= 256,
+                "the parallel walk needs ≥ 256 particles"
+            );
+            let l = sinter::engine::ledger::report(&mut sim.res);
+            let st: Vec<[u64; 6]> = sim
+                .res
+                .state
+                .dy
+                .iter()
+                .map(|d| {
+                    let (p, v) = (d.pos.to_array(), d.vel.to_array());
+                    [p[0], p[1], p[2], v[0], v[1], v[2]].map(f64::to_bits)
+                })
+                .collect();
+            (st, l.total().to_bits(), l.potential_gravity)
+        })
+        .unwrap()
+    };
+    let one = run(1);
+    let two = run(2);
+    assert!(one.2 < 0.0);
+    assert!(one == two, "1 and 2 threads differ");
+}
+
+#[test]
+fn a_resumed_spin_up_run_is_bit_identical() {
+    let d = tmp("ck");
+    let p = d.join("pile.ron");
+    std::fs::write(
+        &p,
+        pile_scene(
+            ", SpinUp(rate: 2.0, stop_at_shed: 0.5), FragmentLabel(link: Bound())",
+            2000,
+            Some(1000),
+        ),
+    )
+    .unwrap();
+    let full = d.join("full");
+    let o = Command::new(exe())
+        .args(["run", "--quiet", "--out"])
+        .arg(&full)
+        .arg(&p)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // Stop after the checkpoint at step 1000 and resume from it.
+    let part = d.join("part");
+    let loaded = sinter::scene::load(&p, &[]).unwrap();
+    let mut sim = sinter::engine::sim::Simulation::new(
+        loaded,
+        &sinter::engine::sim::RunOptions {
+            out_dir: Some(part.clone()),
+        },
+    )
+    .unwrap();
+    sim.end_step = 1000;
+    sim.run(|_| {}).unwrap();
+    drop(sim);
+    let o = Command::new(exe())
+        .args(["resume", "--quiet"])
+        .arg(part.join("checkpoint.bin"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in [
+        "particles.csv",
+        "energy.csv",
+        "fragments.csv",
+        "particles-000003.csv",
+    ] {
+        assert!(
+            std::fs::read(full.join(f)).unwrap() == std::fs::read(part.join(f)).unwrap(),
+            "{f} differs after resume"
+        );
+    }
+    let summary = |dir: &Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+    };
+    let (a, b) = (summary(&full), summary(&part));
+    assert_eq!(a["spin_up"], b["spin_up"]);
+    assert!(
+        a["spin_up"]["omega"].as_f64().unwrap() > 0.0,
+        "{}",
+        a["spin_up"]
+    );
+    assert_eq!(a["energy"], b["energy"]);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+fn check_error(gravity: &str) -> String {
+    let d = tmp("bad");
+    let p = d.join("bad.ron");
+    std::fs::write(&p, kepler("Time(1.0)", "Fixed(1e-3)", gravity)).unwrap();
+    let o = Command::new(exe()).arg("check").arg(&p).output().unwrap();
+    assert_eq!(o.status.code(), Some(2), "{gravity}");
+    let _ = std::fs::remove_dir_all(&d);
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn bad_self_gravity_specs_are_located_errors() {
+    let e = check_error("SelfGravity(theta: 1.5, softening: 0.0, g_const: 1.0)");
+    assert!(e.contains("bad.ron:") && e.contains("effects[0]"), "{e}");
+    assert!(e.contains("`theta` must be in (0, 1], got 1.5"), "{e}");
+    let e = check_error("SelfGravity(method: Direct, theta: 0.5, softening: 0.0)");
+    assert!(e.contains("`theta` applies to `method: Tree` only"), "{e}");
+    let e = check_error("SelfGravity(theta: 0.5, softening: -1.0)");
+    assert!(
+        e.contains("`softening` must be a finite length ≥ 0 m"),
+        "{e}"
+    );
+    let e = check_error("SelfGravity(theta: 0.5)");
+    assert!(e.contains("softening"), "{e}");
+    let e = check_error("SelfGravity(theta: 0.5, softening: 0.0, g: 1.0)");
+    assert!(e.contains("`g`") && e.contains("g_const"), "{e}");
+    let e = check_error("SelfGravity(theta: 0.5, softening: 0.0), SpinUp(rate: -1.0)");
+    assert!(
+        e.contains("effects[1]") && e.contains("`rate` must be"),
+        "{e}"
+    );
+    let e = check_error("FragmentLabel(link: Bound())");
+    assert!(e.contains("`link: Bound` needs G"), "{e}");
+}
