@@ -106,6 +106,12 @@ pub enum Command {
         /// Write the results as JSON here.
         #[arg(long)]
         json: Option<PathBuf>,
+        /// Instead: the self-gravity tree's accuracy against cost (writes OUT/accuracy-cost-gravity.md).
+        #[arg(long)]
+        gravity: bool,
+        /// Output directory of `--gravity`.
+        #[arg(long, default_value = "docs", requires = "gravity")]
+        out: PathBuf,
     },
 }
 
@@ -143,7 +149,15 @@ pub fn main() -> ExitCode {
         Command::Render(args) => crate::tools::render_cli::main(&args),
         Command::Report(args) => crate::tools::report::main(&args),
         Command::Accuracy(args) => crate::tools::accuracy::main(&args),
-        Command::Bench { quick, json } => crate::tools::bench::main(quick, json.as_deref()),
+        Command::Bench {
+            quick,
+            json,
+            gravity,
+            out,
+        } => match gravity {
+            true => crate::tools::gravity_study::main(quick, &out, json.as_deref()),
+            false => crate::tools::bench::main(quick, json.as_deref()),
+        },
     }
 }
 

@@ -186,17 +186,17 @@ pub fn dt_row(scene: &crate::scene::schema::Scene, built: &crate::scene::Built) 
             .map(|p| ((2.0 * p.radius).powi(3) / (2.0 * g * p.mass)).sqrt())
             .fold(f64::INFINITY, f64::min);
         if t < best.0 {
-            best = (t, "touching free fall");
+            best = (t, "free fall");
         }
     } else if spec.softening > 0.0 {
         let m_max = ps.iter().map(|p| p.mass).fold(0.0, f64::max);
         let t = (spec.softening.powi(3) / (2.0 * g * m_max)).sqrt();
         if t < best.0 {
-            best = (t, "softened core");
+            best = (t, "ε core");
         }
     }
     Some(PairReport {
-        pair: format!("{DT_ROW} ({})", best.1),
+        pair: format!("{DT_ROW} {}", best.1),
         k: 0.0,
         mu: m,
         tau: best.0,

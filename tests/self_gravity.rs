@@ -131,7 +131,7 @@ fn auto_dt_resolves_the_dynamical_time_and_check_prints_the_row() {
         "{out}{}",
         String::from_utf8_lossy(&o.stderr)
     );
-    assert!(out.contains("self-gravity (τ_dyn)"), "{out}");
+    assert!(out.contains("self-gravity τ_dyn"), "{out}");
     assert!(out.contains("8.7 steps per dynamical time"), "{out}");
     assert!(
         out.contains("schedule: drift → self_gravity → kick → output"),
@@ -419,4 +419,231 @@ fn bad_self_gravity_specs_are_located_errors() {
     );
     let e = check_error("FragmentLabel(link: Bound())");
     assert!(e.contains("`link: Bound` needs G"), "{e}");
+}
+
+/// A simple-cubic lattice of touching spheres (radius ½, spacing 1) cut to
+/// the lattice points within `rc` of the origin: (positions, the radius R
+/// of the ball of the same bulk volume, N × 1).
+fn lattice_ball(rc: f64) -> (Vec<DVec3>, f64) {
+    let n = rc.ceil() as i64;
+    let mut pos = Vec::new();
+    for i in -n..=n {
+        for j in -n..=n {
+            for k in -n..=n {
+                let p = DVec3::new(i as f64, j as f64, k as f64);
+                if p.length() <= rc {
+                    pos.push(p);
+                }
+            }
+        }
+    }
+    let r = (3.0 * pos.len() as f64 / (4.0 * PI)).cbrt();
+    (pos, r)
+}
+
+/// The pair-sum potential energy of a lattice ball of unit masses (G = 1)
+/// against −3 G M² / (5 R), for each cut radius: (N, W_pairs / W_ball − 1,
+/// (W_pairs + N W_self) / W_ball − 1) with W_self = −(3/5) G m² / s the
+/// self-energy of one uniform sphere of radius s = ½.
+fn ball_energies(cuts: &[f64], theta: Option<f64>) -> Vec<(usize, f64, f64)> {
+    use sinter::laws::gravity::{Kernel, Octree, direct, uniform_ball_energy};
+    cuts.iter()
+        .map(|&rc| {
+            let (pos, r) = lattice_ball(rc);
+            let n = pos.len();
+            let mass = vec![1.0; n];
+            let k = Kernel::new(1.0, 0.0);
+            let f = match theta {
+                None => direct(&pos, &mass, k, true).unwrap(),
+                Some(t) => {
+                    let mut tree = Octree::new();
+                    tree.build(&pos, &mass, t).unwrap();
+                    tree.field(k, true)
+                }
+            };
+            let w = f.potential_energy(&mass);
+            let ball = uniform_ball_energy(1.0, n as f64, r);
+            let own = -0.6 * n as f64 / 0.5;
+            (n, w / ball - 1.0, (w + own) / ball - 1.0)
+        })
+        .collect()
+}
+
+#[test]
+fn the_self_energy_of_a_ball_of_spheres_converges_to_3gm2_over_5r_as_n_to_the_minus_two_thirds() {
+    let rows = ball_energies(&[4.0, 6.0, 8.0, 10.0], None);
+    for &(n, e, _) in &rows {
+        // The pair sum leaves out each sphere's own energy: |W_pairs| < |W_ball|.
+        assert!(e < 0.0, "N {n}: {e:e}");
+    }
+    // Slope of log|error| against log N.
+    let (a, b) = (rows[0], rows[rows.len() - 1]);
+    let slope = (b.1.abs() / a.1.abs()).ln() / (b.0 as f64 / a.0 as f64).ln();
+    assert!(
+        (slope + 2.0 / 3.0).abs() < 0.1,
+        "slope {slope}, rows {rows:?}"
+    );
+    // Adding the spheres' self-energies back leaves a smaller error.
+    assert!(b.2.abs() < b.1.abs(), "{b:?}");
+}
+
+/// `cargo test --release --test self_gravity -- --ignored --nocapture verify_self_energy`
+#[test]
+#[ignore = "documented run (docs/verification.md §12)"]
+fn verify_self_energy_of_a_ball() {
+    let cuts = [3.0, 5.0, 8.0, 13.0, 20.0, 30.0];
+    let rows = ball_energies(&cuts, Some(0.2));
+    println!("| N | W_pairs/W_ball − 1 | × N^(2/3) | (W_pairs + N W_self)/W_ball − 1 |");
+    println!("|---|---|---|---|");
+    for &(n, e, c) in &rows {
+        println!(
+            "| {n} | {e:.3e} | {:.3} | {c:.3e} |",
+            e * (n as f64).powf(2.0 / 3.0)
+        );
+    }
+    let (a, b) = (rows[1], rows[rows.len() - 1]);
+    let slope = (b.1.abs() / a.1.abs()).ln() / (b.0 as f64 / a.0 as f64).ln();
+    println!("slope of log|W_pairs/W_ball − 1| against log N: {slope:.3}");
+    assert!((slope + 2.0 / 3.0).abs() < 0.05, "slope {slope}");
+}
+
+/// `cargo test --release --test self_gravity -- --ignored --nocapture verify_cold_collapse`
+///
+/// 10⁴ particles at rest, uniform in a unit ball (M = G = 1), no contacts,
+/// softening 0.02: they fall to the centre in about the free-fall time
+/// t_ff = (π/2) √(R³ / (2 G M)) and rebound; the ledger's residual is the
+/// integrator's and the tree's error.
+#[test]
+#[ignore = "documented run (docs/verification.md §12)"]
+fn verify_cold_collapse() {
+    use rand::{RngExt, SeedableRng};
+    let n = 10_000;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(12);
+    let mut spheres = String::new();
+    let mut count = 0;
+    while count < n {
+        let p = DVec3::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+        );
+        if p.length() <= 1.0 {
+            spheres += &format!(
+                "(position: ({:e}, {:e}, {:e}), radius: 1e-4, mass: 1e-4),\n",
+                p.x, p.y, p.z
+            );
+            count += 1;
+        }
+    }
+    let t_ff = PI / 2.0 * 0.5f64.sqrt();
+    let text = format!(
+        r#"(
+    run: (duration: Time({}), dt: Auto(steps_per_collision: 50)),
+    materials: {{"dust": (density: 1000.0, normal: Linear(k_n: 1.0))}},
+    effects: [SelfGravity(theta: 0.5, softening: 0.02, g_const: 1.0)],
+    bodies: [(material: "dust", source: Spheres([{spheres}]))],
+)"#,
+        3.0 * t_ff
+    );
+    let mut sim = common::sim(&text);
+    println!("dt = {:.4e} ({:?})", sim.res.params.dt, sim.dt.rows[0].pair);
+    sim.prime().unwrap();
+    let l0 = sinter::engine::ledger::report(&mut sim.res);
+    let (mut w_min, mut t_min) = (0.0f64, 0.0);
+    let mut worst = 0.0f64;
+    let t0 = std::time::Instant::now();
+    while !sim.finished() {
+        sim.step().unwrap();
+        let l = sinter::engine::ledger::report(&mut sim.res);
+        if l.potential_gravity < w_min {
+            (w_min, t_min) = (l.potential_gravity, sim.res.time);
+        }
+        worst = worst.max(((l.total() - l0.total()) / l0.total()).abs());
+    }
+    let l = sinter::engine::ledger::report(&mut sim.res);
+    let virial = 2.0 * l.kinetic_translational / l.potential_gravity.abs();
+    println!(
+        "steps {}, wall {:.1} s; W0 = {:.5} (uniform ball −0.6); deepest W = {:.4} at t = {:.4} = {:.3} t_ff; \
+         worst |ΔE/E0| = {worst:.2e}; final relative residual {:.2e}; final 2K/|W| = {virial:.3}",
+        sim.res.step,
+        t0.elapsed().as_secs_f64(),
+        l0.potential_gravity,
+        w_min,
+        t_min,
+        t_min / t_ff,
+        l.relative_residual
+    );
+    assert!(
+        (t_min / t_ff - 1.0).abs() < 0.1,
+        "collapse at {} t_ff",
+        t_min / t_ff
+    );
+    assert!(worst < 1e-2, "energy error {worst:e}");
+    assert!((l0.potential_gravity + 0.6).abs() < 0.02);
+}
+
+/// `cargo test --release --test self_gravity -- --ignored --nocapture verify_rubble_pile_virial`
+///
+/// `scenes/gravity/pile_settle.ron` (1000 spheres collapsing and settling
+/// under their own gravity) ends at rest, where the virial balance with
+/// contacts, 2K + W + Σ r_ij·F_ij = 0, says the contacts' virial carries the
+/// whole gravitational one. The contact virial is summed over overlapping
+/// pairs from their elastic normal force k_n x (the dashpot and tangential
+/// parts vanish at rest or are perpendicular to r_ij).
+#[test]
+#[ignore = "documented run (docs/verification.md §12)"]
+fn verify_rubble_pile_virial() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/gravity/pile_settle.ron");
+    let loaded = sinter::scene::load(&path, &[]).unwrap();
+    let mut sim =
+        sinter::engine::sim::Simulation::new(loaded, &sinter::engine::sim::RunOptions::default())
+            .unwrap();
+    let t0 = std::time::Instant::now();
+    let k_n = 2e4;
+    let mut rows = Vec::new();
+    sim.prime().unwrap();
+    while !sim.finished() {
+        sim.step().unwrap();
+        if sim.res.step.is_multiple_of(2000) || sim.finished() {
+            let l = sinter::engine::ledger::report(&mut sim.res);
+            let st = &sim.res.state;
+            let pl = &sim.res.pairs;
+            let mut vc = 0.0;
+            let mut contacts = 0;
+            for k in 0..pl.len() {
+                let (i, j) = (pl.i[k] as usize, pl.j[k] as usize);
+                let rho = (st.dy[i].pos - st.dy[j].pos).length();
+                let x = st.radius[i] + st.radius[j] - rho;
+                if x > 0.0 {
+                    vc += rho * k_n * x;
+                    contacts += 1;
+                }
+            }
+            let k2 = 2.0 * (l.kinetic_translational + l.kinetic_rotational);
+            let w = l.potential_gravity;
+            rows.push((sim.res.time, k2, w, vc, contacts, l.relative_residual));
+        }
+    }
+    println!(
+        "| t [s] | 2K [J] | W [J] | Σ r·F [J] | contacts | (2K + W + Σ r·F)/|W| | ledger residual |"
+    );
+    println!("|---|---|---|---|---|---|---|");
+    for &(t, k2, w, vc, c, res) in &rows {
+        println!(
+            "| {t:.0} | {k2:.3e} | {w:.4e} | {vc:.4e} | {c} | {:.2e} | {res:.1e} |",
+            (k2 + w + vc) / w.abs()
+        );
+    }
+    println!("wall {:.0} s", t0.elapsed().as_secs_f64());
+    let &(_, k2, w, vc, _, _) = rows.last().unwrap();
+    assert!(
+        k2 / w.abs() < 1e-3,
+        "not at rest: 2K/|W| = {}",
+        k2 / w.abs()
+    );
+    assert!(
+        ((k2 + w + vc) / w).abs() < 1e-2,
+        "virial {}",
+        (k2 + w + vc) / w
+    );
 }

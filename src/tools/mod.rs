@@ -6,6 +6,7 @@ pub mod accuracy;
 pub mod analyze;
 pub mod bench;
 pub mod build_target;
+pub mod gravity_study;
 pub mod plot;
 pub mod render;
 pub mod render_cli;

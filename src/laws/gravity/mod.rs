@@ -13,7 +13,7 @@
 //! positions alone: the direct sum runs over sources in index order, the
 //! tree walk visits nodes in the depth-first order of a tree built from the
 //! particles sorted by (Morton key, index). Parallel evaluation splits the
-//! targets into chunks of a constant size ([`TARGET_CHUNK`]) and never
+//! targets (the tree: its leaves) into chunks of a constant size and never
 //! combines floats across threads, so results are bit-identical for any
 //! thread count. The total potential energy is summed serially in index order.
 

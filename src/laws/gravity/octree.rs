@@ -10,6 +10,9 @@
 //! the centre of mass from the node's geometric centre, which guards
 //! against the classic failure of the bare s/d < θ test when the mass sits
 //! in one corner), otherwise descend; leaves are summed particle by particle.
+//! The particles of one group (a node of at most [`GROUP_SIZE`] particles)
+//! share one walk, tested against the group's bounding sphere, so each of
+//! them meets that criterion.
 //! With θ ≤ 1 a node containing the target is always opened (its
 //! distance is below √3/2 · side + δ), so no particle ever sees itself in a
 //! multipole.
@@ -17,8 +20,8 @@
 use glam::DVec3;
 use rayon::prelude::*;
 
-use super::multipole::{Sym, m2p, p2p};
-use super::{Field, GravityError, Kernel, TARGET_CHUNK};
+use super::multipole::{Cells, Lanes, Points, Sym, m2p_run, p2p_run};
+use super::{Field, GravityError, Kernel};
 
 /// Most particles a leaf holds (below the deepest level).
 pub const LEAF_SIZE: usize = 8;
@@ -48,9 +51,10 @@ pub struct Octree {
     keys: Vec<(u64, u32)>,
     /// Rank in the sorted order of each index.
     rank: Vec<u32>,
-    /// Positions and masses in sorted order.
+    /// Positions and masses in sorted order, and the same as arrays for the kernels.
     spos: Vec<DVec3>,
     smass: Vec<f64>,
+    soa: Points,
     theta: f64,
 }
 
@@ -123,10 +127,12 @@ impl Octree {
         self.rank.resize(n, 0);
         self.spos.clear();
         self.smass.clear();
+        self.soa.clear();
         for (r, &(_, i)) in self.keys.iter().enumerate() {
             self.rank[i as usize] = r as u32;
             self.spos.push(pos[i as usize]);
             self.smass.push(mass[i as usize]);
+            self.soa.push(pos[i as usize], mass[i as usize]);
         }
         self.subtree(0, n, 0, lo, side);
         Ok(())
@@ -203,65 +209,144 @@ impl Octree {
         idx
     }
 
-    /// The field on the particle of sorted rank `s` (itself excluded):
-    /// (acceleration, potential per unit mass).
-    fn walk(&self, s: usize, k: Kernel) -> (DVec3, f64) {
-        let x = self.spos[s];
-        let (mut acc, mut pot) = (DVec3::ZERO, 0.0);
-        let mut n = 0;
-        while n < self.nodes.len() {
-            let nd = &self.nodes[n];
-            let r = x - nd.com;
-            if r.length_squared() > nd.open2 {
-                m2p(r, nd.mass, &nd.quad, k.eps2, &mut acc, &mut pot);
-                n = nd.next as usize;
-            } else if nd.leaf {
-                let a = nd.first as usize;
-                for q in a..a + nd.count as usize {
-                    if q != s {
-                        p2p(x - self.spos[q], self.smass[q], k.eps2, &mut acc, &mut pot);
-                    }
-                }
-                n = nd.next as usize;
-            } else {
-                n += 1;
-            }
+    /// The field on every particle of the group `g` (sorted ranks
+    /// [first, first + count)), into `out` (one entry per member, in rank
+    /// order): (acceleration, potential per unit mass).
+    ///
+    /// One walk serves the whole group: a node is accepted when the group's
+    /// bounding sphere (centre of mass, radius b) lies wholly beyond the
+    /// node's acceptance distance, d − b > side/θ + δ, so every member meets
+    /// the per-particle criterion; the accepted nodes and the leaves to sum
+    /// particle by particle are collected once, then every member sums the
+    /// same lists in the same order. The group's own leaves always land in
+    /// the particle list (d < b), where each member skips itself.
+    fn group(&self, g: &Node, k: Kernel, lists: &mut Lists, out: &mut [(DVec3, f64)]) {
+        self.lists(g, lists);
+        lists.cells.clear();
+        for &m in &lists.nodes {
+            let nd = &self.nodes[m as usize];
+            lists.cells.push(nd.com, nd.mass, &nd.quad);
         }
-        (acc * -k.g, pot * -k.g)
+        let a = g.first as usize;
+        for (t, o) in out.iter_mut().enumerate() {
+            let s = a + t;
+            let x = self.spos[s];
+            let mut acc = Lanes::default();
+            m2p_run(x, &lists.cells, k.eps2, &mut acc);
+            for &(f, cnt) in &lists.leaves {
+                let (f, e) = (f as usize, (f + cnt) as usize);
+                // The target's own leaf: the runs on either side of it.
+                if (f..e).contains(&s) {
+                    p2p_run(x, &self.soa, f, s, k.eps2, &mut acc);
+                    p2p_run(x, &self.soa, s + 1, e, k.eps2, &mut acc);
+                } else {
+                    p2p_run(x, &self.soa, f, e, k.eps2, &mut acc);
+                }
+            }
+            let (acc, pot) = acc.total();
+            *o = (acc * -k.g, pot * -k.g);
+        }
     }
 
-    /// The field on particle `i` (an index of the positions the tree was built from).
-    pub fn field_at(&self, i: usize, k: Kernel) -> (DVec3, f64) {
-        self.walk(self.rank[i] as usize, k)
+    /// The interaction lists of group `g`.
+    fn lists(&self, g: &Node, lists: &mut Lists) {
+        let (a, n) = (g.first as usize, g.count as usize);
+        let c = g.com;
+        let b = (a..a + n)
+            .map(|q| (self.spos[q] - c).length())
+            .fold(0.0, f64::max);
+        lists.nodes.clear();
+        lists.leaves.clear();
+        let mut i = 0;
+        while i < self.nodes.len() {
+            let nd = &self.nodes[i];
+            let d = (c - nd.com).length() - b;
+            if d > 0.0 && d * d > nd.open2 {
+                lists.nodes.push(i as u32);
+                i = nd.next as usize;
+            } else if nd.leaf {
+                lists.leaves.push((nd.first, nd.count));
+                i = nd.next as usize;
+            } else {
+                i += 1;
+            }
+        }
+    }
+
+    /// The walk groups: the largest nodes holding at most [`GROUP_SIZE`]
+    /// particles (or leaves), in depth-first order, which partitions the
+    /// sorted ranks in order.
+    fn groups(&self) -> Vec<&Node> {
+        let mut out = Vec::new();
+        let mut i = 0;
+        while i < self.nodes.len() {
+            let nd = &self.nodes[i];
+            if nd.leaf || nd.count as usize <= GROUP_SIZE {
+                out.push(nd);
+                i = nd.next as usize;
+            } else {
+                i += 1;
+            }
+        }
+        out
+    }
+
+    /// Interactions one evaluation sums: (node–particle, particle–particle),
+    /// a measure of cost that does not depend on the machine.
+    pub fn interactions(&self) -> (u64, u64) {
+        let mut lists = Lists::default();
+        let (mut m, mut p) = (0u64, 0u64);
+        for g in self.groups() {
+            self.lists(g, &mut lists);
+            let n = g.count as u64;
+            m += n * lists.nodes.len() as u64;
+            p += n * lists.leaves.iter().map(|l| l.1 as u64).sum::<u64>() - n;
+        }
+        (m, p)
     }
 
     /// The field on every particle, indexed like the input positions.
-    /// Targets are walked in sorted order (neighbouring targets open the
-    /// same nodes, so the walk stays in cache), in fixed chunks.
+    /// Groups are taken in sorted order, in fixed chunks.
     pub fn field(&self, k: Kernel, parallel: bool) -> Field {
         let n = self.spos.len();
-        let mut sorted = vec![(DVec3::ZERO, 0.0); n];
-        let eval = |c: usize, out: &mut [(DVec3, f64)]| {
-            for (q, o) in out.iter_mut().enumerate() {
-                *o = self.walk(c * TARGET_CHUNK + q, k);
+        let groups: Vec<&Node> = self.groups();
+        let eval = |ls: &[&Node]| {
+            let mut lists = Lists::default();
+            let mut out = Vec::with_capacity(ls.len() * GROUP_SIZE);
+            for g in ls {
+                let at = out.len();
+                out.resize(at + g.count as usize, (DVec3::ZERO, 0.0));
+                self.group(g, k, &mut lists, &mut out[at..]);
             }
+            out
         };
-        if parallel {
-            sorted
-                .par_chunks_mut(TARGET_CHUNK)
-                .enumerate()
-                .for_each(|(c, o)| eval(c, o));
+        let parts: Vec<Vec<(DVec3, f64)>> = if parallel {
+            groups.par_chunks(GROUP_CHUNK).map(eval).collect()
         } else {
-            for (c, o) in sorted.chunks_mut(TARGET_CHUNK).enumerate() {
-                eval(c, o);
-            }
-        }
+            groups.chunks(GROUP_CHUNK).map(eval).collect()
+        };
+        // Groups partition the sorted ranks in order, so the parts concatenate to rank order.
         let mut f = Field::zeros(n);
-        for (r, &(_, i)) in self.keys.iter().enumerate() {
-            (f.acc[i as usize], f.pot[i as usize]) = sorted[r];
+        for (r, v) in parts.into_iter().flatten().enumerate() {
+            let i = self.keys[r].1 as usize;
+            (f.acc[i], f.pot[i]) = v;
         }
         f
     }
+}
+
+/// Groups per parallel task (a constant: the split never depends on the pool).
+const GROUP_CHUNK: usize = 8;
+
+/// Most particles of a walk group.
+pub const GROUP_SIZE: usize = 16;
+
+/// One group's interaction lists (scratch).
+#[derive(Default)]
+struct Lists {
+    nodes: Vec<u32>,
+    leaves: Vec<(u32, u32)>,
+    cells: Cells,
 }
 
 #[cfg(test)]
