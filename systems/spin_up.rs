@@ -7,9 +7,14 @@
 //! so a body rotating rigidly at ω gains α per second, whatever its shape,
 //! and the forces sum to zero (c is the centre of mass of the same set), so
 //! momentum is untouched. Particles farther than `radius` have left the
-//! body and feel nothing; the mass fraction out there is the *shed*
-//! fraction, and `stop_at_shed` ends the run once it is reached (the body
-//! has failed). The work done is booked as `work_external`.
+//! body and feel nothing. The work done is booked as `work_external`.
+//!
+//! A particle counts as *shed* when it is farther than `radius`, or when it
+//! is outside the body's initial extent R₀ and touches nothing (with
+//! `Contact`): a sphere lifted off the equator loses its contacts at once,
+//! while reaching a distant sphere would take it a good part of an orbit,
+//! during which the ramp goes on. `stop_at_shed` ends the run once the shed
+//! mass fraction reaches it (the body has failed).
 //!
 //! The system also measures the body's actual spin ω = L·â / I_â of the
 //! same set (which lags α t when the body deforms or slips), and records
@@ -34,12 +39,13 @@ pub struct Spec {
     #[serde(default = "z_axis")]
     pub axis: DVec3,
     /// Particles farther than this from the centre of mass have left the
-    /// body \[m\]. Default: 1.5 × the body's initial extent (largest centre
-    /// distance from the centre of mass plus that particle's radius).
+    /// body and feel no torque \[m\]. Default: 1.5 × the body's initial
+    /// extent R₀ (largest centre distance from the centre of mass plus that
+    /// particle's radius).
     #[serde(default)]
     pub radius: Option<f64>,
-    /// Stop the run once this fraction of the free particles' mass is
-    /// beyond `radius`, in (0, 1). Default: never.
+    /// Stop the run once this fraction of the free particles' mass is shed
+    /// (see above), in (0, 1). Default: never.
     #[serde(default)]
     pub stop_at_shed: Option<f64>,
 }
@@ -104,7 +110,7 @@ pub struct SpinAt {
     pub omega: f64,
     /// The ramp's nominal spin α t \[rad/s\].
     pub omega_ramp: f64,
-    /// Mass fraction beyond `radius`.
+    /// Shed mass fraction.
     pub shed: f64,
 }
 
@@ -113,11 +119,13 @@ pub struct SpinAt {
 pub struct Record {
     /// `radius`, resolved at the first evaluation when defaulted.
     pub radius: Option<f64>,
+    /// The initial extent R₀, measured at the first evaluation.
+    pub extent: Option<f64>,
     /// The latest evaluation.
     pub now: SpinAt,
     /// Largest body spin seen.
     pub omega_max: f64,
-    /// The first evaluation with any mass beyond `radius`.
+    /// The first evaluation with any shed mass.
     pub first_loss: Option<SpinAt>,
     /// The evaluation that reached `stop_at_shed`.
     pub failure: Option<SpinAt>,
@@ -148,17 +156,32 @@ impl System for SpinUp {
             return Ok(());
         }
         c_all /= m_all;
-        let radius = *self.rec.radius.get_or_insert_with(|| {
-            let extent = (0..st.len())
+        let extent = *self.rec.extent.get_or_insert_with(|| {
+            (0..st.len())
                 .filter(|&k| free(k))
                 .map(|k| (st.dy[k].pos - c_all).length() + st.radius[k])
-                .fold(0.0, f64::max);
-            DEFAULT_RADIUS_FACTOR * extent
+                .fold(0.0, f64::max)
         });
+        let radius = *self
+            .rec
+            .radius
+            .get_or_insert(DEFAULT_RADIUS_FACTOR * extent);
         let r2 = radius * radius;
         let inside: Vec<usize> = (0..st.len())
             .filter(|&k| free(k) && (st.dy[k].pos - c_all).length_squared() <= r2)
             .collect();
+        // Touching anything? (Only pairs the contact law found overlapping.)
+        let mut touching = vec![false; st.len()];
+        let pl = &res.pairs;
+        for k in (0..pl.len()).filter(|&k| pl.hist[k].active) {
+            touching[pl.i[k] as usize] = true;
+            touching[pl.j[k] as usize] = true;
+        }
+        let loose: f64 = inside
+            .iter()
+            .filter(|&&k| !touching[k] && (st.dy[k].pos - c_all).length() > extent)
+            .map(|&k| st.mass[k])
+            .sum();
         let (mut m, mut c, mut v) = (0.0, DVec3::ZERO, DVec3::ZERO);
         for &k in &inside {
             m += st.mass[k];
@@ -189,7 +212,7 @@ impl System for SpinUp {
             time: res.time,
             omega: if i_a > 0.0 { l / i_a } else { 0.0 },
             omega_ramp: alpha * res.time,
-            shed: 1.0 - m / m_all,
+            shed: (m_all - m + loose) / m_all,
         };
         let rec = &mut self.rec;
         rec.now = now;
@@ -288,6 +311,18 @@ mod tests {
         assert!(l.work_external > 0.0);
         assert!(l.relative_residual.abs() < 1e-3, "{l:?}");
         assert!(s.rec.failure.is_none() && !res.stop_requested);
+        assert_eq!(s.rec.now.shed, 0.0);
+        // Two opposite beads lifted well outside the initial extent (but
+        // within `radius`) touch nothing: they are shed, a third of the mass.
+        for k in [0, 3] {
+            let p = res.state.dy[k].pos;
+            res.state.dy[k].pos = p * 4.0;
+        }
+        Drift.run(&mut world, &mut res).unwrap();
+        s.run(&mut world, &mut res).unwrap();
+        Kick.run(&mut world, &mut res).unwrap();
+        assert!((s.rec.now.shed - 1.0 / 3.0).abs() < 1e-12, "{:?}", s.rec.now);
+        assert!(s.rec.first_loss.is_some() && !res.stop_requested);
         // Shrink the body's sphere: every particle has left it; the run stops.
         s.rec.radius = Some(1e-3);
         Drift.run(&mut world, &mut res).unwrap();

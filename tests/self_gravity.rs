@@ -619,7 +619,8 @@ fn verify_rubble_pile_virial() {
                     contacts += 1;
                 }
             }
-            let k2 = 2.0 * (l.kinetic_translational + l.kinetic_rotational);
+            // Spins do not enter the virial of the centres' motion.
+            let k2 = 2.0 * l.kinetic_translational;
             let w = l.potential_gravity;
             rows.push((sim.res.time, k2, w, vc, contacts, l.relative_residual));
         }

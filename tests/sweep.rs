@@ -679,6 +679,8 @@ fn every_shipped_sweep_plans_and_every_run_loads() {
         ("scenes/brazilian/brazilian_sweep.ron", 20),
         ("scenes/brazilian/brazilian_mu_s.ron", 4),
         ("scenes/sweep_example.ron", 1008),
+        ("scenes/gravity/spinup_sweep.ron", 3),
+        ("scenes/gravity/spinup_friction.ron", 3),
     ];
     let mut seen = 0;
     for entry in walk_ron(&root().join("scenes")) {

@@ -552,6 +552,7 @@ fn run(quick: bool, out: &Path, json: Option<&Path>) -> Result<PathBuf, StudyErr
     };
     std::fs::create_dir_all(&dir).map_err(io(&dir))?;
     let t0 = Instant::now();
+    let load = std::fs::read_to_string("/proc/loadavg").ok();
     let r = crate::cli::with_threads(Some(1), || {
         measure(&Settings::new(quick), &mut |s| {
             eprintln!("gravity study: {s}")
@@ -569,10 +570,14 @@ fn run(quick: bool, out: &Path, json: Option<&Path>) -> Result<PathBuf, StudyErr
     let mut md = report(&r, &dir, PLOT_DIR, command)?;
     let _ = writeln!(
         md,
-        "Measured in {:.0} s wall with sinter {} ({}).",
+        "Measured in {:.0} s wall with sinter {} ({}){}.",
         t0.elapsed().as_secs_f64(),
         env!("CARGO_PKG_VERSION"),
-        crate::io::summary::GIT_COMMIT
+        crate::io::summary::GIT_COMMIT,
+        load.map_or(String::new(), |l| format!(
+            "; load average at the start {} (a shared machine: CPU times count only this thread's time on a core, but cores shared with other work run slower)",
+            l.split_whitespace().take(3).collect::<Vec<_>>().join(" ")
+        ))
     );
     let text = serde_json::to_string_pretty(&r).expect("results serialise");
     let results = dir.join("results.json");
