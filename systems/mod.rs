@@ -86,6 +86,7 @@ registry! {
     Cohesion => cohesion,
     VanDerWaals(van_der_waals::Spec) => van_der_waals,
     Tether(tether::Spec) => tether,
+    Mould(mould::Spec) => mould,
     Gravity(gravity::Spec) => gravity,
     SelfGravity(self_gravity::Spec) => self_gravity,
     SpinUp(spin_up::Spec) => spin_up,

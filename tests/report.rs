@@ -252,3 +252,169 @@ fn report_on_a_missing_sweep_fails_cleanly() {
     assert!(!dir.join("nothing").exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A broken `sweep.csv` is bad input (exit 2) named by file, line and
+/// column, and nothing is written.
+#[test]
+fn report_names_the_line_and_column_of_a_broken_sweep_csv() {
+    let dir = temp_dir("broken-csv");
+    let header = "index,folder,projectiles[0].aim,status,steps,simulated_time,wall_seconds,fragments,largest_remnant_fraction,fidelity_A,detail";
+    let good = "0,run0,\"(0.001, 0.002)\",completed,10,1e-3,0.1,3,0.5,0.25,";
+    let cases = [
+        (
+            "0,run0,\"(0.001, 0.002)\",completed,10,1e-3,0.1,3,0.5,abc,",
+            "sweep.csv:3: `fidelity_A` = `abc` is not a number",
+        ),
+        (
+            "0,run0,completed,10",
+            "sweep.csv:3: 4 fields, but the header has 11",
+        ),
+        (
+            "x,run0,\"(0.001, 0.002)\",completed,10,1e-3,0.1,3,0.5,0.25,",
+            "sweep.csv:3: `index` = `x` is not a run index",
+        ),
+    ];
+    for (k, (row, expected)) in cases.iter().enumerate() {
+        let sweep = dir.join(format!("s{k}"));
+        std::fs::create_dir_all(&sweep).unwrap();
+        std::fs::write(
+            sweep.join("sweep.csv"),
+            format!("{header}\n{good}\n{row}\n"),
+        )
+        .unwrap();
+        let o = sinter(&["report", "impact", sweep.to_str().unwrap()]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(err.contains(expected), "`{expected}` not in {err}");
+        assert!(!sweep.join("report").exists());
+    }
+    let sweep = dir.join("nocol");
+    std::fs::create_dir_all(&sweep).unwrap();
+    std::fs::write(
+        sweep.join("sweep.csv"),
+        "index,folder,status\n0,run0,completed\n",
+    )
+    .unwrap();
+    let o = sinter(&["report", "impact", sweep.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("sweep.csv:1: no column `fidelity_A` (columns: index, folder, status)"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The discrimination report on two readings × two points of impact 1 and
+/// a fast Brazilian test: its per-reading numbers are sweep.csv's, and the
+/// two readings differ as the full study found (releasing a broken pair's
+/// overlap shatters the target that the contact-radii rule leaves nearly whole).
+#[test]
+fn discrimination_report_sets_the_readings_side_by_side() {
+    let dir = temp_dir("discrimination");
+    let readings = r#"List([
+            Param(path: "name", values: ["\"paper\"", "\"release\""]),
+            Param(path: "materials.glass.bond", values: [(), (after_break: Release)]),
+        ])"#;
+    let impact = dir.join("impact.ron");
+    std::fs::write(
+        &impact,
+        format!(
+            r#"Sweep(
+    name: "discrimination impact test",
+    base: "{base}",
+    experiment: "{exp}",
+    params: Product([
+        {readings},
+        Param(path: "projectiles[0].aim", values: [(-6.75735e-3, -2.75084e-3), (-1.28281e-3, 0.0986582e-3)]),
+    ]),
+)"#,
+            base = scenes().join("impact78.ron").display(),
+            exp = Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("data/experiment1_fragments.csv")
+                .display(),
+        ),
+    )
+    .unwrap();
+    let plates = dir.join("plates.ron");
+    std::fs::write(
+        &plates,
+        format!(
+            r#"Sweep(
+    name: "discrimination plates test",
+    base: "{base}",
+    set: ["walls[0].velocity=(0.0, 0.0, -2e-2)", "walls[1].velocity=(0.0, 0.0, 2e-2)",
+          "run.duration=Time(0.025)", "run.log_interval=Time(2.5e-5)"],
+    params: Product([{readings}]),
+)"#,
+            base = scenes().join("brazilian/brazilian.ron").display(),
+        ),
+    )
+    .unwrap();
+    let study = dir.join("study");
+    for (file, sub) in [(&impact, "impact1"), (&plates, "brazilian")] {
+        ok(&sinter(&[
+            "sweep",
+            file.to_str().unwrap(),
+            "--out",
+            study.join(sub).to_str().unwrap(),
+            "--quiet",
+        ]));
+    }
+    ok(&sinter(&[
+        "report",
+        "discrimination",
+        study.to_str().unwrap(),
+    ]));
+    let md = std::fs::read_to_string(study.join("report/discrimination.md")).expect("md");
+    assert!(md.contains("`paper`") && md.contains("`release`"), "{md}");
+    assert!(is_png(&study.join("report/impact1_A.png")));
+
+    let r = report::discrimination(&study).expect("report");
+    assert_eq!(r.impacts.len(), 1);
+    assert_eq!(r.plates.len(), 1);
+    let csv = report::Csv::read(&study.join("impact1/sweep.csv")).expect("sweep.csv");
+    let (cn, cf, ca) = (
+        csv.require("name").unwrap(),
+        csv.require("fragments").unwrap(),
+        csv.require("fidelity_A").unwrap(),
+    );
+    let rows = &r.impacts[0].2;
+    assert_eq!(rows.len(), 2);
+    for x in rows {
+        let mine: Vec<usize> = (0..csv.rows.len())
+            .filter(|&k| csv.rows[k].1[cn].trim_matches('"') == x.reading)
+            .collect();
+        assert_eq!(x.runs, mine.len());
+        let frags: Vec<f64> = mine
+            .iter()
+            .map(|&k| csv.number(k, cf).unwrap().unwrap())
+            .collect();
+        let whole = frags.iter().filter(|&&f| f == 1.0).count();
+        assert_eq!(x.whole_points, whole, "{}", x.reading);
+        let mean_f = frags.iter().sum::<f64>() / frags.len() as f64;
+        assert!((x.mean_fragments - mean_f).abs() < 1e-12);
+        let best = mine
+            .iter()
+            .map(|&k| csv.number(k, ca).unwrap().unwrap())
+            .fold(f64::INFINITY, f64::min);
+        assert_eq!(x.best.unwrap().0, best);
+    }
+    let (paper, release) = (&rows[0], &rows[1]);
+    assert!(
+        release.mean_fragments > 3.0 * paper.mean_fragments,
+        "release {} vs paper {} fragments",
+        release.mean_fragments,
+        paper.mean_fragments
+    );
+    // Plates: one run per reading, σ_t from its own walls.csv peak.
+    let p = &r.plates[0].2;
+    assert_eq!(p.len(), 2);
+    for run in p {
+        assert!(
+            run.sigma_t > 0.0 && (run.speed - 0.04).abs() < 1e-6,
+            "{run:?}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

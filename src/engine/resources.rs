@@ -105,6 +105,9 @@ pub struct ContactHistory {
     pub twist: f64,
     /// Time in contact \[s\] (rolling/twisting start after one collision time).
     pub age: f64,
+    /// The contact's collision time τ \[s\], from its approach speed at onset
+    /// (only kept when the scene has rolling or twisting laws).
+    pub tau: f64,
     /// Whether the pair overlapped at the last evaluation.
     pub active: bool,
 }
@@ -177,21 +180,21 @@ pub struct PairList {
     pub j: Vec<u32>,
     /// Index into the material pair table.
     pub mat: Vec<u32>,
-    /// Reduced mass \[kg\], C_n, C_t \[kg/s\], collision time \[s\], cached per pair.
+    /// Reduced mass \[kg\] and the damping law's constant c_n, cached per
+    /// pair at neighbour rebuilds (both depend on the pair's masses).
     pub mu: Vec<f64>,
     pub c_n: Vec<f64>,
-    pub c_t: Vec<f64>,
-    pub tau: Vec<f64>,
     /// Radii the contact sees (the real radii, or the post-break contact radii).
     pub radii: Vec<[f64; 2]>,
     /// Index into the bond table, or NO_BOND.
     pub bond: Vec<u32>,
     pub hist: Vec<ContactHistory>,
     pub out: Vec<PairOut>,
-    /// Set by the contact kernel when a bonded pair's trial tangential force
-    /// exceeds μ_s k_n x: the trial force magnitude \[N\] (0: no break).
-    /// `bond_break` applies it after the force stage.
-    pub shear_break: Vec<f64>,
+    /// Bonded pairs: the trial tangential forces and normal forces the bond
+    /// slot's shear test reads, written by the contact kernel and judged by
+    /// `bond_break` once the bond's own force is known. Empty in scenes
+    /// without bonds.
+    pub bonded_trial: Vec<crate::laws::bond_model::BondedTrial>,
     pub friction: Vec<FrictionOrder>,
     pub incidence: Incidence,
     /// Bumped at every rebuild, so systems can tell their cached indices are stale.
@@ -219,9 +222,8 @@ pub struct WallPairList {
     pub id: Vec<u64>,
     pub wall: Vec<u16>,
     pub mat: Vec<u32>,
+    /// The damping law's constant for the particle's mass (a wall is infinitely heavy).
     pub c_n: Vec<f64>,
-    pub c_t: Vec<f64>,
-    pub tau: Vec<f64>,
     pub hist: Vec<ContactHistory>,
     /// Force and torque on the particle.
     pub out: Vec<PairOut>,
@@ -280,6 +282,8 @@ pub struct BondTable {
     pub c_n: Vec<f64>,
     /// Strain at the last evaluation.
     pub strain: Vec<f64>,
+    /// The bond's own force along n̂ at the last evaluation, Y A_eff ε + γ u_n \[N\].
+    pub force: Vec<f64>,
     /// Set by `cohesion` when the tensile limit is exceeded.
     pub tensile_break: Vec<bool>,
     pub incidence: Incidence,
@@ -572,6 +576,9 @@ pub struct Resources {
     pub bonds_dirty: bool,
     /// Persistent post-break contact radii by pair key: outlives contact history.
     pub contact_radii: BTreeMap<u64, [f64; 2]>,
+    /// Contact radii recorded at a break under `after_break: ContactRadiiLater`,
+    /// taking effect once the pair has separated.
+    pub contact_radii_pending: BTreeMap<u64, [f64; 2]>,
     pub breaks: Vec<BreakEvent>,
     /// Breaks since the last output flush (for `bonds_broken.csv`).
     pub breaks_unflushed: usize,
@@ -610,6 +617,7 @@ impl Resources {
             bonds: BondTable::default(),
             bonds_dirty: true,
             contact_radii: BTreeMap::new(),
+            contact_radii_pending: BTreeMap::new(),
             breaks: Vec::new(),
             breaks_unflushed: 0,
             powers: PowerSums::default(),

@@ -5,6 +5,7 @@
 use super::Locator;
 use super::schema::*;
 use crate::engine::error::{SceneError, SceneIssue};
+use crate::io::num::Num;
 
 /// Largest length accepted anywhere \[m\]: r³ and r² of it stay finite.
 pub const MAX_LENGTH: f64 = 1e100;
@@ -23,25 +24,25 @@ impl Checks {
         if v.is_finite() {
             true
         } else {
-            self.fail(path, format!("must be a finite number, got {v}"));
+            self.fail(path, format!("must be a finite number, got {}", Num(v)));
             false
         }
     }
     pub fn positive(&mut self, path: &str, v: f64, unit: &str) {
         if self.finite(path, v) && v <= 0.0 {
-            self.fail(path, format!("must be > 0 {unit}, got {v}"));
+            self.fail(path, format!("must be > 0 {unit}, got {}", Num(v)));
         }
     }
     /// A length that also keeps areas, volumes and masses finite.
     pub fn length(&mut self, path: &str, v: f64) {
         self.positive(path, v, "m");
         if v.is_finite() && v > MAX_LENGTH {
-            self.fail(path, format!("{v} m is too large: lengths must be at most {MAX_LENGTH:e} m (its cube must stay finite)"));
+            self.fail(path, format!("{} m is too large: lengths must be at most {MAX_LENGTH:e} m (its cube must stay finite)", Num(v)));
         }
     }
     pub fn non_negative(&mut self, path: &str, v: f64, unit: &str) {
         if self.finite(path, v) && v < 0.0 {
-            self.fail(path, format!("must be ≥ 0 {unit}, got {v}"));
+            self.fail(path, format!("must be ≥ 0 {unit}, got {}", Num(v)));
         }
     }
     pub fn in_range(&mut self, path: &str, v: f64, lo: f64, hi: f64, lo_open: bool) {
@@ -51,7 +52,10 @@ impl Checks {
         let ok = if lo_open { v > lo } else { v >= lo } && v <= hi;
         if !ok {
             let l = if lo_open { "(" } else { "[" };
-            self.fail(path, format!("must be in {l}{lo}, {hi}], got {v}"));
+            self.fail(
+                path,
+                format!("must be in {l}{}, {}], got {}", Num(lo), Num(hi), Num(v)),
+            );
         }
     }
     pub fn vec(&mut self, path: &str, v: glam::DVec3) -> bool {
@@ -60,7 +64,12 @@ impl Checks {
         } else {
             self.fail(
                 path,
-                format!("must be finite, got ({}, {}, {})", v.x, v.y, v.z),
+                format!(
+                    "must be finite, got ({}, {}, {})",
+                    Num(v.x),
+                    Num(v.y),
+                    Num(v.z)
+                ),
             );
             false
         }
@@ -100,56 +109,13 @@ fn span(c: &mut Checks, path: &str, s: &Span) {
     }
 }
 
-fn normal(c: &mut Checks, path: &str, n: &NormalSpec) {
-    c.positive(&format!("{path}.k_n"), n.k_n(), "N/m");
-}
-
-fn damping(c: &mut Checks, path: &str, d: &DampingSpec) {
-    match *d {
-        DampingSpec::Undamped => {}
-        DampingSpec::Coefficient(v) => c.non_negative(path, v, "kg/s"),
-        DampingSpec::Restitution(e) => c.in_range(path, e, 0.0, 1.0, true),
-    }
-}
-
-fn tangential(c: &mut Checks, path: &str, t: &TangentialSpec) {
-    if let TangentialSpec::Spring {
-        mu_s,
-        k_t,
-        c_t,
-        slip_reset,
-        ..
-    } = *t
-    {
-        c.non_negative(&format!("{path}.mu_s"), mu_s, "");
-        if let Some(k) = k_t {
-            c.positive(&format!("{path}.k_t"), k, "N/m");
-        }
-        if let Some(v) = c_t {
-            c.non_negative(&format!("{path}.c_t"), v, "kg/s");
-        }
-        c.in_range(&format!("{path}.slip_reset"), slip_reset, 0.0, 1.0, false);
-    }
-}
-
-fn rolling(c: &mut Checks, path: &str, r: &RollingSpec) {
-    match *r {
-        RollingSpec::None => {}
-        RollingSpec::ConstantTorque { mu_r } => c.non_negative(&format!("{path}.mu_r"), mu_r, ""),
-        RollingSpec::Beta { mu_r, beta } => {
-            c.non_negative(&format!("{path}.mu_r"), mu_r, "");
-            c.in_range(&format!("{path}.beta"), beta, 0.0, 1.0, true);
-        }
-    }
-}
-
-fn twisting(c: &mut Checks, path: &str, t: &TwistingSpec) {
-    match *t {
-        TwistingSpec::None => {}
-        TwistingSpec::ConstantTorque { mu_t } => c.non_negative(&format!("{path}.mu_t"), mu_t, ""),
-        TwistingSpec::Beta { mu_t, beta } => {
-            c.non_negative(&format!("{path}.mu_t"), mu_t, "");
-            c.in_range(&format!("{path}.beta"), beta, 0.0, 1.0, true);
+/// A slot's own parameter checks, located at `path.field`.
+fn slot(c: &mut Checks, path: &str, problems: Vec<(&'static str, String)>) {
+    for (field, msg) in problems {
+        if field.is_empty() {
+            c.fail(path.to_string(), msg);
+        } else {
+            c.fail(format!("{path}.{field}"), msg);
         }
     }
 }
@@ -174,7 +140,10 @@ pub fn dist(c: &mut Checks, path: &str, d: &Dist, positive: bool) {
             c.finite(&format!("{path}.min"), min);
             c.finite(&format!("{path}.max"), max);
             if min > max {
-                c.fail(path, format!("`min` ({min}) must not exceed `max` ({max})"));
+                c.fail(
+                    path,
+                    format!("`min` ({}) must not exceed `max` ({})", Num(min), Num(max)),
+                );
             } else if std > 0.0 && (min > mean + 5.0 * std || max < mean - 5.0 * std) {
                 c.fail(
                     path,
@@ -186,7 +155,7 @@ pub fn dist(c: &mut Checks, path: &str, d: &Dist, positive: bool) {
             if positive && min <= 0.0 {
                 c.fail(
                     format!("{path}.min"),
-                    format!("must be > 0 (this quantity is positive), got {min}"),
+                    format!("must be > 0 (this quantity is positive), got {}", Num(min)),
                 );
             }
         }
@@ -254,28 +223,32 @@ pub fn scene(s: &Scene, loc: &Locator) -> Result<(), SceneError> {
             super::ron_cst::PathSeg::Key(name.clone()),
         ]);
         c.positive(&format!("{p}.density"), m.density, "kg/m³");
-        normal(&mut c, &format!("{p}.normal"), &m.normal);
-        damping(&mut c, &format!("{p}.damping"), &m.damping);
-        tangential(&mut c, &format!("{p}.tangential"), &m.tangential);
-        rolling(&mut c, &format!("{p}.rolling"), &m.rolling);
-        twisting(&mut c, &format!("{p}.twisting"), &m.twisting);
+        slot(&mut c, &format!("{p}.normal"), m.normal.problems());
+        slot(&mut c, &format!("{p}.damping"), m.damping.problems());
+        slot(&mut c, &format!("{p}.tangential"), m.tangential.problems());
+        slot(&mut c, &format!("{p}.rolling"), m.rolling.problems());
+        slot(&mut c, &format!("{p}.twisting"), m.twisting.problems());
+        slot(&mut c, &format!("{p}.bond"), m.bond.problems());
     }
     for (i, o) in s.pairs.iter().enumerate() {
         let p = format!("pairs[{i}]");
         if let Some(n) = &o.normal {
-            normal(&mut c, &format!("{p}.normal"), n);
+            slot(&mut c, &format!("{p}.normal"), n.problems());
         }
         if let Some(d) = &o.damping {
-            damping(&mut c, &format!("{p}.damping"), d);
+            slot(&mut c, &format!("{p}.damping"), d.problems());
         }
         if let Some(t) = &o.tangential {
-            tangential(&mut c, &format!("{p}.tangential"), t);
+            slot(&mut c, &format!("{p}.tangential"), t.problems());
         }
         if let Some(r) = &o.rolling {
-            rolling(&mut c, &format!("{p}.rolling"), r);
+            slot(&mut c, &format!("{p}.rolling"), r.problems());
         }
         if let Some(t) = &o.twisting {
-            twisting(&mut c, &format!("{p}.twisting"), t);
+            slot(&mut c, &format!("{p}.twisting"), t.problems());
+        }
+        if let Some(b) = &o.bond {
+            slot(&mut c, &format!("{p}.bond"), b.problems());
         }
         for (j, o2) in s.pairs.iter().enumerate().take(i) {
             let same = (o.materials.0 == o2.materials.0 && o.materials.1 == o2.materials.1)
@@ -302,6 +275,17 @@ pub fn scene(s: &Scene, loc: &Locator) -> Result<(), SceneError> {
             ),
         );
     }
+    // Every number an effect takes must be finite. Checked here, before the
+    // time-step analysis, so `g: (0, 0, inf)` is blamed on `g`, not on `run.dt`.
+    for (i, e) in s.effects.iter().enumerate() {
+        for (path, v) in non_finite_numbers(e) {
+            c.fail(
+                format!("effects[{i}]{path}"),
+                format!("must be a finite number, got {v}"),
+            );
+        }
+    }
+    output(&mut c, &s.output, loc);
     // Effects: each at most once; dependent data needs its effect.
     let mut seen: Vec<usize> = Vec::new();
     for (i, e) in s.effects.iter().enumerate() {
@@ -533,4 +517,80 @@ pub fn scene(s: &Scene, loc: &Locator) -> Result<(), SceneError> {
         }
     }
     c.into_error(loc)
+}
+
+/// Paths (relative to the value, e.g. `.g[2]`) and texts of the non-finite
+/// numbers in a serialisable value: read from its RON form, so this holds
+/// for every effect's parameters without knowing their types.
+fn non_finite_numbers<T: serde::Serialize>(v: &T) -> Vec<(String, String)> {
+    use super::ron_cst::{NodeKind, PathSeg, display_path, parse};
+    let Ok(text) = ron::to_string(v) else {
+        return Vec::new();
+    };
+    let Ok(root) = parse(&text) else {
+        return Vec::new();
+    };
+    let mut out = Vec::new();
+    let mut stack = vec![(&root, Vec::<PathSeg>::new())];
+    while let Some((node, path)) = stack.pop() {
+        match &node.kind {
+            NodeKind::Number(t) => {
+                let bad = t.contains("inf") || t.contains("NaN");
+                if bad {
+                    let p = display_path(&path);
+                    let p = if p.starts_with('[') || p.is_empty() {
+                        p
+                    } else {
+                        format!(".{p}")
+                    };
+                    out.push((p, t.clone()));
+                }
+            }
+            NodeKind::Struct { fields, .. } => {
+                for f in fields.iter().rev() {
+                    let mut q = path.clone();
+                    q.push(PathSeg::Field(f.name.clone()));
+                    stack.push((&f.value, q));
+                }
+            }
+            NodeKind::Tuple { items, .. } | NodeKind::List(items) => {
+                // A one-item wrapper (`Some(x)`) is looked through by paths.
+                let wrapper =
+                    matches!(&node.kind, NodeKind::Tuple { name: Some(_), .. }) && items.len() == 1;
+                for (k, it) in items.iter().enumerate().rev() {
+                    let mut q = path.clone();
+                    if !wrapper {
+                        q.push(PathSeg::Index(k));
+                    }
+                    stack.push((it, q));
+                }
+            }
+            _ => {}
+        }
+    }
+    out
+}
+
+/// `output`: file names stay inside the run directory and clear of the
+/// run's own files; an experiment file is a readable fragment table.
+fn output(c: &mut Checks, o: &OutputSpec, loc: &Locator) {
+    if let Some(name) = &o.body_file
+        && let Err(e) = crate::io::paths::output_name(name)
+    {
+        c.fail("output.body_file", format!("\"{name}\" {e}"));
+    }
+    if let Some(exp) = &o.experiment {
+        let path = crate::tools::analyze::scene_relative(&loc.file, exp);
+        if let Err(e) = crate::io::paths::open_regular(&path) {
+            c.fail(
+                "output.experiment",
+                format!(
+                    "{}: {e} (the path is relative to the scene file)",
+                    path.display()
+                ),
+            );
+        } else if let Err(e) = crate::analysis::read_experiment_fragments(&path) {
+            c.fail("output.experiment", e.to_string());
+        }
+    }
 }
