@@ -100,6 +100,10 @@ fn a_kepler_orbit_keeps_its_period_energy_and_angular_momentum_over_100_orbits()
     }
     assert_eq!(crossings.len(), orbits, "{crossings:?}");
     let measured = crossings[orbits - 1] / orbits as f64;
+    println!(
+        "period {measured:.9} vs {period:.9} ({:.2e}); worst |ΔE/E| {worst_e:.2e}; worst |ΔL|/L {worst_l:.2e}",
+        (measured - period) / period
+    );
     assert!(
         ((measured - period) / period).abs() < 2e-6,
         "period {measured} vs {period}"
@@ -233,6 +237,10 @@ fn the_tree_agrees_with_the_direct_sum() {
             .collect();
         err.sort_by(f64::total_cmp);
         let (med, p99) = (err[n / 2], err[n * 99 / 100]);
+        println!(
+            "θ {theta}: median {med:.2e}, p99 {p99:.2e}, ΔW/W {:.2e}",
+            (w - w_exact) / w_exact
+        );
         let t3 = theta.powi(3);
         assert!(
             med < 1e-2 * t3 && p99 < 5e-2 * t3,
@@ -472,6 +480,7 @@ fn ball_energies(cuts: &[f64], theta: Option<f64>) -> Vec<(usize, f64, f64)> {
 #[test]
 fn the_self_energy_of_a_ball_of_spheres_converges_to_3gm2_over_5r_as_n_to_the_minus_two_thirds() {
     let rows = ball_energies(&[4.0, 6.0, 8.0, 10.0], None);
+    println!("{rows:?}");
     for &(n, e, _) in &rows {
         // The pair sum leaves out each sphere's own energy: |W_pairs| < |W_ball|.
         assert!(e < 0.0, "N {n}: {e:e}");
