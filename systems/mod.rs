@@ -90,5 +90,7 @@ registry! {
     Tether(tether::Spec) => tether,
     Mould(mould::Spec) => mould,
     Gravity(gravity::Spec) => gravity,
+    SelfGravity(self_gravity::Spec) => self_gravity,
+    SpinUp(spin_up::Spec) => spin_up,
     FragmentLabel(fragment_label::Spec) => fragment_label,
 }

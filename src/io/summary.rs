@@ -90,6 +90,7 @@ pub fn summary(sim: &mut Simulation, status: &str, threads: usize) -> Value {
             "max_overlap_between": if res.guards.max_fraction > 0.0 { json!(max_pair_words) } else { Value::Null },
         },
         "time_step": serde_json::to_value(&sim.dt).unwrap_or(Value::Null),
+        "spin_up": crate::systems::spin_up::summary(&sim.schedule),
         "fragments": res.fragments.as_ref().map(|f| json!({
             "step": f.step,
             "count": f.summary.fragment_count,

@@ -16,6 +16,7 @@ pub mod check;
 pub mod contact;
 pub mod damping;
 pub mod frame;
+pub mod gravity;
 pub mod materials;
 pub mod normal;
 pub mod pair_force;
