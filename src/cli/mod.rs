@@ -100,6 +100,13 @@ pub enum Command {
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
+        /// Run only shard K of N (K = 1..N, as Slurm's --array=1-N): the runs whose index i has i mod N = K - 1.
+        /// Shards may run at once into one --out; each writes sweep.shard-K-of-N.csv, and a plain sweep afterwards writes sweep.csv (docs/cluster.md).
+        #[arg(long, value_name = "K/N")]
+        shard: Option<crate::tools::sweep::Shard>,
+        /// Hand the runs out over MPI ranks (under mpiexec; needs a build with `--features mpi`; docs/cluster.md).
+        #[arg(long)]
+        mpi: bool,
     },
     /// Build a bonded target from a recipe of stages (see docs/target.md).
     BuildTarget {
@@ -157,7 +164,18 @@ pub fn main() -> ExitCode {
             out,
             threads,
             quiet,
-        } => crate::tools::sweep::main(&sweep, out, threads, quiet),
+            shard,
+            mpi,
+        } => crate::tools::sweep::main(
+            &sweep,
+            &crate::tools::sweep::Options {
+                out,
+                threads,
+                quiet,
+                shard,
+                mpi,
+            },
+        ),
         Command::BuildTarget { recipe, out, quiet } => {
             crate::tools::build_target::main(&recipe, out, quiet)
         }

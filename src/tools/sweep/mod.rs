@@ -51,22 +51,129 @@ const MAX_ISSUES: usize = 20;
 /// Runs failing only in their combination that are listed one by one.
 const MAX_COMBO_RUNS: usize = 10;
 
+#[cfg(feature = "mpi")]
+mod mpi;
 mod plan;
 mod run;
+mod shard;
+mod tally;
 mod validate;
 
 use plan::*;
 pub use plan::{Column, Noise, Plan, Run, jitter, plan, plan_str};
 use run::*;
 pub use run::{RESULT_COLUMNS, default_out};
+pub use shard::{Shard, ShardError};
+use tally::*;
 pub use validate::Checked;
+
+/// How `sinter sweep` was asked to run.
+#[derive(Debug, Clone, Default)]
+pub struct Options {
+    pub out: Option<PathBuf>,
+    pub threads: Option<usize>,
+    pub quiet: bool,
+    /// Run only this shard's runs (a job-array task).
+    pub shard: Option<Shard>,
+    /// Hand the runs out over MPI ranks (feature `mpi`).
+    pub mpi: bool,
+}
 
 /// `sinter sweep`. Exit codes: 0 every run completed; 2 bad input (nothing
 /// run or written); 3 every run finished but some stopped on a numerical
 /// guard; 4 some runs could not be set up or written; 130 interrupted.
-pub fn main(sweep: &Path, out: Option<PathBuf>, threads: Option<usize>, quiet: bool) -> ExitCode {
+pub fn main(sweep: &Path, opts: &Options) -> ExitCode {
+    if opts.mpi {
+        if opts.shard.is_some() {
+            eprintln!(
+                "error: --shard and --mpi cannot be combined: under MPI, rank 0 hands every run out itself (docs/cluster.md)"
+            );
+            return ExitCode::from(2);
+        }
+        if opts.threads.is_some() {
+            eprintln!(
+                "error: --threads does not apply with --mpi: each worker rank runs one run at a time; start one rank per core, plus one for rank 0 (docs/cluster.md)"
+            );
+            return ExitCode::from(2);
+        }
+        #[cfg(feature = "mpi")]
+        return mpi::main(sweep, opts);
+        #[cfg(not(feature = "mpi"))]
+        {
+            eprintln!(
+                "error: --mpi: this sinter was built without MPI support; rebuild it with `cargo build --release --features mpi` (needs a system MPI and libclang; docs/cluster.md)"
+            );
+            return ExitCode::from(2);
+        }
+    }
+    local(sweep, opts)
+}
+
+/// A sweep whose plan is checked and whose output folder is open.
+struct Prepared {
+    plan: Plan,
+    out: PathBuf,
+    /// Runs finished before this invocation are `Done` already.
+    states: Vec<State>,
+    /// Runs to do (this shard's, unfinished), in index order.
+    todo: Vec<usize>,
+    /// Runs this invocation answers for (the shard's, or all).
+    owned: usize,
+}
+
+/// Plan, check every run, open `--out` and see what is finished. Err: the
+/// exit code (the message is printed; a number, to be broadcast over MPI).
+fn prepare(sweep: &Path, opts: &Options, pool: &rayon::ThreadPool) -> Result<Prepared, u8> {
+    let plan = plan(sweep).map_err(|e| {
+        eprintln!("{e}");
+        2
+    })?;
+    // Every run, also in a shard: a bad run fails every task of an array
+    // alike, before any of them writes.
+    let checked = pool.install(|| plan.validate()).map_err(|e| {
+        eprintln!("{e}");
+        2
+    })?;
+    let n = plan.runs.len();
+    for (w, k) in &checked.warnings {
+        eprintln!("warning: {w} ({k} of {n} runs)");
+    }
+    let out = opts.out.clone().unwrap_or_else(|| default_out(sweep));
+    if let Err((msg, code)) = open_out(&out, &plan) {
+        eprintln!("{msg}");
+        return Err(code);
+    }
+    let mut states = vec![State::Pending; n];
+    let mut todo = Vec::new();
+    let mut owned = 0;
+    for (k, run) in plan.runs.iter().enumerate() {
+        if opts.shard.is_some_and(|s| !s.owns(k)) {
+            continue;
+        }
+        owned += 1;
+        match finished(&out.join("runs").join(&run.folder), &plan.hash) {
+            Some(doc) => states[k] = State::Done(Row::of(&doc)),
+            None => todo.push(k),
+        }
+    }
+    if let Some(s) = opts.shard
+        && owned == 0
+    {
+        eprintln!("warning: shard {s} holds no runs: this sweep has only {n}");
+    }
+    Ok(Prepared {
+        plan,
+        out,
+        states,
+        todo,
+        owned,
+    })
+}
+
+/// The sweep in this process, one run per worker thread.
+fn local(sweep: &Path, opts: &Options) -> ExitCode {
     let t0 = Instant::now();
-    let nthreads = match threads {
+    let nthreads = match opts.threads {
         Some(0) => {
             eprintln!("error: --threads must be at least 1");
             return ExitCode::from(2);
@@ -84,82 +191,25 @@ pub fn main(sweep: &Path, out: Option<PathBuf>, threads: Option<usize>, quiet: b
             return ExitCode::from(2);
         }
     };
-    let plan = match plan(sweep) {
+    let p = match prepare(sweep, opts, &pool) {
         Ok(p) => p,
-        Err(e) => {
-            eprintln!("{e}");
-            return ExitCode::from(2);
-        }
+        Err(code) => return ExitCode::from(code),
     };
-    let checked = match pool.install(|| plan.validate()) {
-        Ok(c) => c,
-        Err(e) => {
-            eprintln!("{e}");
-            return ExitCode::from(2);
-        }
-    };
-    let n = plan.runs.len();
-    for (w, k) in &checked.warnings {
-        eprintln!("warning: {w} ({k} of {n} runs)");
-    }
-    let out = out.unwrap_or_else(|| default_out(sweep));
-    if let Err((msg, code)) = open_out(&out, &plan) {
-        eprintln!("{msg}");
-        return ExitCode::from(code);
-    }
-    let mut states = vec![State::Pending; n];
-    let mut todo = Vec::new();
-    for (k, run) in plan.runs.iter().enumerate() {
-        match finished(&out.join("runs").join(&run.folder), &plan.hash) {
-            Some(doc) => states[k] = State::Done(Row::of(&doc)),
-            None => todo.push(k),
-        }
-    }
-    let skipped = n - todo.len();
-    let book = Mutex::new(Book {
+    let Prepared {
+        plan,
+        out,
         states,
-        written: None,
-    });
-    if let Err(e) = book.lock().expect("lock").write(&plan, &out, true) {
-        eprintln!("error: writing {}: {e}", out.join("sweep.csv").display());
-        return ExitCode::from(4);
-    }
-    crate::engine::signals::install();
-    let bar = crate::io::progress::runs_bar(n as u64, quiet);
-    bar.set_position(skipped as u64);
-    bar.reset_eta();
-    let ran = AtomicUsize::new(0);
-    let elsewhere = AtomicUsize::new(0);
-    let bad = AtomicUsize::new(0);
+        todo,
+        owned,
+    } = p;
+    let tally = match Tally::start(&plan, &out, states, opts, owned, owned - todo.len()) {
+        Ok(t) => t,
+        Err(code) => return ExitCode::from(code),
+    };
     let next = AtomicUsize::new(0);
     // Runs another process (a second sweep on this --out) holds: done last,
     // by waiting for its lock, so every process ends with the whole table.
     let deferred = Mutex::new(Vec::new());
-    let t_run = Instant::now();
-    let record = |i: usize, state: State, here: bool| {
-        if here {
-            ran.fetch_add(1, Ordering::Relaxed);
-        } else {
-            elsewhere.fetch_add(1, Ordering::Relaxed);
-        }
-        let problem = match &state {
-            State::Done(r) if here && r.word != "completed" => Some(r.cells[7].clone()),
-            State::Failed(m) => Some(format!("failed: {m}")),
-            _ => None,
-        };
-        if let Some(p) = problem {
-            let k = bad.fetch_add(1, Ordering::Relaxed) + 1;
-            bar.set_message(format!("({k} not completed)"));
-            bar.suspend(|| eprintln!("run {i} ({}): {p}", plan.runs[i].folder));
-        }
-        let mut b = book.lock().expect("lock");
-        b.states[i] = state;
-        if let Err(e) = b.write(&plan, &out, false) {
-            bar.suspend(|| eprintln!("warning: writing sweep.csv: {e}"));
-        }
-        drop(b);
-        bar.inc(1);
-    };
     // A shared counter hands out runs in index order, so a killed sweep has
     // finished a prefix of the list, give or take the runs in flight.
     pool.scope(|s| {
@@ -170,8 +220,8 @@ pub fn main(sweep: &Path, out: Option<PathBuf>, threads: Option<usize>, quiet: b
                         break;
                     };
                     match execute(&plan, i, &out) {
-                        Attempt::Ran(state) => record(i, state, true),
-                        Attempt::Elsewhere(state) => record(i, state, false),
+                        Attempt::Ran(state) => tally.record(i, state, true),
+                        Attempt::Elsewhere(state) => tally.record(i, state, false),
                         Attempt::Busy => deferred.lock().expect("lock").push(i),
                         Attempt::Interrupted => break,
                     }
@@ -187,8 +237,8 @@ pub fn main(sweep: &Path, out: Option<PathBuf>, threads: Option<usize>, quiet: b
                             return;
                         }
                         match execute(&plan, i, &out) {
-                            Attempt::Ran(state) => record(i, state, true),
-                            Attempt::Elsewhere(state) => record(i, state, false),
+                            Attempt::Ran(state) => tally.record(i, state, true),
+                            Attempt::Elsewhere(state) => tally.record(i, state, false),
                             Attempt::Busy => {
                                 std::thread::sleep(Duration::from_millis(100));
                                 continue;
@@ -201,56 +251,9 @@ pub fn main(sweep: &Path, out: Option<PathBuf>, threads: Option<usize>, quiet: b
             });
         }
     });
-    bar.finish_and_clear();
-    let mut b = book.into_inner().expect("lock");
-    if let Err(e) = b.write(&plan, &out, true) {
-        eprintln!("error: writing {}: {e}", out.join("sweep.csv").display());
-        return ExitCode::from(4);
-    }
-    let (mut stopped, mut failed, mut pending) = (0, 0, 0);
-    for st in &b.states {
-        match st {
-            State::Pending => pending += 1,
-            State::Failed(_) => failed += 1,
-            State::Done(r) => match r.word {
-                "stopped" => stopped += 1,
-                "failed" => failed += 1,
-                _ => {}
-            },
-        }
-    }
-    let ran = ran.into_inner();
-    let skipped = skipped + elsewhere.into_inner();
-    let minutes = t_run.elapsed().as_secs_f64() / 60.0;
-    eprintln!(
-        "sweep{}: {n} runs: {ran} run now, {skipped} skipped (finished before), {stopped} stopped on a numerical guard, {failed} failed{}; {:.2} s wall, {:.1} runs/min; table: {}",
-        if plan.name.is_empty() {
-            String::new()
-        } else {
-            format!(" \"{}\"", plan.name)
-        },
-        if pending > 0 {
-            format!(", {pending} not run")
-        } else {
-            String::new()
-        },
-        t0.elapsed().as_secs_f64(),
-        if minutes > 0.0 {
-            ran as f64 / minutes
-        } else {
-            0.0
-        },
-        out.join("sweep.csv").display()
-    );
-    if pending > 0 {
-        eprintln!("interrupted: rerun the same command to resume (finished runs are kept)");
-        return ExitCode::from(130);
-    }
-    if failed > 0 {
-        ExitCode::from(4)
-    } else if stopped > 0 {
-        ExitCode::from(3)
-    } else {
-        ExitCode::SUCCESS
-    }
+    let label = opts
+        .shard
+        .map(|s| format!(" shard {s}"))
+        .unwrap_or_default();
+    tally.finish(t0, &label, false)
 }

@@ -46,6 +46,19 @@ impl Row {
     }
 }
 
+impl Row {
+    /// A row from its cells as `Row::of` made them (sent between MPI ranks).
+    #[cfg_attr(not(feature = "mpi"), allow(dead_code))]
+    pub(super) fn from_cells(cells: Vec<String>) -> Row {
+        let word = match cells.first().map(String::as_str) {
+            Some("completed") => "completed",
+            Some("stopped") => "stopped",
+            _ => "failed",
+        };
+        Row { word, cells }
+    }
+}
+
 /// A summary's status word: `completed`, `stopped` (numerical guard) or `failed`.
 pub(super) fn status_word(doc: &Value) -> &'static str {
     match doc["status"].as_str() {
@@ -212,8 +225,9 @@ pub const RESULT_COLUMNS: [&str; 8] = [
     "detail",
 ];
 
-/// `sweep.csv`: one row per run in index order, pending runs included.
-pub(super) fn csv_text(plan: &Plan, states: &[State]) -> String {
+/// `sweep.csv`: one row per run in index order, pending runs included; a
+/// shard's table holds the shard's runs only.
+pub(super) fn csv_text(plan: &Plan, states: &[State], shard: Option<Shard>) -> String {
     let mut s = String::from("index,folder");
     for c in &plan.columns {
         s.push(',');
@@ -225,6 +239,9 @@ pub(super) fn csv_text(plan: &Plan, states: &[State]) -> String {
     }
     s.push('\n');
     for (run, st) in plan.runs.iter().zip(states) {
+        if shard.is_some_and(|sh| !sh.owns(run.index)) {
+            continue;
+        }
         let _ = write!(s, "{},{}", run.index, csv_field(&run.folder));
         for v in &run.values {
             s.push(',');
@@ -253,18 +270,31 @@ pub(super) fn csv_text(plan: &Plan, states: &[State]) -> String {
 pub(super) struct Book {
     pub(super) states: Vec<State>,
     pub(super) written: Option<Instant>,
+    /// `sweep.csv`, or the shard's own table.
+    pub(super) file: PathBuf,
+    pub(super) shard: Option<Shard>,
 }
 
 impl Book {
-    /// Rewrite `sweep.csv` (atomically) unless it was written under `CSV_EVERY` ago.
-    pub(super) fn write(&mut self, plan: &Plan, out: &Path, force: bool) -> std::io::Result<()> {
+    pub(super) fn new(states: Vec<State>, out: &Path, shard: Option<Shard>) -> Book {
+        let name = shard.map_or_else(|| "sweep.csv".to_string(), |s| s.csv_name());
+        Book {
+            states,
+            written: None,
+            file: out.join(name),
+            shard,
+        }
+    }
+
+    /// Rewrite the table (atomically) unless it was written under `CSV_EVERY` ago.
+    pub(super) fn write(&mut self, plan: &Plan, force: bool) -> std::io::Result<()> {
         if !force && self.written.is_some_and(|t| t.elapsed() < CSV_EVERY) {
             return Ok(());
         }
         self.written = Some(Instant::now());
         crate::io::output::atomic_write(
-            &out.join("sweep.csv"),
-            csv_text(plan, &self.states).as_bytes(),
+            &self.file,
+            csv_text(plan, &self.states, self.shard).as_bytes(),
         )
     }
 }
