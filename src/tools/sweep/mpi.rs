@@ -75,6 +75,9 @@ impl From<Sent> for State {
     }
 }
 
+/// Rank 0's nap between probes: far below any run's cost.
+const POLL: Duration = Duration::from_millis(2);
+
 /// Rank 0's reply: the next run index, or this (no more work: exit).
 const NO_MORE: i64 = -1;
 
@@ -155,8 +158,14 @@ fn coordinate(world: &impl Communicator, sweep: &Path, opts: &Options) -> ExitCo
     let mut per_rank = vec![0usize; size];
     let mut interrupted = false;
     while live > 0 {
-        let (bytes, status) = world.any_process().receive_vec::<u8>();
-        let src = status.source_rank();
+        // Probe and nap rather than block: a blocking receive spins a core
+        // in most MPIs, and rank 0 shares one with a worker.
+        let Some(probed) = world.any_process().immediate_probe() else {
+            std::thread::sleep(POLL);
+            continue;
+        };
+        let src = probed.source_rank();
+        let (bytes, _) = world.process_at_rank(src).receive_vec::<u8>();
         let report = serde_json::from_slice::<Report>(&bytes).unwrap_or_else(|e| Report::Fatal {
             why: format!("unreadable report ({e})"),
         });
