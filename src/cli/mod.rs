@@ -102,7 +102,8 @@ pub enum Command {
         quiet: bool,
         /// Run only shard K of N (K = 1..N, as Slurm's --array=1-N): the runs whose index i has i mod N = K - 1.
         /// Shards may run at once into one --out; each writes sweep.shard-K-of-N.csv, and a plain sweep afterwards writes sweep.csv (docs/cluster.md).
-        #[arg(long, value_name = "K/N")]
+        // Hyphen values reach the parser, so `--shard -1/4` gets the K/N rule, not "unexpected argument".
+        #[arg(long, value_name = "K/N", allow_hyphen_values = true)]
         shard: Option<crate::tools::sweep::Shard>,
         /// Hand the runs out over MPI ranks (under mpiexec; needs a build with `--features mpi`; docs/cluster.md).
         #[arg(long)]
