@@ -5,7 +5,6 @@
 
 mod sweep_util;
 
-use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -22,7 +21,9 @@ fn mpiexec() -> Command {
         .output()
         .unwrap_or_else(|e| panic!("{exe}: {e} (install openmpi-bin, or run .ci/mpi)"));
     let mut c = Command::new(&exe);
-    if String::from_utf8_lossy(&version.stdout).contains("Open MPI") {
+    let says = String::from_utf8_lossy(&version.stdout);
+    // OpenMPI 4's launcher calls itself "mpiexec (OpenRTE) 4.1.4", 5's "(Open MPI)".
+    if says.contains("OpenRTE") || says.contains("Open MPI") {
         // Root in CI, and 3 ranks on a 2-core machine.
         c.args(["--allow-run-as-root", "--oversubscribe"]);
     }
@@ -72,11 +73,18 @@ fn three_ranks_give_the_single_process_table() {
     let out = d.join("out");
     let o = mpi_sweep(&file, &out).output().unwrap();
     assert!(o.status.success(), "{}", text(&o));
-    assert!(text(&o).contains("over 3 MPI ranks: 6 runs: 6 run now"), "{}", text(&o));
+    assert!(
+        text(&o).contains("over 3 MPI ranks: 6 runs: 6 run now"),
+        "{}",
+        text(&o)
+    );
     let counts = per_rank(&o);
     assert_eq!(counts.len(), 2, "{}", text(&o));
     assert_eq!(counts.iter().sum::<usize>(), 6, "{}", text(&o));
-    assert_eq!(results(&out.join("sweep.csv")), results(&alone.join("sweep.csv")));
+    assert_eq!(
+        results(&out.join("sweep.csv")),
+        results(&alone.join("sweep.csv"))
+    );
     for dir in run_dirs(&alone) {
         let other = out.join("runs").join(dir.file_name().unwrap());
         for f in ["particles.csv", "bonds.csv", "energy.csv"] {
@@ -89,7 +97,11 @@ fn three_ranks_give_the_single_process_table() {
         }
     }
     // A bad sweep stops every rank with rank 0's located error, nothing written.
-    std::fs::write(d.join("bad.ron"), "Sweep(base: \"base.ron\", parms: Seeds(count: 2))").unwrap();
+    std::fs::write(
+        d.join("bad.ron"),
+        "Sweep(base: \"base.ron\", parms: Seeds(count: 2))",
+    )
+    .unwrap();
     let bad_out = d.join("bad-out");
     let o = mpi_sweep(&d.join("bad.ron"), &bad_out).output().unwrap();
     assert!(!o.status.success(), "{}", text(&o));
@@ -110,18 +122,59 @@ fn summaries(out: &Path) -> Vec<PathBuf> {
         .unwrap_or_default()
 }
 
+/// (pid, parent pid, state) of every process, from /proc.
+fn processes() -> Vec<(u32, u32, char)> {
+    let mut v = Vec::new();
+    for e in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else {
+            continue;
+        };
+        let Ok(stat) = std::fs::read_to_string(e.path().join("stat")) else {
+            continue;
+        };
+        // After the command name's closing parenthesis: state, then ppid.
+        let Some(rest) = stat.rsplit_once(')').map(|(_, r)| r.trim()) else {
+            continue;
+        };
+        let mut f = rest.split_whitespace();
+        let state = f.next().and_then(|s| s.chars().next()).unwrap_or('?');
+        if let Some(ppid) = f.next().and_then(|p| p.parse().ok()) {
+            v.push((pid, ppid, state));
+        }
+    }
+    v
+}
+
+fn descendants(root: u32) -> Vec<u32> {
+    let all = processes();
+    let mut out = Vec::new();
+    let mut frontier = vec![root];
+    while let Some(p) = frontier.pop() {
+        for &(c, pp, _) in &all {
+            if pp == p {
+                out.push(c);
+                frontier.push(c);
+            }
+        }
+    }
+    out
+}
+
+fn alive(pid: u32) -> bool {
+    processes()
+        .iter()
+        .any(|&(p, _, st)| p == pid && st != 'Z' && st != 'X')
+}
+
 #[test]
 fn a_killed_mpi_sweep_resumes() {
     let d = tmp("mpi-kill");
     // Six runs of about half a second each on two worker ranks.
     let file = six_run_sweep(&d, "Time(1e-2)");
     let out = d.join("out");
-    // Its own process group, so that one SIGKILL takes the launcher and
-    // every rank at once, as a batch system's kill does.
     let mut child = mpi_sweep(&file, &out)
         .stdout(Stdio::null())
         .stderr(Stdio::null())
-        .process_group(0)
         .spawn()
         .unwrap();
     let t0 = Instant::now();
@@ -130,11 +183,28 @@ fn a_killed_mpi_sweep_resumes() {
         assert!(child.try_wait().unwrap().is_none(), "the sweep ended early");
         std::thread::sleep(Duration::from_millis(5));
     }
-    // SAFETY: kill(2) on the child's own process group; no memory is touched.
-    unsafe {
-        libc::kill(-(child.id() as i32), libc::SIGKILL);
+    // The launcher and every rank at once, as a batch system's kill does.
+    // OpenMPI puts each rank in a process group of its own, so they are
+    // found as the launcher's descendants rather than by group.
+    let ranks = descendants(child.id());
+    assert!(!ranks.is_empty(), "no rank processes under mpiexec");
+    for pid in ranks.iter().copied().chain([child.id()]) {
+        // SAFETY: kill(2) on processes this test started; no memory is touched.
+        unsafe {
+            libc::kill(pid as i32, libc::SIGKILL);
+        }
     }
     child.wait().unwrap();
+    // The ranks are not this process's children: wait until they are gone
+    // (or zombies), so that none finishes a run after the snapshot below.
+    let t1 = Instant::now();
+    while ranks.iter().any(|&p| alive(p)) {
+        assert!(
+            t1.elapsed() < Duration::from_secs(30),
+            "ranks survived SIGKILL"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
     let kept: Vec<(PathBuf, Vec<u8>)> = summaries(&out)
         .into_iter()
         .map(|p| {
@@ -142,12 +212,19 @@ fn a_killed_mpi_sweep_resumes() {
             (p, b)
         })
         .collect();
-    assert!(kept.len() < 6, "every run finished before the kill; make them longer");
+    assert!(
+        kept.len() < 6,
+        "every run finished before the kill; make them longer"
+    );
 
     let o = mpi_sweep(&file, &out).output().unwrap();
     assert!(o.status.success(), "{}", text(&o));
     assert!(
-        text(&o).contains(&format!("{} run now, {} skipped", 6 - kept.len(), kept.len())),
+        text(&o).contains(&format!(
+            "{} run now, {} skipped",
+            6 - kept.len(),
+            kept.len()
+        )),
         "{}",
         text(&o)
     );
@@ -157,6 +234,9 @@ fn a_killed_mpi_sweep_resumes() {
     let alone = d.join("alone");
     let o = plain_sweep(&file, &alone);
     assert!(o.status.success(), "{}", text(&o));
-    assert_eq!(results(&out.join("sweep.csv")), results(&alone.join("sweep.csv")));
+    assert_eq!(
+        results(&out.join("sweep.csv")),
+        results(&alone.join("sweep.csv"))
+    );
     let _ = std::fs::remove_dir_all(&d);
 }

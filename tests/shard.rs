@@ -31,7 +31,15 @@ fn two_shards_at_once_then_a_plain_sweep_give_the_single_process_table() {
     let out = d.join("out");
     let start = |shard: &str| {
         Command::new(exe())
-            .args(["sweep", "--quiet", "--threads", "1", "--shard", shard, "--out"])
+            .args([
+                "sweep",
+                "--quiet",
+                "--threads",
+                "1",
+                "--shard",
+                shard,
+                "--out",
+            ])
             .arg(&out)
             .arg(&file)
             .stdin(Stdio::null())
@@ -114,9 +122,17 @@ fn a_shard_resumes_its_own_runs_only() {
     assert_eq!(names, ["0002", "0005"]);
     // Again: both found finished; shard 1 of 3 then runs only its own.
     let o = sweep(&file, &out, &["--shard", "3/3"]);
-    assert!(text(&o).contains("2 runs: 0 run now, 2 skipped"), "{}", text(&o));
+    assert!(
+        text(&o).contains("2 runs: 0 run now, 2 skipped"),
+        "{}",
+        text(&o)
+    );
     let o = sweep(&file, &out, &["--shard", "1/3"]);
-    assert!(text(&o).contains("2 runs: 2 run now, 0 skipped"), "{}", text(&o));
+    assert!(
+        text(&o).contains("2 runs: 2 run now, 0 skipped"),
+        "{}",
+        text(&o)
+    );
     // The plain sweep runs the remaining shard's two.
     let o = sweep(&file, &out, &[]);
     assert!(o.status.success(), "{}", text(&o));

@@ -233,7 +233,9 @@ fn work(world: &impl Communicator, sweep: &Path, opts: &Options) -> ExitCode {
             send(&Report::Fatal {
                 why: format!("cannot read the sweep: {e}"),
             });
-            return ExitCode::from(2);
+            // Rank 0 reports it and goes on with the other ranks; a non-zero
+            // exit here would make mpiexec abort the whole job.
+            return ExitCode::SUCCESS;
         }
     };
     let out = opts.out.clone().unwrap_or_else(|| default_out(sweep));
