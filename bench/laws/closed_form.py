@@ -150,10 +150,19 @@ def jkr_pull_off(Rs, w):
     return 1.5 * PI * w * Rs
 
 
-def jkr_snap_energy(Rs, Es, w, n=20000):
+def jkr_pull_off_radius(Rs, Es, w):
+    """Contact radius where F is least (load-controlled pull-off): a^3 = 9 pi w R*^2/(8 E*)."""
+    return (9.0 * PI * w * Rs * Rs / (8.0 * Es)) ** (1.0 / 3.0)
+
+
+def jkr_snap_energy(Rs, Es, w, n=20000, a_end=None):
     """Work the neck absorbs between first touch (delta = 0) and failure (delta_c):
-    E_snap = int_{delta_c}^0 (-F) d delta, integrated over a (Simpson)."""
+    E_snap = int_{delta_c}^0 (-F) d delta, integrated over a (Simpson).  With
+    `a_end` the contact is taken to end at that contact radius instead (e.g.
+    the load-controlled pull-off radius)."""
     ac, a0, _ = jkr_radii(Rs, Es, w)
+    if a_end is not None:
+        ac = a_end
     h = (a0 - ac) / n
 
     def g(a):  # -F(a) d delta/da

@@ -277,8 +277,11 @@ def cases_restitution(spc):
     out = []
     for e in (0.9, 0.5):
         for v in (0.1, 1.0, 10.0):
-            out.append(hertz_case(f"restitution e={e} v={v}", v, 0.0, spc, f"Restitution({e!r})", "tsuji", e,
-                                  extra={"group": "restitution", "e_in": e}))
+            c = hertz_case(f"restitution e={e} v={v}", v, 0.0, spc, f"Restitution({e!r})", "tsuji", e,
+                           extra={"group": "restitution", "e_in": e})
+            # the same e through LAMMPS's other e -> alpha map
+            c["lammps_extra"] = {"coeff_restitution": c["lammps"].replace("damping tsuji", "damping coeff_restitution")}
+            out.append(c)
     return out
 
 
@@ -286,10 +289,20 @@ def cases_oblique(spc):
     out = []
     e_in = 0.9
     alpha = cf.marshall_alpha(e_in)
-    tang = f"Mindlin(mu_s: {MU_F!r}, slip_reset: 1.0)"
-    for th in (30.0, 60.0, 75.0):
-        out.append(hertz_case(f"oblique {th:g} deg", 1.0, th, spc, f"Tsuji({alpha!r})", "tsuji", e_in,
-                              tangential=tang, extra={"group": "oblique", "alpha": alpha}))
+    # slip_reset 1: after a slip the spring holds the cap, as LAMMPS's does;
+    # LAMMPS also subtracts the tangential dashpot's part (see RESULTS.md), so
+    # the second variant switches the tangential dashpot off in both codes
+    # (c_t: 0, x_gamma 0) where the two rules coincide; the third is sinter's
+    # default slip_reset 0 (pkdgrav: the spring restarts at zero).
+    variants = (("", f"Mindlin(mu_s: {MU_F!r}, slip_reset: 1.0)", 1.0),
+                (", no tangential dashpot", f"Mindlin(mu_s: {MU_F!r}, slip_reset: 1.0, c_t: 0.0)", 0.0),
+                (", sinter slip_reset 0", f"Mindlin(mu_s: {MU_F!r})", 1.0))
+    for label, tang, xg in variants:
+        for th in (30.0, 60.0, 75.0):
+            c = hertz_case(f"oblique {th:g} deg{label}", 1.0, th, spc, f"Tsuji({alpha!r})", "tsuji", e_in,
+                           tangential=tang, extra={"group": "oblique", "alpha": alpha})
+            c["lammps"] = c["lammps"].replace("mindlin NULL 1.0", f"mindlin NULL {xg!r}")
+            out.append(c)
     return out
 
 
@@ -308,7 +321,8 @@ def cases_adhesion(spc):
     v_stick = math.sqrt(2.0 * e_snap / MSTAR)
     out = []
     # the slow Hertz time sets the step; the neck's own dynamics are slower still
-    for mult, stride, span in ((3.0, 1, 1.6), (0.5, 20, 40.0)):
+    # the neck stretches the contact well past the Hertz time: 5 tau to be sure it is over
+    for mult, stride, span in ((3.0, 1, 5.0), (0.5, 20, 40.0)):
         v = mult * v_stick
         dt = hertz_dt(v, spc)
         tau = cf.hertz_time(MSTAR, RSTAR, ESTAR, v)
@@ -320,6 +334,10 @@ def cases_adhesion(spc):
     dt = hertz_dt(vd, spc)
     tau = cf.hertz_time(MSTAR, RSTAR, ESTAR, vd)
     out.append(adhesive_case(f"dmt undamped v={vd:g}", "dmt", vd, 0.0, 1.6 * tau, 1, dt))
+    # DMT has no barrier at touching: a pair sticks only if the dashpot takes
+    # its whole approach energy in the first contact, so slower
+    vd = 1e-4
+    dt = hertz_dt(vd, spc)
     out.append(adhesive_case(f"dmt damped v={vd:g}", "dmt", vd, 0.35, 3e-3, 50, dt))
     for c in out:
         c.update({"e_snap": e_snap, "v_stick": v_stick})
@@ -342,18 +360,20 @@ def run_case(case, work):
     t2 = time.perf_counter()
     s = analyse(sf, case["dt"], case["stride"])
     m = analyse(lf, case["dt"], case["stride"])
+    extra = {}
+    for label, model in case.get("lammps_extra", {}).items():
+        sub_d = os.path.join(d, label)
+        os.makedirs(sub_d, exist_ok=True)
+        ef, _ = run_lammps(dict(case, lammps=model), state, sub_d)
+        extra[label] = analyse(ef, case["dt"], case["stride"])
     if sf[-1][0] != lf[-1][0]:
         sys.exit(f"{case['name']}: last frames at different steps ({sf[-1][0]} vs {lf[-1][0]})")
     log(f"{case['name']}: sinter {t1 - t0:.1f} s, lammps {t2 - t1:.1f} s, {case['steps']} steps")
     v_n0 = case["v"] * math.cos(math.radians(case["theta"]))
-    for r in (s, m):
+    for r in [s, m] + list(extra.values()):
         r["e"] = r["final_un"] / v_n0
-    return {"case": {k: v for k, v in case.items()}, "sinter": drop_frames(s), "lammps": drop_frames(m),
+    return {"case": dict(case), "sinter": s, "lammps": m, "lammps_extra": extra,
             "diff": compare_final(s, m), "sinter_command": scmd, "lammps_command": lcmd}
-
-
-def drop_frames(r):
-    return dict(r)
 
 
 # ================================================================ report
@@ -384,18 +404,22 @@ def table_tsuji(rs):
 
 
 def table_restitution(rs):
-    lines = ["| case | e asked | sinter `Restitution(e)` | LAMMPS `tsuji` (e) | LAMMPS alpha = Marshall(e) | e of that alpha (ODE) |",
-             "| --- | --- | --- | --- | --- | --- |"]
+    lines = ["| case | e asked | sinter `Restitution(e)` | LAMMPS `tsuji` (e) | its alpha = Marshall(e) | e of that alpha (ODE) "
+             "| LAMMPS `coeff_restitution` (e) | dv sinter − coeff_restitution [m/s] |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in rs:
         c, s, m = r["case"], r["sinter"], r["lammps"]
+        x = r["lammps_extra"]["coeff_restitution"]
         a = cf.marshall_alpha(c["e_in"])
+        dv = compare_final(s, x)["dv"]
         lines.append(f"| {c['name']} | {c['e_in']} | {s['e']:.5f} ({pct(rel(s['e'], c['e_in']))}) "
-                     f"| {m['e']:.5f} ({pct(rel(m['e'], c['e_in']))}) | {a:.5f} | {cf.tsuji_collision(a)[0]:.5f} |")
+                     f"| {m['e']:.5f} ({pct(rel(m['e'], c['e_in']))}) | {a:.5f} | {cf.tsuji_collision(a)[0]:.5f} "
+                     f"| {x['e']:.5f} ({pct(rel(x['e'], c['e_in']))}) | {dv:.2e} |")
     return lines
 
 
 def table_oblique(rs):
-    lines = ["| case | code | e_n | u_t after / before | v_y bead 2 [m/s] | omega_z bead 1 [rad/s] | omega_z bead 2 | rigid-body sliding (75 deg) |",
+    lines = ["| case | code | e_n | u_t after / before | v_y bead 2 [m/s] | omega_z bead 1 [rad/s] | omega_z bead 2 | rigid-body, sliding throughout |",
              "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in rs:
         c = r["case"]
@@ -405,15 +429,15 @@ def table_oblique(rs):
             x = r[code]
             f = x["final"]
             note = ""
-            if c["theta"] > math.degrees(math.atan(cf.gross_slip_tangent(MU_F, -x["e"]))):
-                # sliding throughout: J_t = mu J_n, J_n = m* (1 - e_signed) v_n
+            if c["theta"] > math.degrees(math.atan(cf.gross_slip_tangent(MU_F, x["e"]))):
+                # sliding throughout: J_t = mu J_n, J_n = m* (1 + e) v_n
                 jn = MSTAR * (v_n0 + x["final_un"])
                 dvy = MU_F * jn / MASS                    # |change| of each bead's v_y
                 w = 2.5 * MU_F * jn / (MASS * R)
                 vy2 = -0.5 * v_t0 + dvy
                 note = (f"v_y {vy2:.5f} ({pct(rel(f[1][4], vy2))}), |omega| {w:.3f} "
                         f"({pct(rel(abs(f[0][8]), w))})")
-            lines.append(f"| {c['name']} | {code} | {-x['e']:.5f} | {x['final_ut'] / v_t0:.5f} | {f[1][4]:.6f} "
+            lines.append(f"| {c['name']} | {code} | {x['e']:.5f} | {x['final_ut'] / v_t0:.5f} | {f[1][4]:.6f} "
                          f"| {f[0][8]:.4f} | {f[1][8]:.4f} | {note} |")
         d = r["diff"]
         lines.append(f"| | sinter − LAMMPS | | | max dv {d['dv']:.2e} m/s | max dω {d['dw']:.2e} rad/s | | |")
@@ -436,20 +460,27 @@ def table_adhesion(rs):
             rows.append(("largest tensile force [N]", po, s["f_tensile"], m["f_tensile"]))
             if c["law"] == "jkr":
                 vout = math.sqrt(max(0.0, v * v - c["v_stick"] ** 2))
+                rows.append(("rebound speed [m/s], neck fails at delta_c (JKR)", vout, s["final_un"], m["final_un"]))
+                e_po = cf.jkr_snap_energy(RSTAR, ESTAR, W_ADH, a_end=cf.jkr_pull_off_radius(RSTAR, ESTAR, W_ADH))
+                vpo = math.sqrt(max(0.0, v * v - 2.0 * e_po / MSTAR))
+                rows.append(("rebound speed [m/s], released at the pull-off point", vpo, s["final_un"], m["final_un"]))
+                rows.append(("rebound speed [m/s], released at touching (no neck)", v, s["final_un"], m["final_un"]))
             else:
-                vout = v
-            rows.append(("rebound speed [m/s]", vout, s["final_un"], m["final_un"]))
+                rows.append(("rebound speed [m/s]", v, s["final_un"], m["final_un"]))
         else:
             if c["c_n"] > 0:
                 rows.append(("final overlap [m]", eq, s["final_overlap"], m["final_overlap"]))
             else:
-                rows.append(("final overlap [m] (bound, oscillating)", None, s["final_overlap"], m["final_overlap"]))
+                delta_c = 3.0 * cf.jkr_radii(RSTAR, ESTAR, W_ADH)[0] ** 2 / RSTAR
+                rows.append(("final overlap [m] (bound: stays above -delta_c)", f"> {-delta_c:.4g}",
+                             s["final_overlap"], m["final_overlap"]))
                 rows.append(("largest overlap [m]", None, s["max_overlap"], m["max_overlap"]))
             rows.append(("final relative normal speed [m/s]", 0.0 if c["c_n"] > 0 else None, s["final_un"], m["final_un"]))
         for q, cfv, sv, mv in rows:
             def w(x):
-                return f"{x:.5g}" + (f" ({pct(rel(x, cfv))})" if cfv else "")
-            lines.append(f"| {c['name']} | {q} | {g(cfv)} | {w(sv)} | {w(mv)} |")
+                return f"{x:.5g}" + (f" ({pct(rel(x, cfv))})" if isinstance(cfv, float) and cfv else "")
+            cft = cfv if isinstance(cfv, str) else g(cfv)
+            lines.append(f"| {c['name']} | {q} | {cft} | {w(sv)} | {w(mv)} |")
         d = r["diff"]
         lines.append(f"| | sinter − LAMMPS final state | | max dv {d['dv']:.2e} m/s, dx {d['dx']:.2e} m | |")
     return lines
