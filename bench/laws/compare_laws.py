@@ -10,7 +10,8 @@ the real modulus: the step count is not prohibitive for two particles), no
 gravity, from the same initial state in both codes (positions, velocities,
 masses written once, to a sinter scene with explicit `Spheres` and a LAMMPS
 data file), the same fixed step (tau_Hertz / --steps-per-collision at the
-case's normal speed), one output row per step:
+case's normal speed), one output frame per step (every 20 or 50 steps
+for the long bound/settling adhesion runs):
 
   a. tsuji:       head-on Hertz + Tsuji dashpot at 0.1, 1, 10 m/s: restitution
                   and contact duration in each code vs the closed forms
