@@ -1,6 +1,6 @@
 //! `Tsuji(alpha)`: the Hertzian dashpot of Tsuji, Tanaka & Ishida (1992),
 //! η = α √(μ k̂) δ^{1/4}, k̂ = (4/3) E* √R*. Its restitution depends on α
-//! alone, not on the impact speed (`tests/hertz.rs` measures it). In terms
+//! alone, not on the impact speed (`tests/laws_closed_form.rs` measures it). In terms
 //! of this crate's stiffness-proportional form η = β √(μ S(δ)),
 //! S = 2 E* √(R* δ), it is β = α √(2/3).
 

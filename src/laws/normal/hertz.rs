@@ -2,8 +2,10 @@
 //! spheres, 1/E* = (1 − ν_i²)/E_i + (1 − ν_j²)/E_j (docs/physics.md §9).
 //!
 //! The contact stiffness S = dF/dδ = 2 E* a grows with the contact radius
-//! a = √(R* δ), so a dashpot of constant C_n gives a restitution that falls
-//! with impact speed. `damping: Restitution(e)` instead scales the dashpot
+//! a = √(R* δ), so a dashpot of constant C_n gives a restitution that rises
+//! with impact speed (a faster impact is stiffer, so the dashpot has less
+//! time to act: 0.61, 0.74, 0.83 at 0.1, 1, 10 m/s for C_n = 1 kg/s on glass
+//! beads, `tests/laws_closed_form.rs`). `damping: Restitution(e)` instead scales the dashpot
 //! with √S (η = β √(μ S), the form of Tsuji et al. 1992), for which the
 //! restitution is the same at every speed: in units of the peak overlap and
 //! its time the collision obeys X'' = −X^{3/2} − β√1.5 X^{1/4} X', with no

@@ -22,7 +22,7 @@ use super::sweep::SweepDir;
 use super::tables::{ensure_out, md_table, sig, write_file};
 use super::{
     DEFAULT_DIAMETER, DEFAULT_THICKNESS, MEASURED_STRENGTH, PAPER_TABLE1, ReportError, WallHistory,
-    input, paper_point, spearman, tensile_strength,
+    input, paper_point, sample_sd, spearman, tensile_strength,
 };
 use crate::tools::plot::{AxisOpts, Series, Style, plot_xy};
 
@@ -51,7 +51,26 @@ pub struct ReadingImpact {
     pub best: Option<(f64, f64, f64)>,
     pub mean_fragments: f64,
     pub mean_largest: f64,
+    /// Per point: the spread over its runs (an aim ensemble's distribution).
+    pub ensembles: Vec<PointEnsemble>,
 }
+
+/// The runs of one reading at one Table 1 point.
+#[derive(Debug, Clone)]
+pub struct PointEnsemble {
+    pub point: usize,
+    pub runs: usize,
+    /// (mean, sample standard deviation).
+    pub fragments: (f64, Option<f64>),
+    pub largest: (f64, Option<f64>),
+    pub a: Option<(f64, Option<f64>)>,
+    /// Fraction of the runs that left the target whole.
+    pub whole_fraction: f64,
+}
+
+/// Per-point distributions are shown for sweeps of at most this many points
+/// (aim ensembles); Table-1-wide sweeps are summarised per reading.
+const ENSEMBLE_POINTS: usize = 4;
 
 /// One reading's Brazilian run at one plate speed.
 #[derive(Debug, Clone)]
@@ -111,8 +130,8 @@ fn impact_sweep(sweep: &SweepDir) -> Result<Vec<ReadingImpact>, ReportError> {
     let readings = order(sweep.runs.iter().map(|r| reading_of(sweep, r.row, cname)));
     let mut out = Vec::new();
     for reading in readings {
-        // Per Table 1 row: (A values, fragments, M_lr).
-        let mut per: BTreeMap<usize, (Vec<f64>, Vec<f64>, Vec<f64>)> = BTreeMap::new();
+        // Per Table 1 row: A values, fragments, M_lr.
+        let mut per: BTreeMap<usize, PointRuns> = BTreeMap::new();
         let (mut runs, mut left_out) = (0, 0);
         let mut best: Option<(f64, f64, f64)> = None;
         for run in sweep
@@ -138,21 +157,33 @@ fn impact_sweep(sweep: &SweepDir) -> Result<Vec<ReadingImpact>, ReportError> {
             let m = csv.number(run.row, clr)?.unwrap_or(f64::NAN);
             let e = per.entry(k).or_default();
             if let Some(a) = a {
-                e.0.push(a);
+                e.a.push(a);
                 if best.is_none_or(|b| a < b.0) {
                     best = Some((a, m, f));
                 }
             }
-            e.1.push(f);
-            e.2.push(m);
+            e.fragments.push(f);
+            e.largest.push(m);
         }
         let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
         let points: Vec<_> = per
             .iter()
-            .map(|(&k, (a, f, m))| {
-                let whole = f.iter().all(|&f| f == 1.0);
-                let ma = (!a.is_empty()).then(|| mean(a));
-                (k, ma, mean(f), mean(m), whole)
+            .map(|(&k, p)| {
+                let whole = p.fragments.iter().all(|&f| f == 1.0);
+                let ma = (!p.a.is_empty()).then(|| mean(&p.a));
+                (k, ma, mean(&p.fragments), mean(&p.largest), whole)
+            })
+            .collect();
+        let ensembles = per
+            .iter()
+            .map(|(&k, p)| PointEnsemble {
+                point: k,
+                runs: p.fragments.len(),
+                fragments: (mean(&p.fragments), sample_sd(&p.fragments)),
+                largest: (mean(&p.largest), sample_sd(&p.largest)),
+                a: (!p.a.is_empty()).then(|| (mean(&p.a), sample_sd(&p.a))),
+                whole_fraction: p.fragments.iter().filter(|&&f| f == 1.0).count() as f64
+                    / p.fragments.len() as f64,
             })
             .collect();
         let whole_points = points.iter().filter(|p| p.4).count();
@@ -170,8 +201,14 @@ fn impact_sweep(sweep: &SweepDir) -> Result<Vec<ReadingImpact>, ReportError> {
         let distance = (!with_a.is_empty())
             .then(|| with_a.iter().map(|(a, b)| (a - b).abs()).sum::<f64>() / with_a.len() as f64);
         let (ours, theirs): (Vec<f64>, Vec<f64>) = with_a.iter().copied().unzip();
-        let all_f: Vec<f64> = per.values().flat_map(|v| v.1.iter().copied()).collect();
-        let all_m: Vec<f64> = per.values().flat_map(|v| v.2.iter().copied()).collect();
+        let all_f: Vec<f64> = per
+            .values()
+            .flat_map(|v| v.fragments.iter().copied())
+            .collect();
+        let all_m: Vec<f64> = per
+            .values()
+            .flat_map(|v| v.largest.iter().copied())
+            .collect();
         out.push(ReadingImpact {
             reading,
             runs,
@@ -192,9 +229,17 @@ fn impact_sweep(sweep: &SweepDir) -> Result<Vec<ReadingImpact>, ReportError> {
                 mean(&all_m)
             },
             points,
+            ensembles,
         });
     }
     Ok(out)
+}
+
+#[derive(Default)]
+struct PointRuns {
+    a: Vec<f64>,
+    fragments: Vec<f64>,
+    largest: Vec<f64>,
 }
 
 fn plate_sweep(sweep: &SweepDir) -> Result<Vec<ReadingPlate>, ReportError> {
@@ -372,6 +417,42 @@ pub fn discrimination_markdown(r: &DiscriminationReport) -> String {
             .collect();
         s.push_str(&md_table(&header, &body));
         s.push('\n');
+        if rows.iter().all(|x| x.ensembles.len() <= ENSEMBLE_POINTS) {
+            let header: Vec<String> = [
+                "reading",
+                "point (X, Y) mm",
+                "paper ⟨A⟩",
+                "runs",
+                "A mean ± sd",
+                "fragments mean ± sd",
+                "M_lr/M_t mean ± sd",
+                "whole",
+            ]
+            .map(String::from)
+            .to_vec();
+            let pm = |(m, sd): (f64, Option<f64>), d: usize| match sd {
+                Some(sd) => format!("{m:.d$} ± {sd:.d$}"),
+                None => format!("{m:.d$}"),
+            };
+            let mut body = Vec::new();
+            for x in rows {
+                for e in &x.ensembles {
+                    let p = &PAPER_TABLE1[e.point];
+                    body.push(vec![
+                        format!("`{}`", x.reading),
+                        format!("({}, {})", p.x_mm, p.y_mm),
+                        format!("{}", p.mean_a),
+                        e.runs.to_string(),
+                        e.a.map_or("—".into(), |a| pm(a, 3)),
+                        pm(e.fragments, 1),
+                        pm(e.largest, 3),
+                        format!("{:.0} %", 100.0 * e.whole_fraction),
+                    ]);
+                }
+            }
+            s.push_str(&md_table(&header, &body));
+            s.push('\n');
+        }
     }
     for (label, title, rows) in &r.plates {
         s.push_str(&format!("## {title} (`{label}`)\n\n"));
