@@ -327,8 +327,7 @@ fn a_bad_contact_onset_is_refused_with_its_location_and_the_valid_values() {
         "log_interval: Steps(1), contact_onset: Smooth,",
     );
     let e = sinter::scene::load_str(Path::new("two_beads.ron"), &text, &[])
-        .err()
-        .expect("refused")
+        .expect_err("refused")
         .to_string();
     assert!(
         e.contains("two_beads.ron:")
