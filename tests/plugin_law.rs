@@ -96,10 +96,10 @@ fn the_walkthrough_law_refuses_a_bad_parameter_at_its_line() {
         effects: [Contact],
         bodies: [(material: "bead", source: Spheres([(position: (0.0, 0.0, 0.0), radius: 1e-3)]))],
     )"#;
-    let e = sinter::scene::load_str(std::path::Path::new("bad.ron"), text, &[])
-        .err()
-        .expect("refused")
-        .to_string();
+    let e = match sinter::scene::load_str(std::path::Path::new("bad.ron"), text, &[]) {
+        Ok(_) => panic!("a Poisson ratio of 0.7 was accepted"),
+        Err(e) => e.to_string(),
+    };
     assert!(
         e.contains("bad.ron:4:") && e.contains("poisson"),
         "error does not locate the field: {e}"
