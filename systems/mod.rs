@@ -23,6 +23,8 @@ pub mod kick;
 pub mod neighbour_search;
 pub mod output;
 pub mod stop_when;
+#[cfg(test)]
+pub(crate) mod testkit;
 
 use crate::engine::schedule::System;
 

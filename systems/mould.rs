@@ -181,7 +181,7 @@ mod tests {
     use crate::engine::testkit;
     use crate::engine::timestep::DtAnalysis;
     use crate::scene::schema::Scene;
-    use crate::systems::{drift::Drift, kick::Kick};
+    use crate::systems::drift::Drift;
 
     fn scene() -> Scene {
         let text = r#"(run: (duration: Steps(1)), materials: {"glass": (density: 2500.0, normal: Linear(k_n: 5.91e4))},
@@ -221,29 +221,7 @@ mod tests {
         }
     }
 
-    /// Prime, then `n` steps of drift → mould → kick, calling `each` after every step.
-    fn run(
-        world: &mut hecs::World,
-        res: &mut Resources,
-        m: &mut dyn System,
-        n: usize,
-        mut each: impl FnMut(&Resources),
-    ) {
-        let h = res.h;
-        res.priming = true;
-        res.h = 0.0;
-        Drift.run(world, res).unwrap();
-        m.run(world, res).unwrap();
-        Kick.run(world, res).unwrap();
-        res.priming = false;
-        res.h = h;
-        for _ in 0..n {
-            Drift.run(world, res).unwrap();
-            m.run(world, res).unwrap();
-            Kick.run(world, res).unwrap();
-            each(res);
-        }
-    }
+    use crate::systems::testkit::run_between_drift_and_kick as run;
 
     #[test]
     fn a_bead_thrown_at_the_wall_bounces_back_elastically_and_the_ledger_closes() {

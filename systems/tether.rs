@@ -242,7 +242,7 @@ mod tests {
 
     use super::*;
     use crate::scene::schema::Scene;
-    use crate::systems::{drift::Drift, kick::Kick};
+    use crate::systems::drift::Drift;
     use crate::engine::testkit;
     use crate::engine::timestep::DtAnalysis;
 
@@ -283,29 +283,7 @@ mod tests {
         .expect("valid tether")
     }
 
-    /// Prime, then run `steps` steps of drift → tether → kick, calling `each` after every step.
-    fn run(
-        world: &mut hecs::World,
-        res: &mut Resources,
-        t: &mut dyn System,
-        steps: usize,
-        mut each: impl FnMut(&Resources),
-    ) {
-        let h = res.h;
-        res.priming = true;
-        res.h = 0.0;
-        Drift.run(world, res).unwrap();
-        t.run(world, res).unwrap();
-        Kick.run(world, res).unwrap();
-        res.priming = false;
-        res.h = h;
-        for _ in 0..steps {
-            Drift.run(world, res).unwrap();
-            t.run(world, res).unwrap();
-            Kick.run(world, res).unwrap();
-            each(res);
-        }
-    }
+    use crate::systems::testkit::run_between_drift_and_kick as run;
 
     #[test]
     fn a_bead_pushed_off_its_anchor_oscillates_at_sqrt_k_over_m() {
