@@ -18,7 +18,7 @@ use super::BuildCtx;
 use crate::laws::bond_model::BondedTrial;
 use glam::DVec3;
 
-use crate::laws::contact::{Coeffs, Geom, Kin, Tally, evaluate, evaluate_apart};
+use crate::laws::contact::{Coeffs, Geom, Kin, Tally, evaluate, evaluate_apart, release_work};
 use crate::engine::error::SimError;
 use crate::engine::par::CHUNK;
 use crate::engine::resources::{ContactHistory, Dyn, FrictionOrder, NO_BOND, PairOut, Resources};
@@ -131,6 +131,10 @@ impl<'a> Ctx<'a> {
         let Some(g) = Geom::spheres(d, ri, rj) else {
             let parted = hist.active;
             if parted {
+                if LEDGER {
+                    let u_half = dj.vel - di.vel + hist.n_prev.cross(rj * dj.omega + ri * di.omega);
+                    tally.powers.spring_work += release_work(hist, u_half, self.h);
+                }
                 *hist = ContactHistory::default();
             }
             if self.exact
@@ -141,7 +145,7 @@ impl<'a> Ctx<'a> {
             }
             return None;
         };
-        let kin = Kin::spheres(
+        let kin = Kin::spheres_over(
             &g,
             di.vel_pred,
             dj.vel_pred,
@@ -151,6 +155,7 @@ impl<'a> Ctx<'a> {
             dj.vel,
             di.omega,
             dj.omega,
+            self.h,
         );
         let p = self.materials.by_index(self.mat[k] as usize);
         let b = self.bond[k];

@@ -209,10 +209,7 @@ fn update_ledger(res: &mut Resources, h: f64) {
     acc!(
         normal_damping,
         tangential_damping,
-        tangential_total,
-        rolling_total,
         rolling_damping,
-        twisting_total,
         twisting_damping,
         bond_damping,
         other_total,
@@ -221,6 +218,9 @@ fn update_ledger(res: &mut Resources, h: f64) {
         gravity,
         external
     );
+    l.int.spring_work += now.spring_work;
+    l.int.rolling_spring_work += now.rolling_spring_work;
+    l.int.twisting_spring_work += now.twisting_spring_work;
     l.last = now;
 }
 

@@ -10,7 +10,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::BuildCtx;
-use crate::laws::contact::{Coeffs, Geom, Kin, Tally, evaluate, evaluate_apart};
+use crate::laws::contact::{Coeffs, Geom, Kin, Tally, evaluate, evaluate_apart, release_work};
 use crate::engine::error::SimError;
 use crate::engine::par::CHUNK;
 use crate::engine::resources::{ContactHistory, FrictionOrder, PairOut, Resources};
@@ -76,6 +76,10 @@ fn run<const RT: bool, const LEDGER: bool>(res: &mut Resources) -> Tally {
         let vw = ws.velocity[w];
         let Some(g) = Geom::wall(dist, r, nrm) else {
             if hist.active {
+                if LEDGER {
+                    let u_half = vw - d.vel + hist.n_prev.cross(r * d.omega);
+                    t.powers.spring_work += release_work(hist, u_half, h);
+                }
                 *hist = ContactHistory::default();
             }
             if !exact {

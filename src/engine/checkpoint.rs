@@ -47,7 +47,7 @@ use crate::engine::sim::Simulation;
 use crate::io::output::StreamMark;
 
 pub const MAGIC: &[u8; 8] = b"SINTERCK";
-pub const VERSION: u32 = 3;
+pub const VERSION: u32 = 4;
 /// Bytes of the trailing checksum.
 const SUM: usize = 32;
 /// Largest checkpoint read (a guard against reading a disk image by mistake).

@@ -11,7 +11,12 @@
 //!
 //! History springs (tangential, β rolling/twisting) book their dissipation as
 //! the work done on them minus the change of their stored energy; a spring
-//! reset by a break is counted once, as released energy.
+//! reset by a break is counted once, as released energy. That work is
+//! summed per step along each spring's own increment, ½ k (S_old + S_new)·ΔS
+//! while it sticks (exactly the change of ½ k |S|², so a stuck spring books
+//! no slip) and F_cap·ΔS while it slides, not integrated as a power: the
+//! trapezoid of F·u over predicted velocities drifts by O(h³) per unit time
+//! and books that drift as (possibly negative) slip.
 
 use crate::engine::resources::{EnergyLedger, Resources};
 
@@ -62,13 +67,14 @@ pub fn report(res: &mut Resources) -> EnergyLedger {
         work_external: int.external,
         dissipated_normal_damping: int.normal_damping,
         dissipated_tangential_damping: int.tangential_damping,
-        dissipated_sliding: int.tangential_total
-            - int.tangential_damping
-            - (el.tangential - e0.tangential)
-            - rm.tangential,
-        dissipated_rolling: int.rolling_total - (el.rolling - e0.rolling) - rm.rolling
+        dissipated_sliding: int.spring_work - (el.tangential - e0.tangential) - rm.tangential,
+        dissipated_rolling: int.rolling_damping + int.rolling_spring_work
+            - (el.rolling - e0.rolling)
+            - rm.rolling
             + l.rolling_impulse,
-        dissipated_twisting: int.twisting_total - (el.twisting - e0.twisting) - rm.twisting
+        dissipated_twisting: int.twisting_damping + int.twisting_spring_work
+            - (el.twisting - e0.twisting)
+            - rm.twisting
             + l.twisting_impulse,
         dissipated_bond_damping: int.bond_damping,
         dissipated_other: int.other_total,

@@ -110,6 +110,12 @@ pub struct ContactHistory {
     pub tau: f64,
     /// Whether the pair overlapped at the last evaluation.
     pub active: bool,
+    /// |F_T| at the last evaluation \[N\], for the ledger's work of a
+    /// sliding step (½ (|F_old| + |F_new|) along the slip). An f32 fits in
+    /// the padding after `active`, so the history does not grow; its 1e-7
+    /// rounding is far below the ledger's own error.
+    #[serde(default)]
+    pub f_t_prev: f32,
 }
 
 /// What one pair evaluation leaves for the per-particle gather.
@@ -440,11 +446,17 @@ impl EnergyLedger {
 pub struct PowerSums {
     pub normal_damping: f64,
     pub tangential_damping: f64,
-    /// Power of the whole tangential force on the relative sliding (spring + dashpot, capped).
-    pub tangential_total: f64,
-    pub rolling_total: f64,
+    /// Work done on the tangential springs this evaluation \[J\]: an energy
+    /// increment, summed as it comes (not by the trapezoid rule); slip is
+    /// this work minus the change of the springs' stored energy.
+    #[serde(default)]
+    pub spring_work: f64,
+    /// Work done on the β rolling / twisting springs \[J\], summed like `spring_work`.
+    #[serde(default)]
+    pub rolling_spring_work: f64,
     pub rolling_damping: f64,
-    pub twisting_total: f64,
+    #[serde(default)]
+    pub twisting_spring_work: f64,
     pub twisting_damping: f64,
     pub bond_damping: f64,
     pub other_total: f64,
@@ -458,10 +470,10 @@ impl PowerSums {
     pub fn add(&mut self, o: &PowerSums) {
         self.normal_damping += o.normal_damping;
         self.tangential_damping += o.tangential_damping;
-        self.tangential_total += o.tangential_total;
-        self.rolling_total += o.rolling_total;
+        self.spring_work += o.spring_work;
+        self.rolling_spring_work += o.rolling_spring_work;
         self.rolling_damping += o.rolling_damping;
-        self.twisting_total += o.twisting_total;
+        self.twisting_spring_work += o.twisting_spring_work;
         self.twisting_damping += o.twisting_damping;
         self.bond_damping += o.bond_damping;
         self.other_total += o.other_total;

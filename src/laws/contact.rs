@@ -42,6 +42,9 @@ pub struct Geom {
     r_star_den: f64,
     /// Lever arm of the constant-torque rolling law: min(l_i, l_j), or l_i at a wall \[m\].
     pub l_roll: f64,
+    /// 1 / |ρ| for a sphere pair; 0 at a wall, whose normal does not turn
+    /// during a drift \[1/m\].
+    pub inv_dist: f64,
 }
 
 impl Geom {
@@ -100,6 +103,7 @@ impl Geom {
             r_star_num: sj,
             r_star_den: sum,
             l_roll: l_i.min(l_j).max(0.0),
+            inv_dist: inv,
         }
     }
 
@@ -128,6 +132,7 @@ impl Geom {
             r_star_num: 1.0,
             r_star_den: 1.0,
             l_roll: l_i.max(0.0),
+            inv_dist: 0.0,
         }
     }
 }
@@ -164,10 +169,40 @@ impl Kin {
         wi_h: DVec3,
         wj_h: DVec3,
     ) -> Kin {
+        Self::spheres_over(g, vi, vj, wi, wj, vi_h, vj_h, wi_h, wj_h, 0.0)
+    }
+
+    /// As [`Kin::spheres`], with the drift's relative displacement taken at
+    /// the middle of the drift of length `h` that led to this geometry.
+    ///
+    /// The spring accumulates u_half h, and u_half's spin terms turn about
+    /// the normal: taken at the end of the drift, a pair turning rigidly
+    /// at Ω gets a false slip ½ h Ω × (Ω × n)-like each step, of one sign
+    /// in the turning frame, so the spring of a spinning bonded body grows
+    /// and feeds energy in at first order (a tumbling bonded cube gained
+    /// 1.7 % of its kinetic energy in 10 ms at 50 steps per collision). At
+    /// the midpoint, n_m = n − ½ h (v_j − v_i)_t / |ρ| to second order, a
+    /// rigid turn gives no slip.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    pub fn spheres_over(
+        g: &Geom,
+        vi: DVec3,
+        vj: DVec3,
+        wi: DVec3,
+        wj: DVec3,
+        vi_h: DVec3,
+        vj_h: DVec3,
+        wi_h: DVec3,
+        wj_h: DVec3,
+        h: f64,
+    ) -> Kin {
         let n = g.n;
+        let vr_h = vj_h - vi_h;
+        let n_m = n - (0.5 * h * g.inv_dist) * (vr_h - vr_h.dot(n) * n);
         Kin {
             u: vj - vi + g.l_j * n.cross(wj) + g.l_i * n.cross(wi),
-            u_half: vj_h - vi_h + g.l_j * n.cross(wj_h) + g.l_i * n.cross(wi_h),
+            u_half: vr_h + n_m.cross(g.l_j * wj_h + g.l_i * wi_h),
             wi,
             wj,
             wi_h,
@@ -218,11 +253,14 @@ pub struct Eval {
     pub twist_cap: f64,
     /// Powers \[W\] (force on i · relative velocity, positive = taken from motion).
     pub p_normal_damping: f64,
-    pub p_tangential: f64,
     pub p_tangential_damping: f64,
-    pub p_rolling: f64,
+    /// Work done on the tangential spring over this step's displacement \[J\]
+    /// (an energy, summed, not a power integrated by the trapezoid rule).
+    pub w_spring: f64,
+    /// Work done on the β rolling / twisting springs this step \[J\].
+    pub w_rolling: f64,
     pub p_rolling_damping: f64,
-    pub p_twisting: f64,
+    pub w_twisting: f64,
     pub p_twisting_damping: f64,
     /// Stored energies \[J\].
     pub e_normal: f64,
@@ -311,10 +349,13 @@ pub fn evaluate<const RT: bool>(
             Tangential::Spring(s) => s.coulomb(&nf),
             other => other.coulomb(&nf),
         };
-        hist.s = frame::follow(hist.s, hist.n_prev, n, cl.frame);
+        let s_old = hist.s;
+        hist.s = frame::follow(s_old, hist.n_prev, n, cl.frame);
+        hist.s = twist(hist.s, n, 0.5 * dt_spring * (k.wi_h + k.wj_h).dot(n));
         let u_t = k.u - un * n;
-        let uh_t = k.u_half - k.u_half.dot(n) * n;
-        hist.s += uh_t * dt_spring;
+        let d = k.u_half * dt_spring;
+        let ds = d - d.dot(n) * n;
+        hist.s = energy_consistent(s_old, hist.s + ds, d);
         k_t = cl.k_t;
         // The dashpot acts over the overlapping part of the kick only, as
         // the normal one does (× 1, exactly, but at an Exact onset or release).
@@ -333,11 +374,24 @@ pub fn evaluate<const RT: bool>(
             let dir = trial * (1.0 / trial_mag);
             f_t = cap * dir;
             hist.s = (cl.slip_reset * cap / k_t) * dir;
+            // Sliding at the cap: the contact resisted the step's
+            // displacement with a force going from last step's to the cap,
+            // along the slip (S cannot say what it was: the default
+            // slip_reset 0 leaves S = 0 between sliding steps); what the
+            // spring does not keep of that work is slip. Over the whole
+            // drift, also at onset: the kick applies the force for it all.
+            e.w_spring = 0.5 * (f64::from(hist.f_t_prev) + cap) * dir.dot(k.u_half) * h;
+            hist.f_t_prev = cap as f32;
         } else {
             f_t = trial;
             e.p_tangential_damping = c_t * u_t.length_squared();
+            // Trapezoid along the spring's own displacement: exactly the
+            // change of ½ k_t |S|² for a constant k_t, so a stuck spring
+            // books no slip (a trapezoid of f·u over the predicted
+            // velocities drifts by O(h³) per unit time, item 20).
+            e.w_spring = 0.5 * k_t * (s_old + hist.s).dot(d);
+            hist.f_t_prev = trial_mag as f32;
         }
-        e.p_tangential = f_t.dot(u_t);
         e.e_tangential = 0.5 * k_t * hist.s.length_squared();
     }
     e.f = f_normal + f_t;
@@ -369,7 +423,7 @@ pub fn evaluate<const RT: bool>(
                 e.roll_cap = o.cap;
                 e.m_i += o.m;
                 e.m_j -= o.m;
-                e.p_rolling = o.p_total;
+                e.w_rolling = o.w_spring;
                 e.p_rolling_damping = o.p_damping;
                 e.e_rolling = o.energy;
             }
@@ -382,7 +436,7 @@ pub fn evaluate<const RT: bool>(
                 e.twist_cap = o.cap;
                 e.m_i += o.m;
                 e.m_j -= o.m;
-                e.p_twisting = o.p_total;
+                e.w_twisting = o.w_spring;
                 e.p_twisting_damping = o.p_damping;
                 e.e_twisting = o.energy;
             }
@@ -391,6 +445,78 @@ pub fn evaluate<const RT: bool>(
     hist.n_prev = n;
     hist.age += h;
     e
+}
+
+/// `s` (in the plane normal to `n`) turned by `angle` about `n`: the
+/// spring turns with the pair's mean spin about the normal, as the
+/// material it is attached to does. Carried by the normal alone, a pair
+/// spinning about its axis sees its load turn the other way, and a
+/// spinning bonded body rings and damps for nothing (ten times the
+/// tangential dashpot loss of the co-turning spring in a tumbling cube).
+/// Cayley's form: |S| kept exactly, one division, no trigonometry.
+#[inline(always)]
+fn twist(s: DVec3, n: DVec3, angle: f64) -> DVec3 {
+    let t = 0.5 * angle;
+    let q = 1.0 / (1.0 + t * t);
+    s * ((1.0 - t * t) * q) + n.cross(s) * (2.0 * t * q)
+}
+
+/// The spring after one step, with the direction of `s_new` (carried into
+/// the new tangent plane and loaded by the step's tangential displacement)
+/// and the length at which its energy change equals the work the kicks do
+/// on it, ½ (S_old + S_new)·d with d the contact point's relative
+/// displacement over the drift.
+///
+/// Carrying S into a turning tangent plane keeps |S| but does not keep
+/// this balance: the force the last kick applied lay in the old plane, and
+/// S_old has a component along the new normal that meets the normal
+/// relative motion. The mismatch is O(h²) a step and of one sign in a
+/// spinning or tumbling body (a bonded cube gains ~2 % of its kinetic
+/// energy per 10 ms at 50 steps per collision, converging at first order).
+/// Solving |S|² = |S_old|² + (S_old + |S| ŝ)·d for |S| removes it; with the
+/// normal fixed the solution is |s_new| itself, so a straight-line contact
+/// is unchanged.
+#[inline(always)]
+fn energy_consistent(s_old: DVec3, s_new: DVec3, d: DVec3) -> DVec3 {
+    let l2 = s_new.length_squared();
+    if l2 == 0.0 {
+        return s_new;
+    }
+    let len = l2.sqrt();
+    let b = s_new.dot(d) / len;
+    let disc = b * b + 4.0 * (s_old.length_squared() + s_old.dot(d));
+    if disc < 0.0 {
+        return s_new;
+    }
+    let lam = 0.5 * (b + disc.sqrt());
+    if lam <= 0.0 {
+        return s_new;
+    }
+    s_new * (lam / len)
+}
+
+/// The work the kicks did on a contact's tangential force over the drift
+/// in which it parted, with `u_half` the contact point's relative velocity
+/// over that drift (its last normal, the surfaces touching) \[J\]. The
+/// spring-work sum gets each drift's ½ (F_old + F_new)·d at the evaluation
+/// that ends it; a parting pair has no such evaluation, and leaving out its
+/// ½ F_old·d under-books slip by ~1/(2 × steps per contact) (1 % of a
+/// 75° oblique impact's slip at 50 steps per collision). The last force
+/// points along S, or along the slip when S was reset to zero.
+#[cold]
+#[inline(never)]
+pub fn release_work(hist: &ContactHistory, u_half: DVec3, h: f64) -> f64 {
+    let f = f64::from(hist.f_t_prev);
+    if f == 0.0 {
+        return 0.0;
+    }
+    let n = hist.n_prev;
+    let dir = if hist.s != DVec3::ZERO {
+        hist.s.normalize_or_zero()
+    } else {
+        (u_half - u_half.dot(n) * n).normalize_or_zero()
+    };
+    0.5 * f * dir.dot(u_half) * h
 }
 
 /// `contact_onset: Exact` for a pair whose surfaces are apart at this
@@ -436,11 +562,11 @@ impl Tally {
     pub fn add_eval(&mut self, e: &Eval) {
         let p = &mut self.powers;
         p.normal_damping += e.p_normal_damping;
-        p.tangential_total += e.p_tangential;
+        p.spring_work += e.w_spring;
         p.tangential_damping += e.p_tangential_damping;
-        p.rolling_total += e.p_rolling;
+        p.rolling_spring_work += e.w_rolling;
         p.rolling_damping += e.p_rolling_damping;
-        p.twisting_total += e.p_twisting;
+        p.twisting_spring_work += e.w_twisting;
         p.twisting_damping += e.p_twisting_damping;
         let el = &mut self.elastic;
         el.normal += e.e_normal;
@@ -604,5 +730,68 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// Two spheres spinning together at Ω about their line of centres turn
+    /// rigidly: the loaded spring turns with them, by Ω t about n̂, and
+    /// keeps its length (objectivity). Carried by the normal alone it would
+    /// stay put while the material turns under it.
+    #[test]
+    fn spring_turns_with_a_pair_spinning_about_its_normal() {
+        let p = PairParams {
+            normal: Normal::Linear(linear::Law { k_n: 5.91e4 }),
+            damping: None,
+            tangential: Some(Tangential::Spring(spring::Law {
+                k_t: 1.69e4,
+                c_t: Some(0.0),
+                mu_s: 1e6,
+                slip_reset: 0.0,
+                frame: FrameMethod::Rotate,
+            })),
+            rolling: None,
+            twisting: None,
+            bond: Default::default(),
+            eta_scales: false,
+        };
+        let c = Coeffs { c_n: 0.0, mu: 1.0 };
+        let n = DVec3::new(0.3, 0.2, 1.0).normalize();
+        let s0 = n.any_orthonormal_vector() * 2e-5;
+        let mut hist = ContactHistory {
+            s: s0,
+            n_prev: n,
+            active: true,
+            ..Default::default()
+        };
+        let omega = 2000.0 * n;
+        let h = 1e-6;
+        let g = Geom::spheres(n * 4.7e-3, 2.4e-3, 2.4e-3).unwrap();
+        // Spin along n̂ adds nothing to the relative velocity at the contact.
+        let kin = Kin::spheres_over(
+            &g,
+            DVec3::ZERO,
+            DVec3::ZERO,
+            omega,
+            omega,
+            DVec3::ZERO,
+            DVec3::ZERO,
+            omega,
+            omega,
+            h,
+        );
+        // (to round-off of |ω| l ≈ 5 m/s)
+        assert!(kin.u.length() < 1e-13 && kin.u_half.length() < 1e-13);
+        let steps = 500;
+        for _ in 0..steps {
+            evaluate::<false>(&p, &c, &g, &kin, &mut hist, true, false, h);
+        }
+        let want = DQuat::from_axis_angle(n, 2000.0 * h * steps as f64) * s0;
+        let err = (hist.s - want).length() / s0.length();
+        // Cayley's angle 2 atan(θ/2) differs from θ by θ³/12 a step: 500 ×
+        // (2e-3)³/12 = 3.3e-7 rad over the 1 rad turn.
+        assert!(
+            err < 1e-6,
+            "spring off its co-turning position by {err:e} of |S|"
+        );
+        assert!((hist.s.length() - s0.length()).abs() < 1e-12 * s0.length());
     }
 }

@@ -47,8 +47,10 @@ pub struct RtOut {
     pub m: DVec3,
     /// Constant-torque cap for the post-kick impulse \[N m\] (0: none).
     pub cap: f64,
-    /// Power taken from the relative rotation, and its dashpot part \[W\].
-    pub p_total: f64,
+    /// Work done on the law's history spring over this step \[J\] (an
+    /// energy, summed as it comes; slip is this work minus the change of
+    /// `energy`), and the dashpot's power \[W\] (integrated by the trapezoid rule).
+    pub w_spring: f64,
     pub p_damping: f64,
     /// Stored energy \[J\].
     pub energy: f64,

@@ -57,7 +57,7 @@ impl RollingModel for Law {
     #[inline(always)]
     fn apply(&self, c: &RtCtx, theta: &mut DVec3) -> RtOut {
         let r = self.beta * c.g.r_star();
-        let (m, p_total, p_damping, energy) = beta_rolling(
+        let (m, w_spring, p_damping, energy) = beta_rolling(
             theta,
             c.n_prev,
             c.g.n,
@@ -72,7 +72,7 @@ impl RollingModel for Law {
         RtOut {
             m,
             cap: 0.0,
-            p_total,
+            w_spring,
             p_damping,
             energy,
         }
@@ -87,8 +87,10 @@ impl RollingModel for Law {
     }
 }
 
-/// β rolling. Returns (torque on i, power taken from the relative rotation,
-/// damping part of it, stored energy). The partner gets the opposite torque.
+/// β rolling. Returns (torque on i, work done on the spring over this
+/// step \[J\], dashpot power \[W\], stored energy \[J\]). The partner gets the
+/// opposite torque. The work is summed along the spring's own increment, as
+/// for the tangential spring, so a stuck spring books no slip.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 pub fn beta_rolling(
@@ -110,17 +112,19 @@ pub fn beta_rolling(
     *theta = frame::follow(*theta, n_prev, n, FrameMethod::Rotate);
     let wt = w - w.dot(n) * n;
     let wht = w_half - w_half.dot(n) * n;
-    *theta += wht * h;
+    let theta_old = *theta;
+    let dtheta = wht * h;
+    *theta += dtheta;
     let trial = -k_r * *theta - c_r * wt;
     let mag = trial.length();
-    let (m, p_damp) = if mag > cap {
+    let (m, w_spring, p_damp) = if mag > cap {
         // Slide at the cap; the spring carries the whole cap torque.
         let m = trial * (cap / mag);
         *theta = -m / k_r;
-        (m, 0.0)
+        (m, -m.dot(dtheta), 0.0)
     } else {
-        (trial, c_r * wt.length_squared())
+        (trial, 0.5 * k_r * (theta_old + *theta).dot(dtheta), c_r * wt.length_squared())
     };
-    (m, -m.dot(wt), p_damp, 0.5 * k_r * theta.length_squared())
+    (m, w_spring, p_damp, 0.5 * k_r * theta.length_squared())
 }
 

@@ -64,7 +64,7 @@ impl TwistingModel for Law {
     #[inline(always)]
     fn apply(&self, c: &RtCtx, phi: &mut f64) -> RtOut {
         let r = self.beta * c.g.r_star();
-        let (m, p_total, p_damping, energy) = beta_twisting(
+        let (m, w_spring, p_damping, energy) = beta_twisting(
             phi,
             c.g.n,
             c.k.w(),
@@ -78,7 +78,7 @@ impl TwistingModel for Law {
         RtOut {
             m,
             cap: 0.0,
-            p_total,
+            w_spring,
             p_damping,
             energy,
         }
@@ -111,15 +111,17 @@ pub fn beta_twisting(
         return (DVec3::ZERO, 0.0, 0.0, 0.0);
     }
     let wn = w.dot(n);
-    *phi += w_half.dot(n) * h;
+    let phi_old = *phi;
+    let dphi = w_half.dot(n) * h;
+    *phi += dphi;
     let trial = -k_q * *phi - c_q * wn;
-    let (m, p_damp) = if trial.abs() > cap {
+    let (m, w_spring, p_damp) = if trial.abs() > cap {
         let m = cap * trial.signum();
         *phi = -m / k_q;
-        (m, 0.0)
+        (m, -m * dphi, 0.0)
     } else {
-        (trial, c_q * wn * wn)
+        (trial, 0.5 * k_q * (phi_old + *phi) * dphi, c_q * wn * wn)
     };
-    (m * n, -m * wn, p_damp, 0.5 * k_q * *phi * *phi)
+    (m * n, w_spring, p_damp, 0.5 * k_q * *phi * *phi)
 }
 
