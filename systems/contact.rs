@@ -131,6 +131,12 @@ impl<'a> Ctx<'a> {
         let Some(g) = Geom::spheres(d, ri, rj) else {
             let parted = hist.active;
             if parted {
+                // Only a contact that was made can be held past touching, so
+                // the apart pairs that were never in contact (most listed
+                // pairs) pay nothing for it.
+                if let Some(hit) = self.held::<RT, LEDGER>(k, d, di, dj, hist, tally) {
+                    return Some(hit);
+                }
                 *hist = ContactHistory::default();
             }
             if self.exact
@@ -141,6 +147,25 @@ impl<'a> Ctx<'a> {
             }
             return None;
         };
+        self.touching::<RT, LEDGER>(k, &g, di, dj, hist, tally, self.exact)
+    }
+
+    /// Pair k in contact at geometry `g`: the contact laws, the ledger
+    /// tally, the overlap guard and what the bond slot reads. `exact`:
+    /// `contact_onset: Exact` applies (it never does to bonded pairs).
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn touching<const RT: bool, const LEDGER: bool>(
+        &self,
+        k: usize,
+        g: &Geom,
+        di: &Dyn,
+        dj: &Dyn,
+        hist: &mut ContactHistory,
+        tally: &mut Tally,
+        exact: bool,
+    ) -> Option<Hit> {
+        let g = *g;
         let kin = Kin::spheres(
             &g,
             di.vel_pred,
@@ -167,7 +192,7 @@ impl<'a> Ctx<'a> {
             &kin,
             hist,
             bonded,
-            self.exact && !bonded,
+            exact && !bonded,
             self.h,
         );
         if LEDGER {
@@ -209,6 +234,42 @@ impl<'a> Ctx<'a> {
 }
 
 impl Ctx<'_> {
+    /// A contact made earlier whose surfaces are now apart (centre offset
+    /// `d`): a law that holds past touching (JKR's neck) keeps acting while
+    /// the overlap stays above −reach(R*); beyond, the neck fails and the
+    /// energy it stored at −reach (elastic plus surface) is booked as
+    /// dissipated. None when the contact ends (the caller clears its
+    /// history). Out of line: it runs once per parting contact, or each step
+    /// of a held one.
+    #[inline(never)]
+    fn held<const RT: bool, const LEDGER: bool>(
+        &self,
+        k: usize,
+        d: DVec3,
+        di: &Dyn,
+        dj: &Dyn,
+        hist: &mut ContactHistory,
+        tally: &mut Tally,
+    ) -> Option<Hit> {
+        let normal = &self.materials.by_index(self.mat[k] as usize).normal;
+        if !normal.holds() {
+            return None;
+        }
+        let [ri, rj] = self.radii[k];
+        let g = Geom::spheres_any(d, ri, rj)?;
+        let r = g.r_star();
+        let reach = normal.reach(r);
+        if g.x > -reach {
+            // The neck's force is continuous, and `Exact`'s window is for
+            // surfaces that meet or part inside a kick: not this contact's.
+            return self.touching::<RT, LEDGER>(k, &g, di, dj, hist, tally, false);
+        }
+        if LEDGER {
+            tally.snap_off += normal.energy(-reach, r);
+        }
+        None
+    }
+
     /// Whether a pair apart at centre offset `d`, radius sum `sum`, relative
     /// velocity `dv` can touch within the next half step: a necessary
     /// condition without square root or division, since most listed pairs

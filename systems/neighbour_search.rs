@@ -122,9 +122,12 @@ impl NeighbourSearch {
     fn rebuild(&mut self, res: &mut Resources) {
         let st = &res.state;
         let n = st.len();
-        let skin = res.params.skin;
+        // Held contacts (JKR's neck) act up to their reach past touching: the
+        // lists look that much further, so a held pair is never unlisted.
+        let held = held_reach(res);
+        let skin = res.params.skin + held;
         if self.pairs {
-            let new = self.build_pairs(res);
+            let new = self.build_pairs(res, held);
             let old = std::mem::take(&mut res.pairs);
             res.pairs = merge_pairs(new, old, res);
         }
@@ -142,14 +145,14 @@ impl NeighbourSearch {
 
     /// Candidate (i, j) slot pairs with i < j, sorted by (i, j) — which is
     /// pair-key order because slots follow ParticleId order.
-    fn build_pairs(&mut self, res: &Resources) -> Vec<(u32, u32)> {
+    fn build_pairs(&mut self, res: &Resources, held: f64) -> Vec<(u32, u32)> {
         let st = &res.state;
         let n = st.len();
         if n < 2 {
             return Vec::new();
         }
         let r_max = st.radius.iter().copied().fold(0.0, f64::max);
-        let reach = res.params.skin + res.params.extra_range;
+        let reach = res.params.skin + res.params.extra_range.max(held);
         let mut lo = DVec3::splat(f64::INFINITY);
         let mut hi = DVec3::splat(f64::NEG_INFINITY);
         for d in &st.dy {
@@ -252,6 +255,27 @@ impl NeighbourSearch {
             }
             v
         }
+    }
+}
+
+/// The longest reach past touching of any held contact \[m\] (0 unless a
+/// pair's law holds, JKR): bounded by its value at the largest contact
+/// radius, since it grows with R*.
+fn held_reach(res: &Resources) -> f64 {
+    if !res.params.materials.any(|p| p.normal.holds()) {
+        return 0.0;
+    }
+    let st = &res.state;
+    let r_max = st
+        .radius
+        .iter()
+        .copied()
+        .chain(res.contact_radii.values().flatten().copied())
+        .fold(0.0, f64::max);
+    if r_max > 0.0 {
+        res.params.materials.max_reach(r_max)
+    } else {
+        0.0
     }
 }
 

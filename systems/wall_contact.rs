@@ -74,32 +74,56 @@ fn run<const RT: bool, const LEDGER: bool>(res: &mut Resources) -> Tally {
         let nrm = ws.normal[w];
         let dist = (d.pos - ws.point[w]).dot(nrm);
         let vw = ws.velocity[w];
-        let Some(g) = Geom::wall(dist, r, nrm) else {
-            if hist.active {
-                *hist = ContactHistory::default();
+        let (g, exact) = match Geom::wall(dist, r, nrm) {
+            Some(g) => (g, exact),
+            None => {
+                // A held contact (JKR's neck) keeps acting past touching
+                // while the gap stays below its reach; when the neck fails,
+                // what it stored is booked as dissipated. Only a contact
+                // that was made is looked at.
+                let mut held = None;
+                if hist.active {
+                    let normal = &materials.by_index(wl.mat[k] as usize).normal;
+                    if normal.holds() {
+                        let g = Geom::wall_any(dist, r, nrm);
+                        let reach = normal.reach(r);
+                        if g.x > -reach {
+                            held = Some(g);
+                        } else if LEDGER {
+                            t.snap_off += normal.energy(-reach, r);
+                        }
+                    }
+                    if held.is_none() {
+                        *hist = ContactHistory::default();
+                    }
+                }
+                match held {
+                    // The neck's force is continuous: no `Exact` window.
+                    Some(g) => (g, false),
+                    None if !exact => return None,
+                    None => {
+                        // Apart now, but possibly touching (or just parted) within the kick.
+                        let g = Geom::wall_any(dist, r, nrm);
+                        let un = (vw - d.vel_pred).dot(g.n);
+                        let e = evaluate_apart(materials.by_index(wl.mat[k] as usize), wl.c_n[k], &g, un, h)?;
+                        if LEDGER {
+                            t.add_eval(&e);
+                            t.powers.walls += e.f.dot(vw);
+                        }
+                        return Some((
+                            PairOut {
+                                f: e.f,
+                                m_i: DVec3::ZERO,
+                                m_j: DVec3::ZERO,
+                            },
+                            FrictionOrder {
+                                n: g.n,
+                                ..FrictionOrder::default()
+                            },
+                        ));
+                    }
+                }
             }
-            if !exact {
-                return None;
-            }
-            // Apart now, but possibly touching (or just parted) within the kick.
-            let g = Geom::wall_any(dist, r, nrm);
-            let un = (vw - d.vel_pred).dot(g.n);
-            let e = evaluate_apart(materials.by_index(wl.mat[k] as usize), wl.c_n[k], &g, un, h)?;
-            if LEDGER {
-                t.add_eval(&e);
-                t.powers.walls += e.f.dot(vw);
-            }
-            return Some((
-                PairOut {
-                    f: e.f,
-                    m_i: DVec3::ZERO,
-                    m_j: DVec3::ZERO,
-                },
-                FrictionOrder {
-                    n: g.n,
-                    ..FrictionOrder::default()
-                },
-            ));
         };
         let kin = Kin::spheres(
             &g,

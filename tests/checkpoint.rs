@@ -285,3 +285,95 @@ fn unsafe_kill(pid: u32, sig: i32) {
         .unwrap();
     assert!(s.success());
 }
+
+/// A JKR pair checkpointed while its neck holds it past touching resumes
+/// bit-identically: the contact's "held" state (its history, active) must
+/// survive, or the resumed run would release the pair at once.
+#[test]
+fn resumed_jkr_pair_mid_neck_is_bit_identical() {
+    // Glass beads, R = 1.5 mm, w = 0.1 J/m², approaching at about three
+    // times the sticking speed (3.4e-4 m/s), slightly oblique so the
+    // tangential spring carries history too.
+    let (r, v, h) = (1.5e-3, 1.0e-3, 1.9e-8);
+    let x0 = r + 0.5 * 5.37 * h * v;
+    let text = format!(
+        r#"(
+        run: (duration: Steps(1000000), dt: Fixed({h:e}), energy_ledger: true),
+        materials: {{ "glass": (density: 2500.0, normal: Jkr(youngs: 6.3e10, poisson: 0.2, work_of_adhesion: 0.1),
+                               tangential: Mindlin(mu_s: 0.3)) }},
+        effects: [Contact],
+        bodies: [(material: "glass", source: Spheres([
+            (position: (-{x0:e}, 0.0, 0.0), radius: {r:e}, velocity: ({hv:e}, 2e-5, 0.0)),
+            (position: ({x0:e}, 1e-6, 0.0), radius: {r:e}, velocity: (-{hv:e}, -2e-5, 0.0)),
+        ]))],
+    )"#,
+        hv = 0.5 * v
+    );
+    let build = || {
+        let loaded =
+            sinter::scene::load_str(Path::new("jkr-neck.ron"), &text, &[]).expect("scene loads");
+        sinter::engine::sim::Simulation::new(loaded, &Default::default()).expect("scene builds")
+    };
+    let gap = |s: &sinter::engine::sim::Simulation| {
+        (s.res.state.dy[1].pos - s.res.state.dy[0].pos).length() - 2.0 * r
+    };
+    // Step until the pair has been in contact and is 1 nm past touching on
+    // the way out (δ_c is −3.1 nm): the neck holds it.
+    let mut a = build();
+    a.prime().unwrap();
+    let mut touched = false;
+    while !(touched && gap(&a) > 1e-9) {
+        a.step().unwrap();
+        touched |= gap(&a) < 0.0;
+        assert!(a.res.step < 200_000, "the pair never got past touching");
+    }
+    assert!(
+        a.res.pairs.hist.iter().any(|h| h.active),
+        "not held at the checkpoint"
+    );
+    assert!(a.res.state.dy[0].force.x > 0.0, "the neck does not pull");
+    let d = tmp("jkr");
+    let ck = d.join("neck.bin");
+    sinter::engine::checkpoint::write(&mut a, &ck).unwrap();
+    // On until the neck has failed and the pair has flown apart a while.
+    let mut more = 0;
+    while gap(&a) <= 1e-8 {
+        a.step().unwrap();
+        more += 1;
+        assert!(more < 200_000, "the neck never failed");
+    }
+    for _ in 0..100 {
+        a.step().unwrap();
+        more += 1;
+    }
+    let la = sinter::engine::ledger::report(&mut a.res);
+    assert!(
+        la.dissipated_snap_off > 0.0,
+        "no snap-off after the checkpoint"
+    );
+    let mut b = sinter::engine::checkpoint::restore(&ck, None).unwrap();
+    for _ in 0..more {
+        b.step().unwrap();
+    }
+    let lb = sinter::engine::ledger::report(&mut b.res);
+    let bits = |s: &sinter::engine::sim::Simulation| -> Vec<u64> {
+        s.res
+            .state
+            .dy
+            .iter()
+            .flat_map(|d| [d.pos, d.vel, d.omega, d.force, d.torque])
+            .flat_map(|v| v.to_array())
+            .map(f64::to_bits)
+            .collect()
+    };
+    assert_eq!(a.res.step, b.res.step);
+    assert_eq!(bits(&a), bits(&b), "the resumed pair moves differently");
+    for ((n, x), (_, y)) in la.columns().iter().zip(lb.columns().iter()) {
+        assert_eq!(
+            x.to_bits(),
+            y.to_bits(),
+            "ledger `{n}` differs: {x:e} vs {y:e}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -252,7 +252,12 @@ fn constant_coefficient_restitution_matches_its_ode_and_rises_with_speed() {
 /// failure under displacement control (a_c³ = π w R*²/(8E*)): ∫ −F dδ over
 /// the contact radius, Simpson's rule.
 fn jkr_snap_energy(w: f64) -> f64 {
-    let (r, e) = (r_star(), e_star());
+    jkr_snap_energy_at(w, r_star())
+}
+
+/// [`jkr_snap_energy`] at reduced radius `r` (R at a wall).
+fn jkr_snap_energy_at(w: f64, r: f64) -> f64 {
+    let e = e_star();
     let pi = std::f64::consts::PI;
     let ac = (pi * w * r * r / (8.0 * e)).cbrt();
     let a0 = (2.0 * pi * w * r * r / e).cbrt();
@@ -271,7 +276,6 @@ fn jkr_snap_energy(w: f64) -> f64 {
 }
 
 #[test]
-#[ignore = "sinter bug: a JKR contact ends at touching, `reach()` is never used (bench/laws/RESULTS.md, finding 6)"]
 fn undamped_jkr_pair_below_the_sticking_speed_stays_bound() {
     // Approach energy a quarter of what the neck absorbs before it fails:
     // the pair can never reach δ_c with kinetic energy left, and an undamped
@@ -314,9 +318,221 @@ fn undamped_jkr_pair_below_the_sticking_speed_stays_bound() {
         }
     }
     assert!(touched);
+    // It went past touching (the neck held it) and came back.
+    assert!(least < 0.0, "never past touching: least overlap {least:e}");
     assert!(
         least > -delta_c,
         "the pair came apart: least overlap {least:e} < −δ_c = {:e}",
         -delta_c
     );
+}
+
+/// −δ_c = 3 a_c²/R*, a_c³ = π w R*²/(8E*): how far past touching the JKR
+/// neck holds under displacement control.
+fn jkr_reach(w: f64, r: f64) -> f64 {
+    let ac = (std::f64::consts::PI * w * r * r / (8.0 * e_star())).cbrt();
+    3.0 * ac * ac / r
+}
+
+/// Two free JKR beads approaching head-on at relative speed `v`, the
+/// surfaces meeting 5.37 steps in, with the energy ledger on.
+fn jkr_pair(w: f64, v: f64, h: f64) -> sinter::engine::sim::Simulation {
+    let x0 = R + 0.5 * 5.37 * h * v;
+    let m = mass();
+    sim(&format!(
+        r#"(
+        run: (duration: Steps(1000000), dt: Fixed({h:e}), energy_ledger: true),
+        materials: {{ "glass": (density: {RHO}, normal: Jkr(youngs: {E:e}, poisson: {NU}, work_of_adhesion: {w})) }},
+        effects: [Contact],
+        bodies: [(material: "glass", source: Spheres([
+            (position: (-{x0:e}, 0.0, 0.0), radius: {R:e}, mass: {m:e}, velocity: ({hv:e}, 0.0, 0.0)),
+            (position: ({x0:e}, 0.0, 0.0), radius: {R:e}, mass: {m:e}, velocity: (-{hv:e}, 0.0, 0.0)),
+        ]))],
+    )"#,
+        hv = 0.5 * v
+    ))
+}
+
+#[test]
+fn undamped_jkr_pair_above_the_sticking_speed_rebounds_with_the_snap_energy_lost() {
+    // Approach at 3 v_stick: the neck holds to δ_c, then fails and takes
+    // E_snap with it, so the rebound's kinetic energy is (1/2) μ v² − E_snap
+    // (8/9 of the approach's), where a contact released at touching keeps
+    // all of it.
+    let w = 0.1;
+    let pi = std::f64::consts::PI;
+    let e_snap = jkr_snap_energy(w);
+    let v = 3.0 * (2.0 * e_snap / mu()).sqrt();
+    let reach = jkr_reach(w, r_star());
+    // The force jumps twice inside a step, which no step-size trick removes:
+    // to −(4/3)π w R* when the surfaces meet, and from −(5/6)π w R* to 0 when
+    // the neck fails. Each jump's work is wrong by at most |ΔF| × (distance
+    // moved in a step), so the energy error is bounded by (4/3 + 5/6)π w R*
+    // v h (the O(h²) error of the smooth part is far below it). At τ/2000
+    // that is 0.5 % of E_snap: a missing neck or a missing booking is off by
+    // all of E_snap.
+    let h = hertz_time(v) / 2000.0;
+    let bound = (4.0 / 3.0 + 5.0 / 6.0) * pi * w * r_star() * v * h;
+    assert!(bound < 0.01 * e_snap, "{bound:e} vs {e_snap:e}");
+    let mut s = jkr_pair(w, v, h);
+    s.prime().unwrap();
+    let gap = |s: &sinter::engine::sim::Simulation| {
+        (s.res.state.dy[1].pos - s.res.state.dy[0].pos).length() - 2.0 * R
+    };
+    let (mut touched, mut held_past_touching) = (false, false);
+    for _ in 0..100_000 {
+        s.step().unwrap();
+        let x = -gap(&s);
+        touched |= x > 0.0;
+        // Past touching on the way out, with the neck still pulling.
+        held_past_touching |= touched && x < -0.5 * reach && s.res.state.dy[0].force.x > 0.0;
+        if touched && gap(&s) > 2.0 * reach {
+            break;
+        }
+    }
+    assert!(touched && held_past_touching, "the neck never held");
+    assert!(gap(&s) > 2.0 * reach, "the pair did not separate");
+    s.step().unwrap();
+    let u = s.res.state.dy[1].vel.x - s.res.state.dy[0].vel.x;
+    let ke = 0.5 * mu() * u * u;
+    let want = 0.5 * mu() * v * v - e_snap;
+    eprintln!(
+        "rebound {u:.6e} m/s, KE {ke:.6e} J vs {want:.6e} (E_snap {e_snap:.4e}, bound {bound:.2e})"
+    );
+    assert!((ke - want).abs() < bound, "KE {ke:e} vs {want:e}");
+    // The ledger books what the neck stored at δ_c (the law's closed form;
+    // this file's quadrature to its own accuracy), so its residual is only
+    // the integrator's error, within the same bound.
+    let l = sinter::engine::ledger::report(&mut s.res);
+    eprintln!(
+        "ledger: snap-off {:.6e} J, residual {:.2e} J ({:.2e} in play)",
+        l.dissipated_snap_off, l.residual, l.residual_in_play
+    );
+    assert!(
+        (l.dissipated_snap_off - e_snap).abs() < 1e-6 * e_snap,
+        "{} vs {e_snap}",
+        l.dissipated_snap_off
+    );
+    assert_eq!(l.elastic_normal, 0.0);
+    assert!(l.residual.abs() < bound, "residual {:e}", l.residual);
+}
+
+#[test]
+fn jkr_contact_pulled_apart_slowly_peaks_at_the_pull_off_force_and_fails_at_delta_c() {
+    // Displacement control: one bead fixed, the other (or a wall) drawn
+    // away at constant speed, so the force is the law's F(δ) at each step.
+    // Along the way the tension peaks at the load-controlled pull-off force
+    // 1.5 π w R* (at a³ = 9 a_c³, δ = (9^{2/3} − 4·9^{1/6}) a_c²/R* = 0.4807 δ_c),
+    // and the neck fails at δ_c, where it
+    // still pulls with 5/9 of that, not at touching.
+    let w = 0.1;
+    let pi = std::f64::consts::PI;
+    for wall in [false, true] {
+        let r = if wall { R } else { r_star() };
+        let reach = jkr_reach(w, r);
+        let po = 1.5 * pi * w * r;
+        let h = 1e-7;
+        let v_pull = reach / (4000.0 * h);
+        let x0 = 0.5 * reach;
+        let body = if wall {
+            format!("(position: (0.0, 0.0, 0.0), radius: {R:e}, motion: Fixed())")
+        } else {
+            format!(
+                "(position: (-{p:e}, 0.0, 0.0), radius: {R:e}, motion: Fixed()),
+                 (position: ({p:e}, 0.0, 0.0), radius: {R:e}, motion: Prescribed(velocity: ({v_pull:e}, 0.0, 0.0)))",
+                p = R - 0.5 * x0
+            )
+        };
+        let walls = if wall {
+            format!(
+                r#"walls: [(name: "plate", point: (-{p:e}, 0.0, 0.0), normal: (1.0, 0.0, 0.0), material: "glass", velocity: (-{v_pull:e}, 0.0, 0.0))],"#,
+                p = R - x0
+            )
+        } else {
+            String::new()
+        };
+        let mut s = sim(&format!(
+            r#"(
+            run: (duration: Steps(1000000), dt: Fixed({h:e}), energy_ledger: true),
+            materials: {{ "glass": (density: {RHO}, normal: Jkr(youngs: {E:e}, poisson: {NU}, work_of_adhesion: {w})) }},
+            effects: [{effects}],
+            bodies: [(material: "glass", source: Spheres([{body}]))],
+            {walls}
+        )"#,
+            effects = if wall { "WallContact" } else { "Contact" },
+        ));
+        s.prime().unwrap();
+        let overlap = |s: &sinter::engine::sim::Simulation| {
+            if wall {
+                R - (s.res.state.dy[0].pos - s.res.walls.point[0]).x
+            } else {
+                2.0 * R - (s.res.state.dy[1].pos - s.res.state.dy[0].pos).length()
+            }
+        };
+        // Tension: the pull on bead 0 towards its partner.
+        let tension = |s: &sinter::engine::sim::Simulation| {
+            let f = s.res.state.dy[0].force.x;
+            if wall { -f } else { f }
+        };
+        let (mut f_max, mut x_at_max) = (f64::NEG_INFINITY, 0.0);
+        let mut last_held = None;
+        let mut after = None;
+        for _ in 0..20_000 {
+            s.step().unwrap();
+            let (x, f) = (overlap(&s), tension(&s));
+            if f > f_max {
+                (f_max, x_at_max) = (f, x);
+            }
+            if f != 0.0 {
+                last_held = Some((x, f));
+            } else if last_held.is_some() {
+                after = Some(x);
+                break;
+            }
+        }
+        let (x_last, f_last) = last_held.expect("the contact pulled");
+        let x_after = after.expect("the neck never failed");
+        let tag = if wall { "wall" } else { "pair" };
+        eprintln!(
+            "{tag}: max tension {f_max:.6e} N at δ = {x_at_max:.3e} (1.5 π w R* = {po:.6e}); \
+             last held at δ = {x_last:.4e} with {f_last:.4e} N, δ_c = {:.4e}",
+            -reach
+        );
+        // The peak is a smooth maximum sampled every v h = |δ_c|/4000: the
+        // sampled value is within 1e-5 of it.
+        assert!(
+            (f_max / po - 1.0).abs() < 1e-4,
+            "{tag}: peak {f_max:e} vs {po:e}"
+        );
+        // Where it peaks: the top is flat, so 1e-5 in force is ~0.5 % in δ.
+        let at = (4.0 * 9f64.powf(1.0 / 6.0) - 9f64.powf(2.0 / 3.0)) / 3.0;
+        assert!(
+            (x_at_max / -reach - at).abs() < 0.02,
+            "{tag}: peak at {x_at_max:e}, want {:e}",
+            -at * reach
+        );
+        // Held to within one step's motion of δ_c, and released on the step past it.
+        let step = v_pull * h;
+        assert!(
+            x_last > -reach && x_last < -reach + 1.01 * step,
+            "{tag}: last held at {x_last:e}"
+        );
+        assert!(x_after <= -reach, "{tag}: released at {x_after:e}");
+        // F(δ) has an infinite slope at δ_c (F − F_c ∝ (δ − δ_c)^{1/2}), so up
+        // to a step short of it (1/4000 of |δ_c|) the tension is within
+        // ~1e-3 of 5/9 F_po (7e-4 measured); a release at touching would
+        // leave 8/9 F_po as the last tension.
+        assert!(
+            (f_last / (5.0 / 9.0 * po) - 1.0).abs() < 3e-3,
+            "{tag}: tension at failure {f_last:e} vs {:e}",
+            5.0 / 9.0 * po
+        );
+        let l = sinter::engine::ledger::report(&mut s.res);
+        let e_snap = jkr_snap_energy_at(w, r);
+        assert!(
+            (l.dissipated_snap_off - e_snap).abs() < 1e-6 * e_snap,
+            "{tag}: booked {:e} vs {e_snap:e}",
+            l.dissipated_snap_off
+        );
+    }
 }

@@ -1,13 +1,14 @@
 //! Checkpoints: the full state of a run, written atomically, from which
 //! `sinter resume` continues bit-identically.
 //!
-//! ## Format (version 3)
+//! ## Format (version 4)
 //! `b"SINTERCK"`, the format version as a little-endian u32, a postcard
 //! (serde) encoding of [`Checkpoint`], then the SHA-256 of every byte before
 //! it. A file whose magic, version or checksum is wrong is refused (exit 2)
 //! with a message saying which; so is one whose embedded scene text does not
 //! match the scene hash stored beside it. Version 1 had no checksum; version 2 no
-//! pending contact-radii list.
+//! pending contact-radii list; version 3 no ledger term for the energy held
+//! contacts (JKR necks) lose when they snap off.
 //!
 //! ## What is in it, and why that is enough
 //! - the scene text (after `--set` overrides), its SHA-256, and its absolute
@@ -47,7 +48,7 @@ use crate::engine::sim::Simulation;
 use crate::io::output::StreamMark;
 
 pub const MAGIC: &[u8; 8] = b"SINTERCK";
-pub const VERSION: u32 = 3;
+pub const VERSION: u32 = 4;
 /// Bytes of the trailing checksum.
 const SUM: usize = 32;
 /// Largest checkpoint read (a guard against reading a disk image by mistake).

@@ -3,7 +3,8 @@
 //! Stored: kinetic (translational, rotational) and elastic energy of every
 //! spring kind at the current state. In: the work of moving walls, driven
 //! particles and gravity. Out: the dissipation of every damping and friction
-//! term and the stored energy that vanished with broken bonds. The powers
+//! term, the stored energy that vanished with broken bonds and the energy
+//! a JKR neck held when it snapped off. The powers
 //! are integrated by the trapezoid rule over force evaluations (`kick`), the
 //! constant-torque impulses are booked exactly, so the residual
 //! (stored − initial) − in + out is the integrator's own error: O(h²) and
@@ -73,6 +74,7 @@ pub fn report(res: &mut Resources) -> EnergyLedger {
         dissipated_bond_damping: int.bond_damping,
         dissipated_other: int.other_total,
         released_at_breaks: l.released_at_breaks,
+        dissipated_snap_off: l.snap_off,
         initial_total: l.initial_total,
         ..Default::default()
     };

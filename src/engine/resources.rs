@@ -357,6 +357,9 @@ pub struct EnergyLedger {
     pub dissipated_bond_damping: f64,
     pub dissipated_other: f64,
     pub released_at_breaks: f64,
+    /// What held contacts (JKR necks) stored when they snapped off past
+    /// touching: elastic plus surface energy at the neck's failure, δ_c.
+    pub dissipated_snap_off: f64,
     /// Total (kinetic + elastic) at t = 0.
     pub initial_total: f64,
     /// (total − initial) − work + dissipated: zero for an exact integrator.
@@ -398,9 +401,10 @@ impl EnergyLedger {
             + self.dissipated_bond_damping
             + self.dissipated_other
             + self.released_at_breaks
+            + self.dissipated_snap_off
     }
     /// Column names and values for `energy.csv` / `summary.json`.
-    pub fn columns(&self) -> [(&'static str, f64); 26] {
+    pub fn columns(&self) -> [(&'static str, f64); 27] {
         [
             ("kinetic_translational", self.kinetic_translational),
             ("kinetic_rotational", self.kinetic_rotational),
@@ -426,6 +430,7 @@ impl EnergyLedger {
             ("dissipated_bond_damping", self.dissipated_bond_damping),
             ("dissipated_other", self.dissipated_other),
             ("released_at_breaks", self.released_at_breaks),
+            ("dissipated_snap_off", self.dissipated_snap_off),
             ("total", self.total()),
             ("initial_total", self.initial_total),
             ("residual", self.residual),
@@ -508,6 +513,8 @@ pub struct LedgerIntegrals {
     pub rolling_impulse: f64,
     pub twisting_impulse: f64,
     pub released_at_breaks: f64,
+    /// Energy held contacts stored when they snapped off (exact per event).
+    pub snap_off: f64,
     /// Stored energy of each history-spring kind removed by breaks.
     pub removed: crate::engine::ledger::Removed,
     pub initial_total: f64,

@@ -20,14 +20,15 @@ use crate::laws::twisting::{Twisting, TwistingModel};
 use crate::engine::resources::ContactHistory;
 use crate::laws::materials::PairParams;
 
-/// Geometry of an overlapping contact (docs/physics.md §1).
+/// Geometry of a contact (docs/physics.md §1): overlapping, or a held
+/// contact (JKR's neck) past touching.
 #[derive(Debug, Clone, Copy)]
 pub struct Geom {
     /// Unit normal from i towards j.
     pub n: DVec3,
     /// Centre distance |ρ| \[m\].
     pub dist: f64,
-    /// Overlap x = s_i + s_j − |ρ| > 0 \[m\].
+    /// Overlap x = s_i + s_j − |ρ| \[m\]: > 0 but in a held contact.
     pub x: f64,
     /// Centre-to-contact-point distances \[m\].
     pub l_i: f64,
@@ -268,6 +269,9 @@ pub fn evaluate<const RT: bool>(
         (Normal::Linear(l), false) => l.evaluate(g, c.c_n, p.eta_scales, un),
         (Normal::Linear(l), true) => l.evaluate_window(g, c.c_n, p.eta_scales, un, h),
         (other, false) => other.evaluate(g, c.c_n, p.eta_scales, un),
+        // A held contact (JKR) does not end at touching: only its onset
+        // falls inside a kick, so the window is for new contacts only.
+        (other, true) if hist.active && other.holds() => other.evaluate(g, c.c_n, p.eta_scales, un),
         (other, true) => other.evaluate_window(g, c.c_n, p.eta_scales, un, h),
     };
     let (nf, eta, f_el, fn_scalar) = (ne.nf, ne.eta, ne.f_el, ne.fn_scalar);
@@ -423,6 +427,8 @@ pub fn evaluate_apart(p: &PairParams, c_n: f64, g: &Geom, un: f64, h: f64) -> Op
 pub struct Tally {
     pub powers: crate::engine::resources::PowerSums,
     pub elastic: crate::engine::resources::ElasticSums,
+    /// Energy that held contacts stored when they snapped off this pass \[J\].
+    pub snap_off: f64,
     pub warn: u64,
     pub severe: u64,
     pub max_frac: f64,
@@ -493,6 +499,7 @@ impl Tally {
     pub fn merge(mut self, o: Tally) -> Tally {
         self.powers.add(&o.powers);
         self.elastic.add(&o.elastic);
+        self.snap_off += o.snap_off;
         self.warn += o.warn;
         self.severe += o.severe;
         if o.max_frac > self.max_frac {
@@ -513,6 +520,7 @@ impl Tally {
     ) -> Result<(), crate::engine::error::SimError> {
         res.powers.add(&self.powers);
         res.elastic.add(&self.elastic);
+        res.ledger.snap_off += self.snap_off;
         let gc = &mut res.guards;
         gc.warn_events += self.warn;
         gc.severe_events += self.severe;

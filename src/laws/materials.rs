@@ -151,6 +151,18 @@ impl MaterialTable {
     pub fn by_index(&self, idx: usize) -> &PairParams {
         &self.pairs[idx]
     }
+    /// The longest reach past touching of any pair's normal law at reduced
+    /// radius `r` \[m\] (0 without JKR): how far beyond s_i + s_j the
+    /// neighbour lists must look so a held contact stays listed. JKR's reach
+    /// grows with R* (as R*^{1/3}), so `r` = the largest contact radius
+    /// bounds every pair's, walls' (R* = s) included.
+    pub fn max_reach(&self, r: f64) -> f64 {
+        self.pairs
+            .iter()
+            .filter(|p| p.normal.holds())
+            .map(|p| p.normal.reach(r))
+            .fold(0.0, f64::max)
+    }
     /// True if any pair satisfies `f`.
     pub fn any(&self, f: impl Fn(&PairParams) -> bool) -> bool {
         self.pairs.iter().any(f)

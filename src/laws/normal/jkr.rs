@@ -108,6 +108,7 @@ impl Law {
 }
 
 impl NormalModel for Law {
+    const HOLDS: bool = true;
     // Called, not inlined, into the kernel: the linear laws' kernel stays small.
     #[inline]
     fn force(&self, g: &Geom) -> NormalForce {

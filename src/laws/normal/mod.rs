@@ -58,6 +58,10 @@ const GL5: [(f64, f64); 5] = [
 /// [`Normal`]; every method is evaluated for the pair's reduced radius R*
 /// (s_i at a wall), which the linear laws never need.
 pub trait NormalModel {
+    /// Whether a contact of this law, once made, holds past touching (its
+    /// [`NormalModel::reach`] can be > 0). A constant, so the kernels of the
+    /// other laws fold the neck's code away.
+    const HOLDS: bool = false;
     /// The force at the contact's overlap `g.x` (negative only for adhesive
     /// laws within their reach).
     fn force(&self, g: &Geom) -> NormalForce;
@@ -85,7 +89,8 @@ pub trait NormalModel {
     /// that total force (|F_N| for non-adhesive laws).
     fn cap_force(&self, f_total: f64, g: &Geom) -> f64;
     /// How far past touching (negative overlap) a contact, once made, keeps
-    /// acting \[m\]: JKR's neck. 0 for the others.
+    /// acting \[m\]: JKR's neck. 0 for the others (and > 0 only when
+    /// [`NormalModel::HOLDS`]).
     fn reach(&self, r: f64) -> f64;
     /// Collision time of a pair of reduced mass `mu` at approach speed `v`
     /// with dashpot `eta` \[s\]: the time scale `Auto` dt resolves. At v = 0
@@ -258,6 +263,18 @@ impl NormalSpec {
 }
 
 impl Normal {
+    /// [`NormalModel::HOLDS`] of the pair's law: a contact may outlive touching.
+    #[inline(always)]
+    pub fn holds(&self) -> bool {
+        match self {
+            Normal::Linear(_) => <linear::Law as NormalModel>::HOLDS,
+            Normal::LinearClamped(_) => <linear_clamped::Law as NormalModel>::HOLDS,
+            Normal::Hertz(_) => <hertz::Law as NormalModel>::HOLDS,
+            Normal::Jkr(_) => <jkr::Law as NormalModel>::HOLDS,
+            Normal::Dmt(_) => <dmt::Law as NormalModel>::HOLDS,
+        }
+    }
+
     /// Whether the law attracts (it needs contacts kept past touching, and
     /// its snap-off is booked in the ledger).
     pub fn adhesive(&self) -> bool {
