@@ -18,7 +18,7 @@ use super::BuildCtx;
 use crate::laws::bond_model::BondedTrial;
 use glam::DVec3;
 
-use crate::laws::contact::{Coeffs, Geom, Kin, Tally, evaluate, evaluate_apart};
+use crate::laws::contact::{Coeffs, Geom, Kin, Tally, evaluate, evaluate_apart, exact_applies};
 use crate::engine::error::SimError;
 use crate::engine::par::CHUNK;
 use crate::engine::resources::{ContactHistory, Dyn, FrictionOrder, NO_BOND, PairOut, Resources};
@@ -34,12 +34,16 @@ pub fn build(_: &Spec, ctx: &BuildCtx) -> Result<Box<dyn System>, String> {
         .params
         .materials
         .any(|p| p.has_rolling() || p.has_twisting());
-    Ok(Box::new(Contact { rt }))
+    let hold = ctx.res.params.materials.any(|p| p.normal.holds());
+    Ok(Box::new(Contact { rt, hold }))
 }
 
 pub struct Contact {
     /// Some pair uses rolling or twisting: only then is that code in the kernel.
     rt: bool,
+    /// Some pair's law holds contacts past touching (JKR): only then is the
+    /// neck's code in the kernel.
+    hold: bool,
 }
 
 impl System for Contact {
@@ -57,16 +61,18 @@ impl System for Contact {
     }
     fn run(&mut self, _world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
         // Each combination is its own monomorphised kernel: a scene without
-        // rolling/twisting laws or without the energy ledger runs none of that code.
-        let tally = match (self.rt, res.params.energy_ledger, res.params.parallel) {
-            (false, false, false) => serial::<false, false>(res),
-            (false, true, false) => serial::<false, true>(res),
-            (true, false, false) => serial::<true, false>(res),
-            (true, true, false) => serial::<true, true>(res),
-            (false, false, true) => parallel::<false, false>(res),
-            (false, true, true) => parallel::<false, true>(res),
-            (true, false, true) => parallel::<true, false>(res),
-            (true, true, true) => parallel::<true, true>(res),
+        // rolling/twisting laws, without the energy ledger or without a law
+        // that holds past touching runs none of that code.
+        let par = res.params.parallel;
+        let tally = match (self.rt, res.params.energy_ledger, self.hold) {
+            (false, false, false) => kernel::<false, false, false>(res, par),
+            (false, true, false) => kernel::<false, true, false>(res, par),
+            (true, false, false) => kernel::<true, false, false>(res, par),
+            (true, true, false) => kernel::<true, true, false>(res, par),
+            (false, false, true) => kernel::<false, false, true>(res, par),
+            (false, true, true) => kernel::<false, true, true>(res, par),
+            (true, false, true) => kernel::<true, false, true>(res, par),
+            (true, true, true) => kernel::<true, true, true>(res, par),
         };
         tally.commit(res, "contact")
     }
@@ -118,7 +124,7 @@ impl<'a> Ctx<'a> {
 
     /// Evaluate pair k. Returns None when it does not overlap.
     #[inline(always)]
-    fn eval<const RT: bool, const LEDGER: bool>(
+    fn eval<const RT: bool, const LEDGER: bool, const HOLD: bool>(
         &self,
         k: usize,
         di: &Dyn,
@@ -130,13 +136,15 @@ impl<'a> Ctx<'a> {
         let d = dj.pos - di.pos;
         let Some(g) = Geom::spheres(d, ri, rj) else {
             let parted = hist.active;
-            if parted {
+            if HOLD && parted {
                 // Only a contact that was made can be held past touching, so
                 // the apart pairs that were never in contact (most listed
                 // pairs) pay nothing for it.
                 if let Some(hit) = self.held::<RT, LEDGER>(k, d, di, dj, hist, tally) {
                     return Some(hit);
                 }
+            }
+            if parted {
                 *hist = ContactHistory::default();
             }
             if self.exact
@@ -147,7 +155,7 @@ impl<'a> Ctx<'a> {
             }
             return None;
         };
-        self.touching::<RT, LEDGER>(k, &g, di, dj, hist, tally, self.exact)
+        self.touching::<RT, LEDGER, HOLD>(k, &g, di, dj, hist, tally, self.exact)
     }
 
     /// Pair k in contact at geometry `g`: the contact laws, the ledger
@@ -155,7 +163,7 @@ impl<'a> Ctx<'a> {
     /// `contact_onset: Exact` applies (it never does to bonded pairs).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    fn touching<const RT: bool, const LEDGER: bool>(
+    fn touching<const RT: bool, const LEDGER: bool, const HOLD: bool>(
         &self,
         k: usize,
         g: &Geom,
@@ -180,6 +188,7 @@ impl<'a> Ctx<'a> {
         let p = self.materials.by_index(self.mat[k] as usize);
         let b = self.bond[k];
         let bonded = b != NO_BOND;
+        let exact = exact && !bonded && (!HOLD || exact_applies(p, hist));
         let e = evaluate::<RT>(
             p,
             &Coeffs {
@@ -192,7 +201,7 @@ impl<'a> Ctx<'a> {
             &kin,
             hist,
             bonded,
-            exact && !bonded,
+            exact,
             self.h,
         );
         if LEDGER {
@@ -262,7 +271,7 @@ impl Ctx<'_> {
         if g.x > -reach {
             // The neck's force is continuous, and `Exact`'s window is for
             // surfaces that meet or part inside a kick: not this contact's.
-            return self.touching::<RT, LEDGER>(k, &g, di, dj, hist, tally, false);
+            return self.touching::<RT, LEDGER, true>(k, &g, di, dj, hist, tally, false);
         }
         if LEDGER {
             tally.snap_off += normal.energy(-reach, r);
@@ -345,7 +354,15 @@ macro_rules! split_ctx {
     }};
 }
 
-fn serial<const RT: bool, const LEDGER: bool>(res: &mut Resources) -> Tally {
+fn kernel<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &mut Resources, parallel: bool) -> Tally {
+    if parallel {
+        parallel_kernel::<RT, LEDGER, HOLD>(res)
+    } else {
+        serial::<RT, LEDGER, HOLD>(res)
+    }
+}
+
+fn serial<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &mut Resources) -> Tally {
     let mut tally = Tally::default();
     let (ctx, hist, _out, trials, friction, dy, want_orders) = split_ctx!(res);
     let n = hist.len();
@@ -353,7 +370,7 @@ fn serial<const RT: bool, const LEDGER: bool>(res: &mut Resources) -> Tally {
     for k in 0..n {
         let (i, j) = (ctx.i[k] as usize, ctx.j[k] as usize);
         // Shared borrows end with the call, so the scatter below needs no copies.
-        let hit = ctx.eval::<RT, LEDGER>(k, &dy[i], &dy[j], &mut hist[k], &mut tally);
+        let hit = ctx.eval::<RT, LEDGER, HOLD>(k, &dy[i], &dy[j], &mut hist[k], &mut tally);
         match hit {
             Some(hit) => {
                 if ctx.bond[k] != NO_BOND {
@@ -382,7 +399,7 @@ fn serial<const RT: bool, const LEDGER: bool>(res: &mut Resources) -> Tally {
     tally
 }
 
-fn parallel<const RT: bool, const LEDGER: bool>(res: &mut Resources) -> Tally {
+fn parallel_kernel<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &mut Resources) -> Tally {
     let tallies: Vec<Tally> = {
         let (ctx, hist, out, trials, friction, dy, want_orders) = split_ctx!(res);
         let dy: &[Dyn] = dy;
@@ -407,7 +424,7 @@ fn parallel<const RT: bool, const LEDGER: bool>(res: &mut Resources) -> Tally {
                 let o = &mut o[..n];
                 for q in 0..n {
                     let (i, j) = (ctx.i[q] as usize, ctx.j[q] as usize);
-                    let hit = ctx.eval::<RT, LEDGER>(q, &dy[i], &dy[j], &mut h[q], &mut t);
+                    let hit = ctx.eval::<RT, LEDGER, HOLD>(q, &dy[i], &dy[j], &mut h[q], &mut t);
                     let (po, trial, order) = match hit {
                         Some(hit) => (hit.out, hit.trial, hit.order),
                         None => (PairOut::default(), BondedTrial::default(), FrictionOrder::default()),
@@ -448,7 +465,7 @@ mod tests {
         res.h = 0.0; // evaluate forces at the current state
         Drift.run(&mut world, &mut res).unwrap();
         NeighbourSearch::new(true, false).run(&mut world, &mut res).unwrap();
-        Contact { rt: false }.run(&mut world, &mut res).unwrap();
+        Contact { rt: false, hold: false }.run(&mut world, &mut res).unwrap();
         let f0 = res.state.dy[0].force;
         let f1 = res.state.dy[1].force;
         let k_x = 5.91e4 * x;
@@ -474,7 +491,7 @@ mod tests {
         res.bonds.rho0 = vec![4.6e-3];
         res.pairs.bond[0] = 0;
         res.pairs.bonded_trial = vec![Default::default(); res.pairs.len()];
-        Contact { rt: false }.run(&mut world, &mut res).unwrap();
+        Contact { rt: false, hold: false }.run(&mut world, &mut res).unwrap();
         // The bond slot's default reading: |k_t S + C_t u_t| against μ_s k_n x.
         let t = res.pairs.bonded_trial[0];
         assert!(t.both > 10.0 && t.dashpot > 10.0, "{t:?}");

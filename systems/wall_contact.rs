@@ -10,7 +10,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::BuildCtx;
-use crate::laws::contact::{Coeffs, Geom, Kin, Tally, evaluate, evaluate_apart};
+use crate::laws::contact::{Coeffs, Geom, Kin, Tally, evaluate, evaluate_apart, exact_applies};
 use crate::engine::error::SimError;
 use crate::engine::par::CHUNK;
 use crate::engine::resources::{ContactHistory, FrictionOrder, PairOut, Resources};
@@ -26,11 +26,14 @@ pub fn build(_: &Spec, ctx: &BuildCtx) -> Result<Box<dyn System>, String> {
         .params
         .materials
         .any(|p| p.has_rolling() || p.has_twisting());
-    Ok(Box::new(WallContact { rt }))
+    let hold = ctx.res.params.materials.any(|p| p.normal.holds());
+    Ok(Box::new(WallContact { rt, hold }))
 }
 
 pub struct WallContact {
     rt: bool,
+    /// Some pair's law holds contacts past touching (JKR).
+    hold: bool,
 }
 
 impl System for WallContact {
@@ -44,17 +47,21 @@ impl System for WallContact {
         &[Need::WallPairs]
     }
     fn run(&mut self, _world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
-        let tally = match (self.rt, res.params.energy_ledger) {
-            (true, true) => run::<true, true>(res),
-            (true, false) => run::<true, false>(res),
-            (false, true) => run::<false, true>(res),
-            (false, false) => run::<false, false>(res),
+        let tally = match (self.rt, res.params.energy_ledger, self.hold) {
+            (true, true, false) => run::<true, true, false>(res),
+            (true, false, false) => run::<true, false, false>(res),
+            (false, true, false) => run::<false, true, false>(res),
+            (false, false, false) => run::<false, false, false>(res),
+            (true, true, true) => run::<true, true, true>(res),
+            (true, false, true) => run::<true, false, true>(res),
+            (false, true, true) => run::<false, true, true>(res),
+            (false, false, true) => run::<false, false, true>(res),
         };
         tally.commit(res, "wall")
     }
 }
 
-fn run<const RT: bool, const LEDGER: bool>(res: &mut Resources) -> Tally {
+fn run<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &mut Resources) -> Tally {
     let h = res.h;
     let mut hist = std::mem::take(&mut res.wall_pairs.hist);
     let mut out = std::mem::take(&mut res.wall_pairs.out);
@@ -83,14 +90,16 @@ fn run<const RT: bool, const LEDGER: bool>(res: &mut Resources) -> Tally {
                 // that was made is looked at.
                 let mut held = None;
                 if hist.active {
-                    let normal = &materials.by_index(wl.mat[k] as usize).normal;
-                    if normal.holds() {
-                        let g = Geom::wall_any(dist, r, nrm);
-                        let reach = normal.reach(r);
-                        if g.x > -reach {
-                            held = Some(g);
-                        } else if LEDGER {
-                            t.snap_off += normal.energy(-reach, r);
+                    if HOLD {
+                        let normal = &materials.by_index(wl.mat[k] as usize).normal;
+                        if normal.holds() {
+                            let g = Geom::wall_any(dist, r, nrm);
+                            let reach = normal.reach(r);
+                            if g.x > -reach {
+                                held = Some(g);
+                            } else if LEDGER {
+                                t.snap_off += normal.energy(-reach, r);
+                            }
                         }
                     }
                     if held.is_none() {
@@ -136,8 +145,10 @@ fn run<const RT: bool, const LEDGER: bool>(res: &mut Resources) -> Tally {
             d.omega,
             DVec3::ZERO,
         );
+        let p = materials.by_index(wl.mat[k] as usize);
+        let exact = exact && (!HOLD || exact_applies(p, hist));
         let e = evaluate::<RT>(
-            materials.by_index(wl.mat[k] as usize),
+            p,
             &Coeffs {
                 c_n: wl.c_n[k],
                 mu: st.mass[s],

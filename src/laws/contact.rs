@@ -244,8 +244,9 @@ pub struct Eval {
 /// `RT`: whether the scene uses any rolling/twisting law; when false that
 /// code is compiled out of the kernel.
 /// `exact`: `contact_onset: Exact` (never for bonded pairs, which are not
-/// released mid-step): the normal force and the tangential dashpot act only
-/// over the part of the kick in which the pair overlaps.
+/// released mid-step, nor for a held contact, which is not released at
+/// touching: see [`exact_applies`]): the normal force and the tangential
+/// dashpot act only over the part of the kick in which the pair overlaps.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 pub fn evaluate<const RT: bool>(
@@ -269,9 +270,6 @@ pub fn evaluate<const RT: bool>(
         (Normal::Linear(l), false) => l.evaluate(g, c.c_n, p.eta_scales, un),
         (Normal::Linear(l), true) => l.evaluate_window(g, c.c_n, p.eta_scales, un, h),
         (other, false) => other.evaluate(g, c.c_n, p.eta_scales, un),
-        // A held contact (JKR) does not end at touching: only its onset
-        // falls inside a kick, so the window is for new contacts only.
-        (other, true) if hist.active && other.holds() => other.evaluate(g, c.c_n, p.eta_scales, un),
         (other, true) => other.evaluate_window(g, c.c_n, p.eta_scales, un, h),
     };
     let (nf, eta, f_el, fn_scalar) = (ne.nf, ne.eta, ne.f_el, ne.fn_scalar);
@@ -395,6 +393,15 @@ pub fn evaluate<const RT: bool>(
     hist.n_prev = n;
     hist.age += h;
     e
+}
+
+/// Whether `contact_onset: Exact`'s window applies to a contact with this
+/// history: not to a held one (JKR) already made, whose force does not
+/// vanish at touching; only its onset falls inside a kick. Callers test
+/// `exact` first, so runs without `Exact` never read the law here.
+#[inline(always)]
+pub fn exact_applies(p: &PairParams, hist: &ContactHistory) -> bool {
+    !(hist.active && p.normal.holds())
 }
 
 /// `contact_onset: Exact` for a pair whose surfaces are apart at this
