@@ -75,3 +75,48 @@ fn exact_onset_is_identical_for_any_thread_count_and_either_kernel() {
         "Exact must change the run"
     );
 }
+
+/// The bed with JKR contacts: (particles.csv, pairs held past touching).
+fn run_bed_jkr(n: u64, threads: usize, steps: u64, parallel: bool) -> (String, usize) {
+    sinter::cli::with_threads(Some(threads), || {
+        let mut s = common::sim_with(
+            &sinter::tools::bench::bed_scene(n, false),
+            &[
+                "bodies[0].source.speed=2.0",
+                "materials.glass.normal=Jkr(youngs: 1e7, poisson: 0.2, work_of_adhesion: 0.5)",
+                "materials.glass.tangential=Mindlin(mu_s: 0.5)",
+            ],
+        );
+        s.res.params.parallel = parallel;
+        s.prime().unwrap();
+        let mut held = 0;
+        for _ in 0..steps {
+            s.step().unwrap();
+            let (st, pl) = (&s.res.state, &s.res.pairs);
+            held += (0..pl.len())
+                .filter(|&k| {
+                    let [ri, rj] = pl.radii[k];
+                    let d = st.dy[pl.j[k] as usize].pos - st.dy[pl.i[k] as usize].pos;
+                    pl.hist[k].active && d.length() > ri + rj
+                })
+                .count();
+        }
+        (particles_csv(&s.res, &ParticleExtras::default()), held)
+    })
+    .unwrap()
+}
+
+#[test]
+fn held_jkr_contacts_are_identical_for_any_thread_count_and_either_kernel() {
+    // Necks held past touching are per-pair history: the same on every path.
+    let (a, held) = run_bed_jkr(3_000, 1, 300, true);
+    let (b, _) = run_bed_jkr(3_000, 2, 300, true);
+    let (c, _) = run_bed_jkr(3_000, 2, 300, false);
+    eprintln!("pair-steps held past touching: {held}");
+    assert!(
+        held > 100,
+        "the run must hold necks past touching, got {held}"
+    );
+    assert!(a == b, "JKR: particles.csv differs between 1 and 2 threads");
+    assert!(a == c, "JKR: serial and parallel kernels differ");
+}
