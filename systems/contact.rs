@@ -122,7 +122,7 @@ impl<'a> Ctx<'a> {
         }
     }
 
-    /// Evaluate pair k. Returns None when it does not overlap.
+    /// Evaluate pair k. Returns None when it is not in contact.
     #[inline(always)]
     fn eval<const RT: bool, const LEDGER: bool, const HOLD: bool>(
         &self,
