@@ -10,7 +10,9 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::BuildCtx;
-use crate::laws::contact::{Coeffs, Geom, Kin, Tally, evaluate, evaluate_apart, release_work};
+use crate::laws::contact::{
+    Coeffs, Geom, Kin, Tally, evaluate, evaluate_apart, exact_applies, release_work,
+};
 use crate::engine::error::SimError;
 use crate::engine::par::CHUNK;
 use crate::engine::resources::{ContactHistory, FrictionOrder, PairOut, Resources};
@@ -26,11 +28,14 @@ pub fn build(_: &Spec, ctx: &BuildCtx) -> Result<Box<dyn System>, String> {
         .params
         .materials
         .any(|p| p.has_rolling() || p.has_twisting());
-    Ok(Box::new(WallContact { rt }))
+    let hold = ctx.res.params.materials.any(|p| p.normal.holds());
+    Ok(Box::new(WallContact { rt, hold }))
 }
 
 pub struct WallContact {
     rt: bool,
+    /// Some pair's law holds contacts past touching (JKR).
+    hold: bool,
 }
 
 impl System for WallContact {
@@ -44,17 +49,21 @@ impl System for WallContact {
         &[Need::WallPairs]
     }
     fn run(&mut self, _world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
-        let tally = match (self.rt, res.params.energy_ledger) {
-            (true, true) => run::<true, true>(res),
-            (true, false) => run::<true, false>(res),
-            (false, true) => run::<false, true>(res),
-            (false, false) => run::<false, false>(res),
+        let tally = match (self.rt, res.params.energy_ledger, self.hold) {
+            (true, true, false) => run::<true, true, false>(res),
+            (true, false, false) => run::<true, false, false>(res),
+            (false, true, false) => run::<false, true, false>(res),
+            (false, false, false) => run::<false, false, false>(res),
+            (true, true, true) => run::<true, true, true>(res),
+            (true, false, true) => run::<true, false, true>(res),
+            (false, true, true) => run::<false, true, true>(res),
+            (false, false, true) => run::<false, false, true>(res),
         };
         tally.commit(res, "wall")
     }
 }
 
-fn run<const RT: bool, const LEDGER: bool>(res: &mut Resources) -> Tally {
+fn run<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &mut Resources) -> Tally {
     let h = res.h;
     let mut hist = std::mem::take(&mut res.wall_pairs.hist);
     let mut out = std::mem::take(&mut res.wall_pairs.out);
@@ -74,36 +83,62 @@ fn run<const RT: bool, const LEDGER: bool>(res: &mut Resources) -> Tally {
         let nrm = ws.normal[w];
         let dist = (d.pos - ws.point[w]).dot(nrm);
         let vw = ws.velocity[w];
-        let Some(g) = Geom::wall(dist, r, nrm) else {
-            if hist.active {
-                if LEDGER {
-                    let u_half = vw - d.vel + hist.n_prev.cross(r * d.omega);
-                    t.powers.spring_work += release_work(hist, u_half, h);
+        let (g, exact) = match Geom::wall(dist, r, nrm) {
+            Some(g) => (g, exact),
+            None => {
+                // A held contact (JKR's neck) keeps acting past touching
+                // while the gap stays below its reach; when the neck fails,
+                // what it stored is booked as dissipated. Only a contact
+                // that was made is looked at.
+                let mut held = None;
+                if hist.active {
+                    if HOLD {
+                        let normal = &materials.by_index(wl.mat[k] as usize).normal;
+                        if normal.holds() {
+                            let g = Geom::wall_any(dist, r, nrm);
+                            let reach = normal.reach(r);
+                            if g.x > -reach {
+                                held = Some(g);
+                            } else if LEDGER {
+                                t.snap_off += normal.energy(-reach, r);
+                            }
+                        }
+                    }
+                    if held.is_none() {
+                        if LEDGER {
+                            let u_half = vw - d.vel + hist.n_prev.cross(r * d.omega);
+                            t.powers.spring_work += release_work(hist, u_half, h);
+                        }
+                        *hist = ContactHistory::default();
+                    }
                 }
-                *hist = ContactHistory::default();
+                match held {
+                    // The neck's force is continuous: no `Exact` window.
+                    Some(g) => (g, false),
+                    None if !exact => return None,
+                    None => {
+                        // Apart now, but possibly touching (or just parted) within the kick.
+                        let g = Geom::wall_any(dist, r, nrm);
+                        let un = (vw - d.vel_pred).dot(g.n);
+                        let e = evaluate_apart(materials.by_index(wl.mat[k] as usize), wl.c_n[k], &g, un, h)?;
+                        if LEDGER {
+                            t.add_eval(&e);
+                            t.powers.walls += e.f.dot(vw);
+                        }
+                        return Some((
+                            PairOut {
+                                f: e.f,
+                                m_i: DVec3::ZERO,
+                                m_j: DVec3::ZERO,
+                            },
+                            FrictionOrder {
+                                n: g.n,
+                                ..FrictionOrder::default()
+                            },
+                        ));
+                    }
+                }
             }
-            if !exact {
-                return None;
-            }
-            // Apart now, but possibly touching (or just parted) within the kick.
-            let g = Geom::wall_any(dist, r, nrm);
-            let un = (vw - d.vel_pred).dot(g.n);
-            let e = evaluate_apart(materials.by_index(wl.mat[k] as usize), wl.c_n[k], &g, un, h)?;
-            if LEDGER {
-                t.add_eval(&e);
-                t.powers.walls += e.f.dot(vw);
-            }
-            return Some((
-                PairOut {
-                    f: e.f,
-                    m_i: DVec3::ZERO,
-                    m_j: DVec3::ZERO,
-                },
-                FrictionOrder {
-                    n: g.n,
-                    ..FrictionOrder::default()
-                },
-            ));
         };
         let kin = Kin::spheres(
             &g,
@@ -116,8 +151,10 @@ fn run<const RT: bool, const LEDGER: bool>(res: &mut Resources) -> Tally {
             d.omega,
             DVec3::ZERO,
         );
+        let p = materials.by_index(wl.mat[k] as usize);
+        let exact = exact && (!HOLD || exact_applies(p, hist));
         let e = evaluate::<RT>(
-            materials.by_index(wl.mat[k] as usize),
+            p,
             &Coeffs {
                 c_n: wl.c_n[k],
                 mu: st.mass[s],

@@ -20,14 +20,15 @@ use crate::laws::twisting::{Twisting, TwistingModel};
 use crate::engine::resources::ContactHistory;
 use crate::laws::materials::PairParams;
 
-/// Geometry of an overlapping contact (docs/physics.md §1).
+/// Geometry of a contact (docs/physics.md §1): overlapping, or a held
+/// contact (JKR's neck) past touching.
 #[derive(Debug, Clone, Copy)]
 pub struct Geom {
     /// Unit normal from i towards j.
     pub n: DVec3,
     /// Centre distance |ρ| \[m\].
     pub dist: f64,
-    /// Overlap x = s_i + s_j − |ρ| > 0 \[m\].
+    /// Overlap x = s_i + s_j − |ρ| \[m\]: > 0 but in a held contact.
     pub x: f64,
     /// Centre-to-contact-point distances \[m\].
     pub l_i: f64,
@@ -281,8 +282,9 @@ pub struct Eval {
 /// `RT`: whether the scene uses any rolling/twisting law; when false that
 /// code is compiled out of the kernel.
 /// `exact`: `contact_onset: Exact` (never for bonded pairs, which are not
-/// released mid-step): the normal force and the tangential dashpot act only
-/// over the part of the kick in which the pair overlaps.
+/// released mid-step, nor for a held contact, which is not released at
+/// touching: see [`exact_applies`]): the normal force and the tangential
+/// dashpot act only over the part of the kick in which the pair overlaps.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 pub fn evaluate<const RT: bool>(
@@ -519,6 +521,15 @@ pub fn release_work(hist: &ContactHistory, u_half: DVec3, h: f64) -> f64 {
     0.5 * f * dir.dot(u_half) * h
 }
 
+/// Whether `contact_onset: Exact`'s window applies to a contact with this
+/// history: not to a held one (JKR) already made, whose force does not
+/// vanish at touching; only its onset falls inside a kick. Callers test
+/// `exact` first, so runs without `Exact` never read the law here.
+#[inline(always)]
+pub fn exact_applies(p: &PairParams, hist: &ContactHistory) -> bool {
+    !(hist.active && p.normal.holds())
+}
+
 /// `contact_onset: Exact` for a pair whose surfaces are apart at this
 /// evaluation (`g.x` ≤ 0) but overlap during part of the kick around it —
 /// about to touch, or just parted: the normal slot's window force, or None
@@ -549,6 +560,8 @@ pub fn evaluate_apart(p: &PairParams, c_n: f64, g: &Geom, un: f64, h: f64) -> Op
 pub struct Tally {
     pub powers: crate::engine::resources::PowerSums,
     pub elastic: crate::engine::resources::ElasticSums,
+    /// Energy that held contacts stored when they snapped off this pass \[J\].
+    pub snap_off: f64,
     pub warn: u64,
     pub severe: u64,
     pub max_frac: f64,
@@ -619,6 +632,7 @@ impl Tally {
     pub fn merge(mut self, o: Tally) -> Tally {
         self.powers.add(&o.powers);
         self.elastic.add(&o.elastic);
+        self.snap_off += o.snap_off;
         self.warn += o.warn;
         self.severe += o.severe;
         if o.max_frac > self.max_frac {
@@ -639,6 +653,7 @@ impl Tally {
     ) -> Result<(), crate::engine::error::SimError> {
         res.powers.add(&self.powers);
         res.elastic.add(&self.elastic);
+        res.ledger.snap_off += self.snap_off;
         let gc = &mut res.guards;
         gc.warn_events += self.warn;
         gc.severe_events += self.severe;
