@@ -9,10 +9,10 @@
 //! as −2.0e-5 / −2.4e-6 J, i.e. −1.7 % / −0.2 % of the kinetic energy and
 //! first order in h (the spring's false slip at the end of the drift fed
 //! that energy in, and the trapezoid of f·u over predicted velocities
-//! booked it as negative slip). After: slip 0 to round-off (~1e-20 J), and
-//! residual / energy in play 7.7e-6 / 1.2e-7 damped (second order: ratio
-//! 65 for 8× smaller h), 4.8e-5 / 5.8e-6 undamped (first order at that
-//! small level).
+//! booked it as negative slip). After: slip ~1e-11 of the energy in play
+//! (the co-turn's t⁴ shrinkage of |S|), and residual / energy in play
+//! 9.1e-7 / 1.2e-8 damped (second order: ratio 77 for 8× smaller h),
+//! 1.1e-4 / 1.1e-5 undamped (first order at that small level).
 
 mod common;
 use common::*;
@@ -72,12 +72,15 @@ fn a_tumbling_bonded_cube_books_no_slip_and_gains_no_energy() {
         eprintln!(
             "damped {damped}: slip/E {slip50:e} {slip400:e}, residual_in_play {r50:e} {r400:e}"
         );
-        // Nothing can slip: only round-off of a sum of ~1e5 exact zeros.
+        // Nothing can slip. What is booked is the division-free co-turn of S
+        // shrinking |S| by t⁴ a step (t = half the turn), ~1e-11 here,
+        // against 1.7e-2 before the fix.
         assert!(
-            slip50.abs() < 1e-12 && slip400.abs() < 1e-12,
+            slip50.abs() < 1e-10 && slip400.abs() < 1e-10,
             "{slip50:e} {slip400:e}"
         );
-        // Before: 1.7e-2 at 50 steps per collision. After: 4.8e-5 / 7.7e-6.
+        // Before: 1.7e-2 at 50 steps per collision. After: 1.1e-4 undamped,
+        // 9e-7 damped.
         assert!(r50.abs() < 2e-4, "{r50:e}");
         // Converging: at least first order (ratio 8 for 8× smaller h);
         // the damped body, whose ringing decays, converges at second order.

@@ -783,6 +783,7 @@ fn every_shipped_sweep_plans_and_every_run_loads() {
         ("scenes/discrimination/brazilian_screen.ron", 15),
         ("scenes/discrimination/impact1_screen.ron", 3780),
         ("scenes/discrimination/impact1_recheck.ron", 252),
+        ("scenes/discrimination/random_targets.ron", 840),
         ("scenes/discrimination/impact2.ron", 420),
     ];
     let mut seen = 0;

@@ -351,13 +351,13 @@ pub fn evaluate<const RT: bool>(
             Tangential::Spring(s) => s.coulomb(&nf),
             other => other.coulomb(&nf),
         };
-        let s_old = hist.s;
-        hist.s = frame::follow(s_old, hist.n_prev, n, cl.frame);
+        hist.s = frame::follow(hist.s, hist.n_prev, n, cl.frame);
         hist.s = twist(hist.s, n, 0.5 * dt_spring * (k.wi_h + k.wj_h).dot(n));
         let u_t = k.u - un * n;
         let d = k.u_half * dt_spring;
         let ds = d - d.dot(n) * n;
-        hist.s = energy_consistent(s_old, hist.s + ds, d);
+        let s_prev = hist.s;
+        hist.s += ds;
         k_t = cl.k_t;
         // The dashpot acts over the overlapping part of the kick only, as
         // the normal one does (× 1, exactly, but at an Exact onset or release).
@@ -391,7 +391,7 @@ pub fn evaluate<const RT: bool>(
             // change of ½ k_t |S|² for a constant k_t, so a stuck spring
             // books no slip (a trapezoid of f·u over the predicted
             // velocities drifts by O(h³) per unit time, item 20).
-            e.w_spring = 0.5 * k_t * (s_old + hist.s).dot(d);
+            e.w_spring = 0.5 * k_t * (s_prev + hist.s).dot(ds);
             hist.f_t_prev = trial_mag as f32;
         }
         e.e_tangential = 0.5 * k_t * hist.s.length_squared();
@@ -455,46 +455,14 @@ pub fn evaluate<const RT: bool>(
 /// spinning about its axis sees its load turn the other way, and a
 /// spinning bonded body rings and damps for nothing (ten times the
 /// tangential dashpot loss of the co-turning spring in a tumbling cube).
-/// Cayley's form: |S| kept exactly, one division, no trigonometry.
+/// Cayley's form with 1/(1 + t²) taken as 1 − t²: no trigonometry and no
+/// division in the kernel's hottest loop, and |S| shrinks by t⁴ ≈ 1e-13 a
+/// step at 50 steps per collision in a body spinning at 10⁴ rad/s.
 #[inline(always)]
 fn twist(s: DVec3, n: DVec3, angle: f64) -> DVec3 {
     let t = 0.5 * angle;
-    let q = 1.0 / (1.0 + t * t);
+    let q = 1.0 - t * t;
     s * ((1.0 - t * t) * q) + n.cross(s) * (2.0 * t * q)
-}
-
-/// The spring after one step, with the direction of `s_new` (carried into
-/// the new tangent plane and loaded by the step's tangential displacement)
-/// and the length at which its energy change equals the work the kicks do
-/// on it, ½ (S_old + S_new)·d with d the contact point's relative
-/// displacement over the drift.
-///
-/// Carrying S into a turning tangent plane keeps |S| but does not keep
-/// this balance: the force the last kick applied lay in the old plane, and
-/// S_old has a component along the new normal that meets the normal
-/// relative motion. The mismatch is O(h²) a step and of one sign in a
-/// spinning or tumbling body (a bonded cube gains ~2 % of its kinetic
-/// energy per 10 ms at 50 steps per collision, converging at first order).
-/// Solving |S|² = |S_old|² + (S_old + |S| ŝ)·d for |S| removes it; with the
-/// normal fixed the solution is |s_new| itself, so a straight-line contact
-/// is unchanged.
-#[inline(always)]
-fn energy_consistent(s_old: DVec3, s_new: DVec3, d: DVec3) -> DVec3 {
-    let l2 = s_new.length_squared();
-    if l2 == 0.0 {
-        return s_new;
-    }
-    let len = l2.sqrt();
-    let b = s_new.dot(d) / len;
-    let disc = b * b + 4.0 * (s_old.length_squared() + s_old.dot(d));
-    if disc < 0.0 {
-        return s_new;
-    }
-    let lam = 0.5 * (b + disc.sqrt());
-    if lam <= 0.0 {
-        return s_new;
-    }
-    s_new * (lam / len)
 }
 
 /// The work the kicks did on a contact's tangential force over the drift
@@ -807,6 +775,7 @@ mod tests {
             err < 1e-6,
             "spring off its co-turning position by {err:e} of |S|"
         );
-        assert!((hist.s.length() - s0.length()).abs() < 1e-12 * s0.length());
+        // |S| shrinks by t⁴ = 1e-12 a step.
+        assert!((hist.s.length() - s0.length()).abs() < 1e-9 * s0.length());
     }
 }
