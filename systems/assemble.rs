@@ -79,8 +79,12 @@ impl Simulation {
                     normal: w.normal,
                     velocity: w.velocity,
                     material: MaterialId(w.material),
+                    shape: w.shape.clone(),
+                    spin: w.spin,
+                    angle: 0.0,
                 },
                 WallForce::default(),
+                WallTorque::default(),
             ));
         }
         let r_min = built

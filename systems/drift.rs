@@ -94,11 +94,7 @@ impl System for Drift {
                 );
             }
         }
-        for k in 0..res.walls.len() {
-            let v = res.walls.velocity[k];
-            res.walls.point[k] += v * h;
-            res.walls.force[k] = DVec3::ZERO;
-        }
+        res.walls.advance(h);
         res.time += h;
         Ok(())
     }

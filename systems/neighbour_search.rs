@@ -4,8 +4,9 @@
 //! that non-contact laws ask for) are listed; the lists are rebuilt only when
 //! some particle has moved more than half the skin since the last rebuild
 //! (two particles closing on each other then still cannot meet unlisted), when
-//! a wall has moved half the skin along its normal, or when the particle set
-//! changed. On a rebuild the contact history of surviving pairs is carried
+//! a wall's surface may have moved half the skin (a plane along its normal,
+//! a primitive by its shift plus its turn times its reach), or when the
+//! particle set changed. On a rebuild the contact history of surviving pairs is carried
 //! over by a linear merge on pair keys, so a rebuild never changes results.
 //!
 //! The grid is dense over the particles' bounding box with cells at least one
@@ -24,11 +25,14 @@ use crate::engine::resources::{
     pair_key,
 };
 use crate::engine::schedule::{Stage, System};
+use crate::engine::walls::WallShape;
 
 pub struct NeighbourSearch {
     /// Positions and wall points at the last rebuild.
     ref_pos: Vec<DVec3>,
     ref_wall: Vec<DVec3>,
+    /// Wall angles at the last rebuild.
+    ref_angle: Vec<f64>,
     /// Whether wall candidates are needed (wall contact scheduled).
     walls: bool,
     /// Whether particle pairs are needed.
@@ -44,6 +48,7 @@ impl NeighbourSearch {
         NeighbourSearch {
             ref_pos: Vec::new(),
             ref_wall: Vec::new(),
+            ref_angle: Vec::new(),
             walls,
             pairs,
             cell_of: Vec::new(),
@@ -90,7 +95,10 @@ impl System for NeighbourSearch {
 impl NeighbourSearch {
     fn needs_rebuild(&self, res: &Resources) -> bool {
         let st = &res.state;
-        if self.ref_pos.len() != st.len() || self.ref_wall.len() != res.walls.len() {
+        if self.ref_pos.len() != st.len()
+            || self.ref_wall.len() != res.walls.len()
+            || self.ref_angle.len() != res.walls.len()
+        {
             return true;
         }
         let limit = 0.25 * res.params.skin * res.params.skin;
@@ -114,8 +122,26 @@ impl NeighbourSearch {
             return true;
         }
         let half_skin = 0.5 * res.params.skin;
-        (0..res.walls.len()).any(|k| {
-            ((res.walls.point[k] - self.ref_wall[k]).dot(res.walls.normal[k])).abs() > half_skin
+        let ws = &res.walls;
+        (0..ws.len()).any(|k| {
+            let shift = ws.point[k] - self.ref_wall[k];
+            // How far the surface can have moved: a plane along its normal,
+            // a primitive anywhere, plus what turning by Δθ sweeps at its
+            // farthest point (nothing for a drum about its own axis).
+            let moved = if matches!(ws.shape[k], WallShape::Plane) {
+                shift.dot(ws.normal[k]).abs()
+            } else {
+                shift.length()
+            };
+            let dtheta = (ws.angle[k] - self.ref_angle[k]).abs();
+            let turned = if ws.symmetric[k] || dtheta == 0.0 {
+                0.0
+            } else {
+                dtheta * ws.bound[k]
+            };
+            // NaN (a broken wall state) rebuilds too; the guards report it.
+            let sweep = moved + turned;
+            sweep > half_skin || sweep.is_nan()
         })
     }
 
@@ -137,6 +163,8 @@ impl NeighbourSearch {
         self.ref_pos.extend(res.state.dy.iter().map(|d| d.pos));
         self.ref_wall.clear();
         self.ref_wall.extend_from_slice(&res.walls.point);
+        self.ref_angle.clear();
+        self.ref_angle.extend_from_slice(&res.walls.angle);
         debug_assert_eq!(self.ref_pos.len(), n);
     }
 
@@ -378,11 +406,16 @@ fn build_wall_pairs(res: &Resources, skin: f64) -> Vec<(u32, u16)> {
         };
         for w in 0..ws.len() {
             // A driven particle moving with the wall never changes its contact.
-            if held == Some(ws.velocity[w]) {
+            if held == Some(ws.velocity[w]) && !ws.spins(w) {
                 continue;
             }
-            let d = (x - ws.point[w]).dot(ws.normal[w]);
-            if d - r < skin && d > -r {
+            let near = if matches!(ws.shape[w], WallShape::Plane) {
+                let d = (x - ws.point[w]).dot(ws.normal[w]);
+                d - r < skin && d > -r
+            } else {
+                ws.nearest(w, x).within(r + skin)
+            };
+            if near {
                 v.push((s as u32, w as u16));
             }
         }

@@ -170,8 +170,9 @@ impl Output {
                 let f = res.walls.force[k];
                 let p = res.walls.point[k];
                 let n = res.walls.normal[k];
+                let m = res.walls.torque[k];
                 w.row(&format!(
-                    "{},{step},{},{},{},{},{},{},{},{},{},{}",
+                    "{},{step},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
                     Num(t),
                     res.walls.name[k],
                     Num(f.x),
@@ -182,7 +183,11 @@ impl Output {
                     Num(p.z),
                     Num(n.x),
                     Num(n.y),
-                    Num(n.z)
+                    Num(n.z),
+                    Num(m.x),
+                    Num(m.y),
+                    Num(m.z),
+                    Num(res.walls.angle[k])
                 ))?;
             }
         }
@@ -311,7 +316,7 @@ impl System for Output {
         }
         let headers = [
             energy_header(),
-            "time,step,wall,fx,fy,fz,px,py,pz,nx,ny,nz".to_string(),
+            "time,step,wall,fx,fy,fz,px,py,pz,nx,ny,nz,tx,ty,tz,angle".to_string(),
             "time,step,a,b,mode,strain,normal_force,tangential_force,energy".to_string(),
         ];
         let resume = self.resume.take();

@@ -1,9 +1,13 @@
-//! `wall_contact`: the same SSDEM laws between particles and plane walls.
+//! `wall_contact`: the same SSDEM laws between particles and walls.
 //!
-//! A wall has infinite mass (μ = m_p), its velocity enters the relative
-//! velocity, and the geometry is docs/physics.md §1's: l_p = s_p − x, l_n = 0.
-//! Each wall's received force (the opposite of what it exerts) is summed in
-//! (particle id, wall) order — the Brazilian test reads it from `walls.csv`.
+//! A wall has infinite mass (μ = m_p), its velocity at the contact point
+//! (translation plus spin × lever) and its spin enter the relative
+//! kinematics, and the geometry is docs/physics.md §1's: l_p = s_p − x,
+//! l_n = 0, along the normal of the wall's closest feature (a plane's
+//! normal; a primitive's face, edge or rim: `crate::engine::walls`). Each
+//! wall's received force and torque about its anchor (the opposite of what
+//! it exerts) are summed in (particle id, wall) order — the Brazilian test
+//! reads the force from `walls.csv`.
 
 use glam::DVec3;
 use rayon::prelude::*;
@@ -15,6 +19,7 @@ use crate::engine::error::SimError;
 use crate::engine::par::CHUNK;
 use crate::engine::resources::{ContactHistory, FrictionOrder, PairOut, Resources};
 use crate::engine::schedule::{Need, Stage, System};
+use crate::engine::walls::WallShape;
 
 /// `WallContact` takes no parameters: the laws come from the material pairs.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
@@ -66,14 +71,34 @@ fn run<const RT: bool, const LEDGER: bool>(res: &mut Resources) -> Tally {
     let guards = &res.params.guards;
     let want_orders = res.friction_orders;
     let exact = res.params.exact_onset;
-    let eval = |k: usize, hist: &mut ContactHistory, t: &mut Tally| -> Option<(PairOut, FrictionOrder)> {
+    let eval = |k: usize, hist: &mut ContactHistory, t: &mut Tally| -> Option<(PairOut, FrictionOrder, DVec3)> {
         let s = wl.slot[k] as usize;
         let w = wl.wall[k] as usize;
         let d = &st.dy[s];
         let r = st.radius[s];
-        let nrm = ws.normal[w];
-        let dist = (d.pos - ws.point[w]).dot(nrm);
-        let vw = ws.velocity[w];
+        // A plane keeps its original arithmetic; a primitive contacts at its
+        // closest feature, moving with the wall's rigid motion there.
+        let (dist, nrm, vw, ww, q) = if matches!(ws.shape[w], WallShape::Plane) {
+            let nrm = ws.normal[w];
+            let dist = (d.pos - ws.point[w]).dot(nrm);
+            let q = d.pos - dist * nrm;
+            let vw = if ws.spins(w) {
+                ws.velocity_at(w, q)
+            } else {
+                ws.velocity[w]
+            };
+            (dist, nrm, vw, ws.spin[w], q)
+        } else {
+            let hit = ws.nearest(w, d.pos);
+            if hit.one_sided && hit.dist <= -r {
+                // Straddles no more: past the face from behind.
+                if hist.active {
+                    *hist = ContactHistory::default();
+                }
+                return None;
+            }
+            (hit.dist, hit.n, ws.velocity_at(w, hit.q), ws.spin[w], hit.q)
+        };
         let Some(g) = Geom::wall(dist, r, nrm) else {
             if hist.active {
                 *hist = ContactHistory::default();
@@ -99,6 +124,7 @@ fn run<const RT: bool, const LEDGER: bool>(res: &mut Resources) -> Tally {
                     n: g.n,
                     ..FrictionOrder::default()
                 },
+                q,
             ));
         };
         let kin = Kin::spheres(
@@ -106,11 +132,11 @@ fn run<const RT: bool, const LEDGER: bool>(res: &mut Resources) -> Tally {
             d.vel_pred,
             vw,
             d.omega_pred,
-            DVec3::ZERO,
+            ww,
             d.vel,
             vw,
             d.omega,
-            DVec3::ZERO,
+            ww,
         );
         let e = evaluate::<RT>(
             materials.by_index(wl.mat[k] as usize),
@@ -127,23 +153,28 @@ fn run<const RT: bool, const LEDGER: bool>(res: &mut Resources) -> Tally {
         );
         if LEDGER {
             t.add_eval(&e);
-            t.powers.walls += e.f.dot(vw);
+            // The wall's work: its force at the contact point's velocity,
+            // and the couples it exerts (−m_j on the particle) at its spin.
+            t.powers.walls += e.f.dot(vw) - e.m_j.dot(ww);
         }
         t.guard_scaled(g.x, r, || (st.id[s], u64::MAX - w as u64), guards);
         Some((
             PairOut {
                 f: e.f,
                 m_i: e.m_i,
-                m_j: DVec3::ZERO,
+                m_j: e.m_j,
             },
             FrictionOrder {
                 n: g.n,
                 roll_cap: e.roll_cap,
                 twist_cap: e.twist_cap,
             },
+            q,
         ))
     };
     let n = hist.len();
+    // Contact points, for the torque on each wall.
+    let mut at = vec![DVec3::ZERO; n];
     let tally = if res.params.parallel && n > CHUNK {
         let mut fr: Vec<Option<&mut [FrictionOrder]>> = if want_orders {
             friction.chunks_mut(CHUNK).map(Some).collect()
@@ -154,13 +185,16 @@ fn run<const RT: bool, const LEDGER: bool>(res: &mut Resources) -> Tally {
         let parts: Vec<Tally> = hist
             .par_chunks_mut(CHUNK)
             .zip(out.par_chunks_mut(CHUNK))
+            .zip(at.par_chunks_mut(CHUNK))
             .zip(fr.into_par_iter())
             .enumerate()
-            .map(|(c, ((h, o), mut f))| {
+            .map(|(c, (((h, o), a), mut f))| {
                 let mut t = Tally::default();
                 for q in 0..h.len() {
-                    let (po, order) = eval(c * CHUNK + q, &mut h[q], &mut t).unwrap_or_default();
+                    let (po, order, p) =
+                        eval(c * CHUNK + q, &mut h[q], &mut t).unwrap_or_default();
                     o[q] = po;
+                    a[q] = p;
                     if let Some(f) = f.as_deref_mut() {
                         f[q] = order;
                     }
@@ -172,8 +206,9 @@ fn run<const RT: bool, const LEDGER: bool>(res: &mut Resources) -> Tally {
     } else {
         let mut t = Tally::default();
         for k in 0..n {
-            let (po, order) = eval(k, &mut hist[k], &mut t).unwrap_or_default();
+            let (po, order, p) = eval(k, &mut hist[k], &mut t).unwrap_or_default();
             out[k] = po;
+            at[k] = p;
             if want_orders {
                 friction[k] = order;
             }
@@ -188,7 +223,9 @@ fn run<const RT: bool, const LEDGER: bool>(res: &mut Resources) -> Tally {
         let s = slots[k] as usize;
         res.state.dy[s].force += o.f;
         res.state.dy[s].torque += o.m_i;
-        res.walls.force[res.wall_pairs.wall[k] as usize] -= o.f;
+        let w = res.wall_pairs.wall[k] as usize;
+        res.walls.force[w] -= o.f;
+        res.walls.torque[w] += (at[k] - res.walls.point[w]).cross(-o.f) + o.m_j;
     }
     let wl = &mut res.wall_pairs;
     wl.slot = slots;

@@ -706,6 +706,36 @@ fn position_offset_overflow() {
 }
 
 #[test]
+fn wall_cylinder_negative_radius() {
+    scene_case(
+        "wall_cylinder_radius.ron",
+        Exact(22, 86),
+        &["`walls[0].shape.radius`"],
+        &["> 0 m"],
+    );
+}
+
+#[test]
+fn wall_mesh_file_missing() {
+    scene_case(
+        "wall_mesh_missing.ron",
+        Exact(21, 63),
+        &["`walls[0].shape.file`", "no_such_funnel.stl"],
+        &["relative to the scene file"],
+    );
+}
+
+#[test]
+fn wall_shape_with_a_planes_normal() {
+    scene_case(
+        "wall_shape_with_normal.ron",
+        Exact(21, 53),
+        &["`walls[0].normal`", "`walls[0].shape.inner_radius`"],
+        &["belong to a Plane wall only", "must be below `radius`"],
+    );
+}
+
+#[test]
 
 fn wall_normal_overflow() {
     scene_case(
@@ -1657,7 +1687,10 @@ fn corpus_is_covered() {
         "unknown_effect.ron",
         "unknown_field.ron",
         "unknown_material.ron",
+        "wall_cylinder_radius.ron",
+        "wall_mesh_missing.ron",
         "wall_normal_overflow.ron",
+        "wall_shape_with_normal.ron",
         "wrong_tuple_arity.ron",
         "wrong_type_float_for_integer.ron",
         "wrong_type_list_for_string.ron",

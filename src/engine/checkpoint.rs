@@ -47,7 +47,7 @@ use crate::engine::sim::Simulation;
 use crate::io::output::StreamMark;
 
 pub const MAGIC: &[u8; 8] = b"SINTERCK";
-pub const VERSION: u32 = 3;
+pub const VERSION: u32 = 4;
 /// Bytes of the trailing checksum.
 const SUM: usize = 32;
 /// Largest checkpoint read (a guard against reading a disk image by mistake).
@@ -104,6 +104,8 @@ pub struct Checkpoint {
     pub particles: Vec<(u64, [DVec3; 5])>,
     /// (name, point, received force).
     pub walls: Vec<(String, DVec3, DVec3)>,
+    /// (name, angle turned, received torque) of the same walls.
+    pub wall_motion: Vec<(String, f64, DVec3)>,
     /// (id a, id b, intact).
     pub bonds: Vec<(u64, u64, bool)>,
     pub pair_history: Vec<(u64, ContactHistory)>,
@@ -175,6 +177,15 @@ pub fn capture(sim: &mut Simulation) -> Checkpoint {
             )
         })
         .collect();
+    let wall_motion = (0..res.walls.len())
+        .map(|k| {
+            (
+                res.walls.name[k].clone(),
+                res.walls.angle[k],
+                res.walls.torque[k],
+            )
+        })
+        .collect();
     let bonds = (0..res.bonds.len())
         .map(|k| {
             let (a, b) = crate::engine::resources::key_ids(res.bonds.key[k]);
@@ -209,6 +220,7 @@ pub fn capture(sim: &mut Simulation) -> Checkpoint {
         dt: res.params.dt,
         particles,
         walls,
+        wall_motion,
         bonds,
         pair_history,
         wall_history,
@@ -385,10 +397,21 @@ pub fn restore_from(
             .iter()
             .map(|(n, p, f)| (n.as_str(), (*p, *f)))
             .collect();
-        for (wall, force) in world.query_mut::<(&mut Wall, &mut WallForce)>() {
+        let motion: std::collections::BTreeMap<&str, (f64, DVec3)> = c
+            .wall_motion
+            .iter()
+            .map(|(n, a, t)| (n.as_str(), (*a, *t)))
+            .collect();
+        for (wall, force, torque) in
+            world.query_mut::<(&mut Wall, &mut WallForce, &mut WallTorque)>()
+        {
             if let Some((p, f)) = walls.get(wall.name.as_str()) {
                 wall.point = *p;
                 force.0 = *f;
+            }
+            if let Some((a, t)) = motion.get(wall.name.as_str()) {
+                wall.angle = *a;
+                torque.0 = *t;
             }
         }
         let intact: std::collections::BTreeMap<(u64, u64), bool> =
@@ -450,20 +473,12 @@ pub fn restore_from(
 fn fill_dense_state(sim: &mut Simulation) {
     let (world, res) = sim.entities_and_resources();
     crate::engine::sync::rebuild_state(world, &mut res.state);
-    let mut walls: Vec<(hecs::Entity, Wall, DVec3)> = world
-        .query::<(hecs::Entity, &Wall, &WallForce)>()
+    let walls: Vec<(hecs::Entity, Wall, DVec3, DVec3)> = world
+        .query::<(hecs::Entity, &Wall, &WallForce, &WallTorque)>()
         .iter()
-        .map(|(e, w, f)| (e, w.clone(), f.0))
+        .map(|(e, w, f, t)| (e, w.clone(), f.0, t.0))
         .collect();
     // Name order, as `drift` gathers them.
-    walls.sort_by(|a, b| a.1.name.cmp(&b.1.name));
-    let ws = &mut res.walls;
-    ws.entity = walls.iter().map(|w| w.0).collect();
-    ws.name = walls.iter().map(|w| w.1.name.clone()).collect();
-    ws.point = walls.iter().map(|w| w.1.point).collect();
-    ws.normal = walls.iter().map(|w| w.1.normal.normalize()).collect();
-    ws.velocity = walls.iter().map(|w| w.1.velocity).collect();
-    ws.material = walls.iter().map(|w| w.1.material.0).collect();
-    ws.force = walls.iter().map(|w| w.2).collect();
+    crate::engine::walls::fill(&mut res.walls, walls);
     crate::engine::bonds::refresh(world, res);
 }

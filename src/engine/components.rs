@@ -85,25 +85,42 @@ impl Motion {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Slot(pub u32);
 
-/// An infinite plane wall. Particles on the side the normal points to are
-/// outside the wall; contact happens when a sphere crosses the plane.
+/// A wall: an infinite plane (particles on the side the normal points to
+/// are outside it; contact happens when a sphere crosses the plane) or one
+/// of the finite primitives of `crate::engine::walls`, moving rigidly.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Wall {
     /// Name from the scene (used in `walls.csv`).
     pub name: String,
-    /// A point on the plane \[m\]; moves with `velocity`.
+    /// The anchor \[m\]: a point on the plane, or the origin of the
+    /// primitive's frame (its rotation centre); moves with `velocity`.
     pub point: DVec3,
-    /// Unit normal pointing into the region where particles live.
+    /// A plane's unit normal at angle 0, pointing into the region where
+    /// particles live (for other shapes, their axis or normal, for outputs).
     pub normal: DVec3,
     /// Prescribed velocity \[m/s\].
     pub velocity: DVec3,
     /// Material of the wall surface.
     pub material: MaterialId,
+    /// The geometry in the wall's frame. Default: the plane.
+    #[serde(default)]
+    pub shape: crate::engine::walls::WallShape,
+    /// Prescribed angular velocity about the anchor \[rad/s\].
+    #[serde(default)]
+    pub spin: DVec3,
+    /// Angle turned so far about `spin` \[rad\].
+    #[serde(default)]
+    pub angle: f64,
 }
 
 /// Net force the particles exert on a wall during the last force evaluation \[N\].
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct WallForce(pub DVec3);
+
+/// Net torque the particles exert on a wall about its anchor during the
+/// last force evaluation \[N m\].
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct WallTorque(pub DVec3);
 
 /// How a bond fails in tension.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

@@ -16,3 +16,4 @@ pub mod sim;
 pub mod sync;
 pub mod testkit;
 pub mod timestep;
+pub mod walls;

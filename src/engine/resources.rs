@@ -250,6 +250,22 @@ pub struct WallState {
     pub material: Vec<u16>,
     /// Force the particles exert on each wall in the current evaluation \[N\].
     pub force: Vec<DVec3>,
+    /// Their torque about the wall's anchor (`point`) \[N m\].
+    pub torque: Vec<DVec3>,
+    /// Geometry in each wall's frame (`crate::engine::walls`).
+    pub shape: Vec<crate::engine::walls::WallShape>,
+    /// A plane's normal at angle 0 (`normal` is the current one).
+    pub normal0: Vec<DVec3>,
+    /// Prescribed angular velocity about the anchor \[rad/s\].
+    pub spin: Vec<DVec3>,
+    /// Angle turned so far \[rad\], and the rotation it makes (and its inverse).
+    pub angle: Vec<f64>,
+    pub rot: Vec<glam::DQuat>,
+    pub rot_inv: Vec<glam::DQuat>,
+    /// How far from the anchor the surface reaches \[m\] (∞ for a plane).
+    pub bound: Vec<f64>,
+    /// The rotation leaves the surface in place (a drum about its axis).
+    pub symmetric: Vec<bool>,
 }
 
 impl WallState {

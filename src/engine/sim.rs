@@ -1,6 +1,7 @@
 //! A simulation: the world, the shared resources and the schedule built
 //! from a loaded scene, and the step loop.
 
+use crate::engine::walls::WallShape;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -207,8 +208,13 @@ impl Simulation {
             });
             near_particle
                 || (0..ws.len()).any(|w| {
-                    let gap = (xp - ws.point[w]).dot(ws.normal[w]) - rp;
-                    gap < reach * (vp - ws.velocity[w]).length()
+                    let (gap, vw) = if matches!(ws.shape[w], WallShape::Plane) {
+                        ((xp - ws.point[w]).dot(ws.normal[w]) - rp, ws.velocity[w])
+                    } else {
+                        let h = ws.nearest(w, xp);
+                        (h.dist.abs() - rp, ws.velocity_at(w, h.q))
+                    };
+                    gap < reach * (vp - vw).length()
                 })
         })
     }

@@ -35,24 +35,24 @@ pub fn gather(world: &mut hecs::World, st: &mut ParticleState) {
     }
 }
 
-/// Walls, indexed by name order (never spawn history).
+/// Walls, indexed by name order (never spawn history). The force and
+/// torque sums of the current evaluation stay when the wall set is unchanged.
 pub fn gather_walls(world: &mut hecs::World, res: &mut Resources) {
-    let mut walls: Vec<(hecs::Entity, Wall)> = world
+    let walls: Vec<(hecs::Entity, Wall, DVec3, DVec3)> = world
         .query::<(hecs::Entity, &Wall)>()
         .iter()
-        .map(|(e, w)| (e, w.clone()))
+        .map(|(e, w)| (e, w.clone(), DVec3::ZERO, DVec3::ZERO))
         .collect();
-    walls.sort_by(|a, b| a.1.name.cmp(&b.1.name));
-    let ws = &mut res.walls;
     let n = walls.len();
-    ws.entity = walls.iter().map(|w| w.0).collect();
-    ws.name = walls.iter().map(|w| w.1.name.clone()).collect();
-    ws.point = walls.iter().map(|w| w.1.point).collect();
-    ws.normal = walls.iter().map(|w| w.1.normal.normalize()).collect();
-    ws.velocity = walls.iter().map(|w| w.1.velocity).collect();
-    ws.material = walls.iter().map(|w| w.1.material.0).collect();
-    if ws.force.len() != n {
-        ws.force = vec![DVec3::ZERO; n];
+    let ws = &mut res.walls;
+    let (force, torque) = (
+        std::mem::take(&mut ws.force),
+        std::mem::take(&mut ws.torque),
+    );
+    crate::engine::walls::fill(ws, walls);
+    if force.len() == n && torque.len() == n {
+        ws.force = force;
+        ws.torque = torque;
     }
 }
 
@@ -78,6 +78,10 @@ pub fn write_back(world: &mut hecs::World, res: &Resources) {
         let e = res.walls.entity[k];
         if let Ok(mut wall) = world.get::<&mut Wall>(e) {
             wall.point = res.walls.point[k];
+            wall.angle = res.walls.angle[k];
+        }
+        if let Ok(mut t) = world.get::<&mut WallTorque>(e) {
+            t.0 = res.walls.torque[k];
         }
         if let Ok(mut f) = world.get::<&mut WallForce>(e) {
             f.0 = res.walls.force[k];

@@ -11,12 +11,15 @@
 //!   table), `id` (I64), `projectile` (I32 0/1). Every intact bond is a line
 //!   cell between its two particle points, in bond-table (pair-key) order,
 //!   with cell data `strain`.
-//! * `vtk/walls_{k:06}.vtp` (only when the scene has walls): one square per
-//!   wall, centred on the particles' bounding box projected onto the wall
+//! * `vtk/walls_{k:06}.vtp` (only when the scene has walls): a finite wall
+//!   (rectangle, disk, cylinder, cone, mesh) as its triangles where it
+//!   stands, and a plane as one square, centred on the particles' bounding box projected onto the wall
 //!   and 1.2 times the box's footprint on it across, because a wall is an
 //!   infinite plane and its stored point may lie anywhere on it. Cell data
 //!   `wall` (index, in the order of the walls' rows in `walls.csv`),
-//!   `normal` and `force` (on the wall, from the particles).
+//!   `normal` (a primitive's axis or face normal), `force` and `torque`
+//!   (about the wall's anchor; on the wall, from the particles), one tuple
+//!   per polygon.
 //!
 //! Both carry field data `TimeValue` and `step`.
 //!
@@ -34,6 +37,8 @@ use std::io;
 use std::path::Path;
 
 use glam::DVec3;
+
+use crate::engine::walls::WallShape;
 
 use crate::engine::resources::Resources;
 use crate::io::csv::{Csv, Options};
@@ -179,22 +184,40 @@ pub fn walls_polydata(res: &Resources) -> PolyData {
         field_data: time_fields(res),
         ..PolyData::default()
     };
-    let mut normals = Vec::with_capacity(w.len());
-    let mut forces = Vec::with_capacity(w.len());
+    let (mut index, mut normals, mut forces, mut torques) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for k in 0..w.len() {
         let n = w.normal[k];
-        let (point, half) = wall_square(w.point[k], n, frame);
-        let first = pd.points.len() as u32;
-        pd.points
-            .extend(plane_quad(point.to_array(), n.to_array(), half));
-        pd.polys.push((first..first + 4).collect());
-        normals.push(n.to_array());
-        forces.push(w.force[k].to_array());
+        let mut cells = 0;
+        if matches!(w.shape[k], WallShape::Plane) {
+            let (point, half) = wall_square(w.point[k], n, frame);
+            let first = pd.points.len() as u32;
+            pd.points
+                .extend(plane_quad(point.to_array(), n.to_array(), half));
+            pd.polys.push((first..first + 4).collect());
+            cells = 1;
+        } else {
+            // A primitive as its triangles, one polygon each, every one
+            // carrying the wall's row.
+            for t in crate::engine::walls::draw::triangles(&w.shape[k]) {
+                let first = pd.points.len() as u32;
+                pd.points.extend(t.map(|q| w.to_world(k, q).to_array()));
+                pd.polys.push(vec![first, first + 1, first + 2]);
+                cells += 1;
+            }
+        }
+        for _ in 0..cells {
+            index.push(k as i32);
+            normals.push(n.to_array());
+            forces.push(w.force[k].to_array());
+            torques.push(w.torque[k].to_array());
+        }
     }
     pd.poly_data = vec![
-        DataArray::scalars_i32("wall", (0..w.len() as i32).collect()),
+        DataArray::scalars_i32("wall", index),
         DataArray::vectors_f64("normal", &normals),
         DataArray::vectors_f64("force", &forces),
+        DataArray::vectors_f64("torque", &torques),
     ];
     pd
 }

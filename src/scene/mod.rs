@@ -9,6 +9,7 @@ pub mod memory;
 pub mod ron_cst;
 pub mod schema;
 mod validate;
+pub mod wall_shape;
 
 use std::path::{Path, PathBuf};
 

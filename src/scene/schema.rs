@@ -8,6 +8,8 @@ use std::collections::BTreeMap;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
+pub use super::wall_shape::{Caps, SideSpec, WallShapeSpec};
+
 /// A whole scene file.
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
@@ -35,7 +37,7 @@ pub struct Scene {
     /// Groups of particles.
     #[serde(default)]
     pub bodies: Vec<BodySpec>,
-    /// Infinite plane walls.
+    /// Walls: planes and finite primitives.
     #[serde(default)]
     pub walls: Vec<WallSpec>,
     /// Projectiles aimed at bodies.
@@ -480,20 +482,37 @@ impl Default for BondDampingSpec {
     }
 }
 
-/// An infinite plane wall.
+/// A wall: an infinite plane (`point`, `normal`; the default shape) or a
+/// finite primitive given by `shape`, translating at `velocity` and turning
+/// at `angular_velocity` about its anchor.
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct WallSpec {
     /// Name in `walls.csv`. Default `wall<i>`.
     #[serde(default)]
     pub name: Option<String>,
-    /// A point on the plane \[m\].
-    pub point: DVec3,
-    /// Normal pointing towards the particles (normalised at load).
-    pub normal: DVec3,
+    /// A plane's point \[m\] (Plane walls only, where it is required).
+    #[serde(default)]
+    pub point: Option<DVec3>,
+    /// A plane's normal, pointing towards the particles (normalised at load;
+    /// Plane walls only, where it is required).
+    #[serde(default)]
+    pub normal: Option<DVec3>,
+    /// Geometry. Default `Plane`.
+    #[serde(default)]
+    pub shape: WallShapeSpec,
     /// Prescribed velocity \[m/s\]. Default 0.
     #[serde(default)]
     pub velocity: DVec3,
+    /// Prescribed angular velocity \[rad/s\] about an axis through
+    /// `rotation_center` (the vector's direction; right-handed). Default 0.
+    #[serde(default)]
+    pub angular_velocity: DVec3,
+    /// The point the wall turns about \[m\]. Default: the shape's anchor —
+    /// a plane's `point`, a rectangle's or disk's `center`, a cylinder's or
+    /// cone's `axis_point`, the centre of a mesh's bounding box.
+    #[serde(default)]
+    pub rotation_center: Option<DVec3>,
     /// Surface material.
     pub material: String,
     /// Peak force this wall is expected to carry \[N\] (a loading plate), for

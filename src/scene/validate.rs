@@ -472,9 +472,7 @@ pub fn scene(s: &Scene, loc: &Locator) -> Result<(), SceneError> {
     }
     for (i, w) in s.walls.iter().enumerate() {
         let p = format!("walls[{i}]");
-        c.vec(&format!("{p}.point"), w.point);
-        c.nonzero_vec(&format!("{p}.normal"), w.normal);
-        c.vec(&format!("{p}.velocity"), w.velocity);
+        super::wall_shape::check(&mut c, &p, w);
         if !known(&w.material) {
             c.fail(
                 format!("{p}.material"),

@@ -17,6 +17,7 @@ use super::schema::*;
 use super::{Locator, SceneSource};
 use crate::engine::components::{Motion, TensileLimit};
 use crate::engine::error::{SceneError, SceneIssue};
+use crate::engine::walls::WallShape;
 use crate::laws::materials::MaterialTable;
 
 mod bodies;
@@ -64,10 +65,16 @@ pub struct BuiltBond {
 #[derive(Debug, Clone, PartialEq)]
 pub struct BuiltWall {
     pub name: String,
+    /// A plane's point, or the primitive's anchor (rotation centre).
     pub point: DVec3,
+    /// A plane's normal, or the primitive's axis or face normal.
     pub normal: DVec3,
     pub velocity: DVec3,
     pub material: u16,
+    /// Geometry relative to `point` (`WallShape::Plane` for a plane).
+    pub shape: WallShape,
+    /// Angular velocity about `point` \[rad/s\].
+    pub spin: DVec3,
 }
 
 /// The scene as plain records.
@@ -431,13 +438,18 @@ pub fn build(s: &Scene, src: &SceneSource, loc: &Locator) -> Result<Built, Scene
 
     let mut walls = Vec::new();
     for (i, w) in s.walls.iter().enumerate() {
-        walls.push(BuiltWall {
-            name: w.name.clone().unwrap_or_else(|| format!("wall{i}")),
-            point: w.point,
-            normal: w.normal.normalize(),
-            velocity: w.velocity,
-            material: mat_id(&w.material),
-        });
+        match super::wall_shape::resolve(w, &format!("walls[{i}]"), &dir) {
+            Ok((point, normal, shape)) => walls.push(BuiltWall {
+                name: w.name.clone().unwrap_or_else(|| format!("wall{i}")),
+                point,
+                normal,
+                velocity: w.velocity,
+                material: mat_id(&w.material),
+                shape,
+                spin: w.angular_velocity,
+            }),
+            Err((path, msg)) => issues.push(loc.issue(&path, msg)),
+        }
     }
     {
         let mut names: Vec<&String> = walls.iter().map(|w| &w.name).collect();
@@ -446,16 +458,21 @@ pub fn build(s: &Scene, src: &SceneSource, loc: &Locator) -> Result<Built, Scene
             issues.push(loc.issue("walls", "wall names must be unique"));
         }
     }
-    // Particles behind a wall (centre on the wrong side) are a set-up error.
+    // Particles behind a wall (centre on the wrong side of a plane or of a
+    // one-sided face it straddles) are a set-up error.
     for (i, w) in walls.iter().enumerate() {
-        if let Some(pt) = particles
-            .iter()
-            .find(|pt| (pt.position - w.point).dot(w.normal) < 0.0)
-        {
+        let behind = |pt: &&BuiltParticle| match &w.shape {
+            WallShape::Plane => (pt.position - w.point).dot(w.normal) < 0.0,
+            shape => {
+                let h = shape.nearest(pt.position - w.point, w.normal);
+                h.one_sided && h.dist < 0.0 && h.within(pt.radius)
+            }
+        };
+        if let Some(pt) = particles.iter().find(behind) {
             issues.push(loc.issue(
                 &format!("walls[{i}]"),
                 format!(
-                    "particle {} (body \"{}\") has its centre behind wall \"{}\": walls push particles towards their normal; move the wall or flip its normal",
+                    "particle {} (body \"{}\") has its centre behind wall \"{}\": walls push particles towards their normal (a cylinder or cone towards its `side`); move the wall or flip its normal",
                     pt.id, body_names[pt.body as usize], w.name
                 ),
             ));

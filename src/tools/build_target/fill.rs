@@ -178,11 +178,10 @@ pub fn base(mould: &MouldSpec, scene: &Scene, loaded: &[&BodyFile]) -> Option<f6
     let a = mould.unit_axis();
     let mut top: Option<f64> = None;
     let mut raise = |h: f64| top = Some(top.map_or(h, |t: f64| t.max(h)));
-    for w in &scene.walls {
-        let n = w.normal.normalize_or_zero();
+    for (point, n) in scene.walls.iter().filter_map(|w| w.plane()) {
         // A floor faces up the axis; a tilted or side wall is not something to pour onto.
         if n.dot(a) > 1.0 - 1e-9 {
-            raise((w.point - mould.centre).dot(a));
+            raise((point - mould.centre).dot(a));
         }
     }
     for b in loaded {

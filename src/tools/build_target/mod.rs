@@ -450,7 +450,8 @@ fn prepare_fill(
     let floor = scene
         .walls
         .iter()
-        .any(|w| w.normal.normalize_or_zero().dot(a) > 1.0 - 1e-9);
+        .filter_map(|w| w.plane())
+        .any(|(_, n)| n.dot(a) > 1.0 - 1e-9);
     if !loads_products && !floor {
         issues.push(sloc.issue(
             "walls",
