@@ -10,6 +10,7 @@ use glam::DVec3;
 
 use super::layout::fmt_time;
 use super::{ColorArg, RenderArgs, RenderError};
+use crate::engine::walls::WallShape;
 use crate::io::csv::{Csv, Options};
 
 /// One row of `snapshots.csv`.
@@ -318,11 +319,16 @@ fn read_bonds(path: &Path, p: &Particles) -> Result<Vec<(usize, usize)>, RenderE
 // ---------------------------------------------------------------------------
 // Walls
 
+/// One logged step of `walls.csv`: each wall's anchor and angle by name.
+type WallRow = BTreeMap<String, (DVec3, f64)>;
+
 /// Wall positions over time from `walls.csv`, with their normals.
 pub(super) struct Walls {
-    /// Per logged step (ascending), the position of each wall by name.
-    rows: Vec<(u64, BTreeMap<String, DVec3>)>,
+    /// Per logged step (ascending), the position (anchor) and angle turned of each wall by name.
+    rows: Vec<(u64, WallRow)>,
     normals: BTreeMap<String, DVec3>,
+    /// Finite walls from the run's scene: shape in the wall's frame and spin.
+    shapes: BTreeMap<String, (WallShape, DVec3)>,
 }
 
 impl Walls {
@@ -340,12 +346,18 @@ impl Walls {
             (Some(a), Some(b), Some(c)) => Some([a, b, c]),
             _ => None,
         };
-        let mut rows: Vec<(u64, BTreeMap<String, DVec3>)> = Vec::new();
+        let ca = t.col("angle");
+        let mut rows: Vec<(u64, WallRow)> = Vec::new();
         let mut normals = BTreeMap::new();
         for r in 0..t.rows.len() {
             let step = t.u64(r, cs)?;
             let name = t.rows[r].1.get(cw).cloned().unwrap_or_default();
             let p = DVec3::new(t.f64(r, cx)?, t.f64(r, cy)?, t.f64(r, cz)?);
+            let angle = match ca {
+                Some(c) => t.f64(r, c)?,
+                None => 0.0,
+            };
+            let p = (p, angle);
             if let Some([a, b, c]) = cn {
                 let n = DVec3::new(t.f64(r, a)?, t.f64(r, b)?, t.f64(r, c)?);
                 normals.insert(name.clone(), n);
@@ -363,32 +375,78 @@ impl Walls {
         // A resumed run appends after cutting back, so steps only grow; sort
         // anyway so the nearest-row search below can rely on it.
         rows.sort_by_key(|r| r.0);
-        if cn.is_none() {
-            match normals_from_scene(dir) {
-                Ok(n) => normals = n,
-                Err(why) => {
+        // A file with angles may hold finite walls, whose shapes only the scene has.
+        let mut shapes = BTreeMap::new();
+        if cn.is_none() || ca.is_some() {
+            match scene_walls(dir) {
+                Ok(w) => {
+                    for (name, n, shape, spin) in w {
+                        if cn.is_none() {
+                            normals.insert(name.clone(), n);
+                        }
+                        if !matches!(shape, WallShape::Plane) {
+                            shapes.insert(name, (shape, spin));
+                        }
+                    }
+                }
+                Err(why) if cn.is_none() => {
                     eprintln!("note: walls not drawn: {why}");
                     return Ok(None);
                 }
+                Err(why) => eprintln!("note: walls drawn as planes: {why}"),
             }
         }
-        Ok(Some(Walls { rows, normals }))
+        Ok(Some(Walls {
+            rows,
+            normals,
+            shapes,
+        }))
     }
 
-    /// `(point, normal)` of every wall at the logged step nearest `step`.
-    pub(super) fn at(&self, step: Option<u64>) -> Vec<(DVec3, DVec3)> {
+    /// The outline segments of every finite wall at the logged step
+    /// nearest `step`, where its anchor and angle were then.
+    pub(super) fn outlines_at(&self, step: Option<u64>) -> Vec<[DVec3; 2]> {
+        let Some(row) = self.nearest(step) else {
+            return Vec::new();
+        };
+        let mut out = Vec::new();
+        for (name, (shape, spin)) in &self.shapes {
+            let Some(&(p, angle)) = row.get(name) else {
+                continue;
+            };
+            let rot = match spin.try_normalize() {
+                Some(axis) => glam::DQuat::from_axis_angle(axis, angle),
+                None => glam::DQuat::IDENTITY,
+            };
+            out.extend(
+                crate::engine::walls::draw::outline(shape)
+                    .into_iter()
+                    .map(|[a, b]| [rot * a + p, rot * b + p]),
+            );
+        }
+        out
+    }
+
+    fn nearest(&self, step: Option<u64>) -> Option<&WallRow> {
         let step = step.unwrap_or(u64::MAX);
         let k = self.rows.partition_point(|r| r.0 < step);
         let pick = match (k.checked_sub(1), self.rows.get(k)) {
             (Some(a), Some(b)) if step - self.rows[a].0 <= b.0 - step => a,
             (_, Some(_)) => k,
             (Some(a), None) => a,
-            (None, None) => return Vec::new(),
+            (None, None) => return None,
         };
-        self.rows[pick]
-            .1
-            .iter()
-            .filter_map(|(name, p)| Some((*p, *self.normals.get(name)?)))
+        Some(&self.rows[pick].1)
+    }
+
+    /// `(point, normal)` of every plane wall at the logged step nearest `step`.
+    pub(super) fn at(&self, step: Option<u64>) -> Vec<(DVec3, DVec3)> {
+        let Some(row) = self.nearest(step) else {
+            return Vec::new();
+        };
+        row.iter()
+            .filter(|(name, _)| !self.shapes.contains_key(*name))
+            .filter_map(|(name, p)| Some((p.0, *self.normals.get(name)?)))
             .collect()
     }
 }
@@ -412,7 +470,7 @@ enum NormalsError {
 
 /// Wall normals by name from the scene the run was started from, as
 /// `summary.json` records it (path and `--set` overrides).
-fn normals_from_scene(dir: &Path) -> Result<BTreeMap<String, DVec3>, NormalsError> {
+fn scene_walls(dir: &Path) -> Result<Vec<(String, DVec3, WallShape, DVec3)>, NormalsError> {
     let text =
         std::fs::read_to_string(dir.join("summary.json")).map_err(|_| NormalsError::NoSummary)?;
     let v: serde_json::Value = serde_json::from_str(&text)?;
@@ -443,7 +501,7 @@ fn normals_from_scene(dir: &Path) -> Result<BTreeMap<String, DVec3>, NormalsErro
         .built
         .walls
         .iter()
-        .map(|w| (w.name.clone(), w.normal))
+        .map(|w| (w.name.clone(), w.normal, w.shape.clone(), w.spin))
         .collect())
 }
 
@@ -452,6 +510,8 @@ pub(super) struct Loaded {
     pub(super) particles: Particles,
     pub(super) bonds: Option<Vec<(usize, usize)>>,
     pub(super) walls: Vec<(DVec3, DVec3)>,
+    /// Outline segments of the finite walls.
+    pub(super) outlines: Vec<[DVec3; 2]>,
 }
 
 pub(super) fn load_frame(
@@ -473,10 +533,12 @@ pub(super) fn load_frame(
     if args.bonds && bonds.is_none() {
         eprintln!("note: no {}; no bonds drawn", bp.display());
     }
+    let outlines = walls.map_or(Vec::new(), |w| w.outlines_at(frame.step));
     let walls = walls.map_or(Vec::new(), |w| w.at(frame.step));
     Ok(Loaded {
         particles,
         bonds,
         walls,
+        outlines,
     })
 }

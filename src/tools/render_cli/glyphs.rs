@@ -251,6 +251,21 @@ pub(super) fn wall_glyphs(walls: &[(DVec3, DVec3)], frame: (DVec3, DVec3)) -> Ve
         .collect()
 }
 
+/// A finite wall's outline as thin sticks in the wall colour, their
+/// thickness a small fraction of the particles' box so they read at any scale.
+pub(super) fn outline_glyphs(segments: &[[DVec3; 2]], frame: (DVec3, DVec3)) -> Vec<LineGlyph> {
+    let radius = 0.002 * (frame.1 - frame.0).length().max(1e-12);
+    segments
+        .iter()
+        .map(|&[a, b]| LineGlyph {
+            a,
+            b,
+            radius,
+            color: WALL,
+        })
+        .collect()
+}
+
 pub(super) fn plane_box(planes: &[PlaneGlyph]) -> Option<(DVec3, DVec3)> {
     let mut b = None;
     for p in planes {

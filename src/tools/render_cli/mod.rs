@@ -45,8 +45,8 @@ mod layout;
 
 use files::{RunFiles, Walls, load_frame, read_particles};
 use glyphs::{
-    BACKGROUND, FrameGlyphs, LegendSpec, build_glyphs, frame_box, plane_box, target_materials,
-    union, wall_glyphs,
+    BACKGROUND, FrameGlyphs, LegendSpec, build_glyphs, frame_box, outline_glyphs, plane_box,
+    target_materials, union, wall_glyphs,
 };
 use layout::Figure;
 
@@ -245,6 +245,8 @@ fn render_one(run: &RunFiles, args: &RenderArgs) -> Result<(), RenderError> {
         args.bonds,
         &materials,
     );
+    let mut g = g;
+    g.lines.extend(outline_glyphs(&f.outlines, pbox));
     let img = fig.draw(&frame, &g, &planes);
     let out = args
         .out
@@ -326,6 +328,8 @@ fn render_frames(run: &RunFiles, args: &RenderArgs) -> Result<(), RenderError> {
             args.bonds,
             &materials,
         );
+        let mut g = g;
+        g.lines.extend(outline_glyphs(&f.outlines, pbox));
         let img = fig.draw(fr, &g, &wall_glyphs(&f.walls, pbox));
         size = (img.width, img.height);
         let path = out.join(format!("frame_{k:06}.png"));
