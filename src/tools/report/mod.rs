@@ -20,6 +20,7 @@ use crate::tools::plot::PlotError;
 mod brazilian;
 mod discrimination;
 mod figures;
+mod hopper;
 mod impact;
 mod paper;
 mod sweep;
@@ -34,6 +35,7 @@ pub use discrimination::{
     write_discrimination,
 };
 pub use figures::{write_brazilian, write_impact};
+pub use hopper::{HopperOpts, HopperReport, HopperRun, hopper, hopper_markdown, write_hopper};
 pub use impact::{BEST_RUNS, EnsembleStats, ImpactReport, PointStats, ScoredRun, SetStats, impact};
 pub use paper::{
     DEFAULT_DIAMETER, DEFAULT_THICKNESS, EXPERIMENT_LARGEST, MEASURED_STRENGTH, PAPER_TABLE1,
@@ -80,6 +82,20 @@ pub enum ReportKind {
         #[arg(long, value_name = "M")]
         thickness: Option<f64>,
     },
+    /// Hopper-discharge sweep: steady mass flow rate per orifice and Beverloo's C and k (docs/validation.md).
+    Hopper {
+        /// A sweep's output folder (a sweep of scenes/hopper.ron over the orifice).
+        sweep_dir: PathBuf,
+        /// Output folder. Default: SWEEP_DIR/report.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// A particle counts as discharged once its centre is this far below the floor [m].
+        #[arg(long, value_name = "M", default_value_t = 5e-3)]
+        below: f64,
+        /// Fraction of each run left out as the start-up transient.
+        #[arg(long, value_name = "F", default_value_t = 0.25)]
+        skip: f64,
+    },
     /// Discrimination study: every reading of the bond model (the sweeps' `name` column) against the paper's impact and Brazilian results (docs/discrimination.md).
     Discrimination {
         /// A folder holding one `sinter sweep` output folder per experiment (impact sweeps and Brazilian sweeps).
@@ -115,6 +131,23 @@ pub fn main(args: &ReportArgs) -> ExitCode {
                 write_brazilian(&r, &out).map(|files| (files, r.notes.clone()))
             })
         }
+        ReportKind::Hopper {
+            sweep_dir,
+            out,
+            below,
+            skip,
+        } => hopper(
+            sweep_dir,
+            &HopperOpts {
+                below: *below,
+                skip: *skip,
+            },
+        )
+        .and_then(|r| {
+            print!("{}", hopper_markdown(&r));
+            let out = out.clone().unwrap_or_else(|| sweep_dir.join("report"));
+            write_hopper(&r, &out).map(|files| (files, r.notes.clone()))
+        }),
         ReportKind::Discrimination { dir, out } => discrimination(dir).and_then(|r| {
             let out = out.clone().unwrap_or_else(|| dir.join("report"));
             write_discrimination(&r, &out).map(|files| (files, r.notes.clone()))
