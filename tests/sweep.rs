@@ -780,6 +780,7 @@ fn every_shipped_sweep_plans_and_every_run_loads() {
         ("scenes/discrimination/impact1_bond_mu.ron", 504),
         ("scenes/gravity/spinup_sweep.ron", 3),
         ("scenes/gravity/spinup_friction.ron", 3),
+        ("scenes/hopper_sweep.ron", 4),
         ("scenes/discrimination/brazilian_screen.ron", 15),
         ("scenes/discrimination/impact1_screen.ron", 3780),
         ("scenes/discrimination/impact2.ron", 420),

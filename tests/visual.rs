@@ -306,6 +306,7 @@ fn vtk_frames_hold_the_csv_snapshots_exactly() {
                 {"name": "wall", "type": "Int32", "first": [0]},
                 {"name": "normal", "type": "Float64", "components": 3, "first": [0.0, 0.0, 1.0]},
                 {"name": "force", "type": "Float64", "components": 3},
+                {"name": "torque", "type": "Float64", "components": 3},
             ],
             "time_steps": [time],
         });

@@ -15,14 +15,15 @@ fn mass() -> f64 {
     2500.0 * 4.0 / 3.0 * std::f64::consts::PI * R.powi(3)
 }
 
-/// One glass sphere at `pos` and the given walls, under gravity `g`.
+/// One glass sphere at `pos` and the given walls, under gravity `g`;
+/// `extra`: more slots of the glass material (e.g. a rolling law).
 fn one_sphere(pos: DVec3, walls: &str, g: DVec3, extra: &str) -> Simulation {
     common::sim(&format!(
         r#"(
-    run: (duration: Time(1.0), dt: Auto(steps_per_collision: 50), {extra}),
+    run: (duration: Time(1.0), dt: Auto(steps_per_collision: 50)),
     materials: {{
         "glass": (density: 2500.0, normal: Linear(k_n: {KN}), damping: Restitution(0.3),
-                  tangential: Spring(mu_s: 0.5)),
+                  tangential: Spring(mu_s: 0.5), {extra}),
     }},
     effects: [WallContact, Gravity(g: ({}, {}, {}))],
     bodies: [(name: "b", material: "glass",
@@ -195,8 +196,7 @@ fn tangential_history_continues_over_a_cylinder_cap_seam() {
     );
 }
 
-#[test]
-fn a_rotating_drum_carries_a_sphere_at_its_surface_speed() {
+fn drum_carries_at_surface_speed(rolling: &str) {
     // A drum of radius 2 cm about y at 5 rad/s; the sphere starts at rest at
     // the bottom and friction brings its contact point to the wall's speed.
     let (rd, w) = (0.02, 5.0);
@@ -208,7 +208,7 @@ fn a_rotating_drum_carries_a_sphere_at_its_surface_speed() {
               radius: {rd}, length: 0.02, side: Inner))"#
         ),
         DVec3::new(0.0, 0.0, -9.81),
-        "",
+        rolling,
     );
     s.prime().unwrap();
     run_for(&mut s, 0.5);
@@ -230,7 +230,11 @@ fn a_rotating_drum_carries_a_sphere_at_its_surface_speed() {
 }
 
 #[test]
-fn the_ledger_counts_the_work_of_a_turning_wall() {
+fn a_rotating_drum_carries_a_sphere_at_its_surface_speed() {
+    drum_carries_at_surface_speed("");
+}
+
+fn ledger_closes_with_a_turning_wall(rolling: &str) {
     // Spinning up a sphere in a drum takes energy from the drum: the wall
     // work must pay for the kinetic energy plus what friction dissipated.
     let mut s = one_sphere(
@@ -239,7 +243,7 @@ fn the_ledger_counts_the_work_of_a_turning_wall() {
           shape: Cylinder(axis_point: (0.0, -0.01, 0.0), axis: (0.0, 1.0, 0.0),
           radius: 0.02, length: 0.02, side: Inner))"#,
         DVec3::new(0.0, 0.0, -9.81),
-        "",
+        rolling,
     );
     s.prime().unwrap();
     run_for(&mut s, 0.3);
@@ -251,6 +255,13 @@ fn the_ledger_counts_the_work_of_a_turning_wall() {
         l.residual_in_play,
         l.work_walls
     );
+}
+
+#[test]
+fn the_ledger_counts_the_work_of_a_turning_wall() {
+    ledger_closes_with_a_turning_wall("");
+    ledger_closes_with_a_turning_wall("rolling: Beta(mu_r: 0.1)");
+    ledger_closes_with_a_turning_wall("rolling: ConstantTorque(mu_r: 0.1)");
 }
 
 /// Beads tumbling in a closed drum turning about y, with a plate sliding
