@@ -148,8 +148,8 @@ impl<'a> Ctx<'a> {
             }
             if parted {
                 if LEDGER {
-                    let u_half = dj.vel - di.vel + hist.n_prev.cross(rj * dj.omega + ri * di.omega);
-                    tally.powers.spring_work += release_work(hist, u_half, self.h);
+                    tally.powers.spring_work +=
+                        release_work(hist, di.vel, di.omega, ri, dj.vel, dj.omega, rj, self.h);
                 }
                 *hist = ContactHistory::default();
             }

@@ -103,8 +103,9 @@ fn run<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &mut Resources
                 // Straddles no more: past the face from behind.
                 if hist.active {
                     if LEDGER {
-                        let u_half = ws.velocity_at(w, hit.q) - d.vel + hist.n_prev.cross(r * d.omega);
-                        t.powers.spring_work += release_work(hist, u_half, h);
+                        let vw = ws.velocity_at(w, hit.q);
+                        t.powers.spring_work +=
+                            release_work(hist, d.vel, d.omega, r, vw, DVec3::ZERO, 0.0, h);
                     }
                     *hist = ContactHistory::default();
                 }
@@ -135,8 +136,8 @@ fn run<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &mut Resources
                     }
                     if held.is_none() {
                         if LEDGER {
-                            let u_half = vw - d.vel + hist.n_prev.cross(r * d.omega);
-                            t.powers.spring_work += release_work(hist, u_half, h);
+                            t.powers.spring_work +=
+                                release_work(hist, d.vel, d.omega, r, vw, DVec3::ZERO, 0.0, h);
                         }
                         *hist = ContactHistory::default();
                     }

@@ -466,8 +466,10 @@ fn twist(s: DVec3, n: DVec3, angle: f64) -> DVec3 {
 }
 
 /// The work the kicks did on a contact's tangential force over the drift
-/// in which it parted, with `u_half` the contact point's relative velocity
-/// over that drift (its last normal, the surfaces touching) \[J\]. The
+/// in which it parted \[J\]: i at half-step velocity `vi`, spin `wi` and
+/// lever arm `li`, j likewise (a wall: its surface velocity, lever 0), the
+/// contact point's relative velocity taken at the last normal with the
+/// surfaces touching. The
 /// spring-work sum gets each drift's ½ (F_old + F_new)·d at the evaluation
 /// that ends it; a parting pair has no such evaluation, and leaving out its
 /// ½ F_old·d under-books slip by ~1/(2 × steps per contact) (1 % of a
@@ -475,12 +477,23 @@ fn twist(s: DVec3, n: DVec3, angle: f64) -> DVec3 {
 /// points along S, or along the slip when S was reset to zero.
 #[cold]
 #[inline(never)]
-pub fn release_work(hist: &ContactHistory, u_half: DVec3, h: f64) -> f64 {
+#[allow(clippy::too_many_arguments)]
+pub fn release_work(
+    hist: &ContactHistory,
+    vi: DVec3,
+    wi: DVec3,
+    li: f64,
+    vj: DVec3,
+    wj: DVec3,
+    lj: f64,
+    h: f64,
+) -> f64 {
     let f = f64::from(hist.f_t_prev);
     if f == 0.0 {
         return 0.0;
     }
     let n = hist.n_prev;
+    let u_half = vj - vi + n.cross(lj * wj + li * wi);
     let dir = if hist.s != DVec3::ZERO {
         hist.s.normalize_or_zero()
     } else {
