@@ -10,6 +10,7 @@
 //! Workloads: `bed N WARMUP STEPS` (the `sinter bench` settling bed of N
 //! beads: WARMUP steps to build the contact network, then STEPS measured) and
 //! `impact WARMUP STEPS` (scenes/impact78.ron at its fine step), and
+//! `scene PATH WARMUP STEPS` (any scene file), and
 //! `lattice N WARMUP STEPS` (N touching beads on a jittered cubic lattice:
 //! a dense contact network from the first step, the contact kernel's case). Prints the
 //! wall time of the measured steps too. Trailing words: `exact` runs the
@@ -39,6 +40,14 @@ fn main() {
             .expect("scene loads");
             let sim = Simulation::new(loaded, &Default::default()).expect("scene builds");
             (sim, arg(2, 200), arg(3, 2000))
+        }
+        Some("scene") => {
+            // Any scene file, e.g. the settled beds bench/compare.py writes
+            // (WORK/bedN/sinter.ron): the workload of the LAMMPS comparison.
+            let path = args.get(2).expect("scene PATH WARMUP STEPS");
+            let loaded = sinter::scene::load(std::path::Path::new(path), &[]).expect("scene loads");
+            let sim = Simulation::new(loaded, &Default::default()).expect("scene builds");
+            (sim, arg(3, 10), arg(4, 100))
         }
         Some("lattice") => {
             // A dense contact network from the first step: a jittered cubic

@@ -177,8 +177,9 @@ impl Simulation {
         let mut output =
             crate::systems::output::Output::new(opts.out_dir.clone(), output_every, log_every);
         output.body_file = scene.output.body_file.clone();
+        output.keep = opts.keep;
         output.scene = Some(crate::io::run_dir::SceneId::of(&loaded.source));
-        if scene.output.vtk {
+        if scene.output.vtk && opts.keep.extras() {
             output.vtk = Some(crate::io::vtk_output::write_snapshot);
         }
         if let Some(rule) = &scene.run.stop_when {

@@ -50,6 +50,8 @@ pub struct Output {
     pub run_id: String,
     /// Files written so far, relative to `dir`.
     owned: BTreeSet<String>,
+    /// Which files to write (a sweep's runs skip snapshots and logs no report reads).
+    pub keep: crate::engine::sim::Keep,
 }
 
 /// Writes one VTK snapshot (see `crate::io::vtk_output`).
@@ -85,6 +87,7 @@ impl Output {
             scene: None,
             run_id: String::new(),
             owned: BTreeSet::new(),
+            keep: crate::engine::sim::Keep::All,
         }
     }
 
@@ -329,8 +332,12 @@ impl System for Output {
         }
         let mut streams = Vec::new();
         for (k, name) in STREAMS.iter().enumerate() {
+            if *name == "energy.csv" && !self.keep.extras() {
+                streams.push(None);
+                continue;
+            }
             let path = dir.join(name);
-            streams.push(match &resume {
+            streams.push(Some(match &resume {
                 // Cut back to the checkpoint: rows written after it are redone.
                 Some(r) => {
                     let mark = r.streams.iter().find(|m| m.name == *name).ok_or_else(|| {
@@ -339,12 +346,12 @@ impl System for Output {
                     Stream::resume(path, mark)?
                 }
                 None => Stream::create(path, &headers[k])?,
-            });
+            }));
             self.owned.insert(name.to_string());
         }
-        self.breaks = streams.pop();
-        self.walls = streams.pop();
-        self.energy = streams.pop();
+        self.breaks = streams.pop().flatten();
+        self.walls = streams.pop().flatten();
+        self.energy = streams.pop().flatten();
         Ok(())
     }
     fn flush(&mut self) -> Result<(), SimError> {
@@ -379,6 +386,7 @@ impl System for Output {
             self.log(res)?;
         }
         if let Some(every) = self.output_every
+            && self.keep.snapshots()
             && (res.priming || every.due(step, res.time, res.h))
         {
             let suffix = format!("-{:06}", self.index);
@@ -395,9 +403,10 @@ impl System for Output {
         // Every snapshot series ends on the final state, even off an output
         // step. The index is not advanced, so a checkpoint taken afterwards
         // (or a resumed run) overwrites this extra snapshot identically.
-        if self
-            .output_every
-            .is_some_and(|e| !e.due(res.step, res.time, res.h))
+        if self.keep.snapshots()
+            && self
+                .output_every
+                .is_some_and(|e| !e.due(res.step, res.time, res.h))
         {
             let suffix = format!("-{:06}", self.index);
             self.snapshot(res, &suffix)?;

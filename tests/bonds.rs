@@ -508,6 +508,7 @@ fn a_bonded_body_round_trips_through_a_body_file() {
         loaded,
         &sinter::engine::sim::RunOptions {
             out_dir: Some(dir.clone()),
+            ..Default::default()
         },
     )
     .unwrap();

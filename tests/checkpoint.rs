@@ -103,6 +103,7 @@ fn resumed_run_is_bit_identical(onset: &str) {
         loaded,
         &sinter::engine::sim::RunOptions {
             out_dir: Some(part.clone()),
+            ..Default::default()
         },
     )
     .unwrap();

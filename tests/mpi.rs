@@ -87,7 +87,7 @@ fn three_ranks_give_the_single_process_table() {
     );
     for dir in run_dirs(&alone) {
         let other = out.join("runs").join(dir.file_name().unwrap());
-        for f in ["particles.csv", "bonds.csv", "energy.csv"] {
+        for f in ["particles.csv", "bonds.csv", "fragments.csv"] {
             assert_eq!(
                 std::fs::read(dir.join(f)).unwrap(),
                 std::fs::read(other.join(f)).unwrap(),

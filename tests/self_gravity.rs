@@ -357,6 +357,7 @@ fn a_resumed_spin_up_run_is_bit_identical() {
         loaded,
         &sinter::engine::sim::RunOptions {
             out_dir: Some(part.clone()),
+            ..Default::default()
         },
     )
     .unwrap();

@@ -91,7 +91,7 @@ fn two_shards_at_once_then_a_plain_sweep_give_the_single_process_table() {
     // The same outputs, byte for byte, as the single-process sweep's.
     for dir in run_dirs(&alone) {
         let other = out.join("runs").join(dir.file_name().unwrap());
-        for f in ["particles.csv", "bonds.csv", "energy.csv"] {
+        for f in ["particles.csv", "bonds.csv", "fragments.csv"] {
             assert_eq!(
                 std::fs::read(dir.join(f)).unwrap(),
                 std::fs::read(other.join(f)).unwrap(),

@@ -379,7 +379,7 @@ fn a_killed_sweep_resumes_without_redoing_finished_runs() {
     );
     for dir in run_dirs(&clean) {
         let other = out.join("runs").join(dir.file_name().unwrap());
-        for f in ["particles.csv", "bonds.csv", "energy.csv"] {
+        for f in ["particles.csv", "bonds.csv", "fragments.csv"] {
             assert_eq!(
                 std::fs::read(dir.join(f)).unwrap(),
                 std::fs::read(other.join(f)).unwrap(),
@@ -831,4 +831,76 @@ fn walk_ron(dir: &Path) -> Vec<PathBuf> {
     }
     out.sort();
     out
+}
+
+#[test]
+fn a_sweep_run_keeps_its_final_state_unless_asked_for_more() {
+    let d = tmp("keep");
+    write(&d, "base.ron", &base_scene("Steps(120)"));
+    let sweep_file = |keep: &str| {
+        format!(
+            r#"Sweep(base: "base.ron", {keep} set: ["run.output_interval=Steps(50)"],
+                params: Param(path: "run.seed", values: [1]))"#
+        )
+    };
+    let files = |out: &Path| -> Vec<bool> {
+        let run = &run_dirs(out)[0];
+        [
+            "summary.json",
+            "particles.csv",
+            "bonds.csv",
+            "fragments.csv",
+            "bonds_broken.csv",
+            "particles-000000.csv",
+            "snapshots.csv",
+            "energy.csv",
+        ]
+        .iter()
+        .map(|f| run.join(f).is_file())
+        .collect()
+    };
+    let t = |v: [u8; 8]| v.map(|b| b == 1).to_vec();
+    // Default: the final state and what the reports read, no snapshots or log.
+    let file = write(&d, "default.ron", &sweep_file(""));
+    let o = sweep(&file, &d.join("default"), "1");
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(files(&d.join("default")), t([1, 1, 1, 1, 1, 0, 0, 0]));
+    let file = write(&d, "snap.ron", &sweep_file("keep: Snapshots,"));
+    let o = sweep(&file, &d.join("snap"), "1");
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(files(&d.join("snap")), t([1, 1, 1, 1, 1, 1, 1, 0]));
+    // The command line asks for more than the file.
+    let o = Command::new(exe())
+        .args(["sweep", "--quiet", "--threads", "1", "--keep", "all", "--out"])
+        .arg(d.join("all"))
+        .arg(&file)
+        .stdin(Stdio::null())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(files(&d.join("all")), t([1, 1, 1, 1, 1, 1, 1, 1]));
+    // The same final state whatever is kept.
+    for f in ["particles.csv", "bonds.csv", "fragments.csv"] {
+        let a = std::fs::read(run_dirs(&d.join("default"))[0].join(f)).unwrap();
+        let b = std::fs::read(run_dirs(&d.join("all"))[0].join(f)).unwrap();
+        assert_eq!(a, b, "{f}");
+    }
+    // A bad level: located, valid ones named, nothing written.
+    let file = write(&d, "bad.ron", &sweep_file("keep: Everything,"));
+    let o = sweep(&file, &d.join("bad"), "1");
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let e = text(&o);
+    assert!(e.contains("bad.ron:1:") && e.contains("keep"), "{e}");
+    assert!(e.contains("Final") && e.contains("Snapshots") && e.contains("All"), "{e}");
+    assert!(!d.join("bad").exists());
+    let o = Command::new(exe())
+        .args(["sweep", "--keep", "some", "--out"])
+        .arg(d.join("bad"))
+        .arg(&file)
+        .stdin(Stdio::null())
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("final, snapshots or all"), "{}", text(&o));
+    let _ = std::fs::remove_dir_all(&d);
 }

@@ -511,6 +511,7 @@ fn a_resumed_run_ends_with_the_same_vtk_files() {
         loaded,
         &sinter::engine::sim::RunOptions {
             out_dir: Some(out.clone()),
+            ..Default::default()
         },
     )
     .unwrap();

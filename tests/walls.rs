@@ -363,6 +363,7 @@ fn moving_primitives_resume_bit_identically() {
         loaded,
         &sinter::engine::sim::RunOptions {
             out_dir: Some(part.clone()),
+            ..Default::default()
         },
     )
     .unwrap();

@@ -105,6 +105,11 @@ pub enum Command {
         // Hyphen values reach the parser, so `--shard -1/4` gets the K/N rule, not "unexpected argument".
         #[arg(long, value_name = "K/N", allow_hyphen_values = true)]
         shard: Option<crate::tools::sweep::Shard>,
+        /// Which files each run keeps: final (the final state, summary, walls.csv, bonds_broken.csv: what the
+        /// reports read), snapshots (also the numbered snapshots) or all (also energy.csv, VTK, plots).
+        /// Default: the sweep file's `keep`, else final.
+        #[arg(long, value_name = "LEVEL", value_parser = clap::value_parser!(crate::engine::sim::Keep))]
+        keep: Option<crate::engine::sim::Keep>,
         /// Hand the runs out over MPI ranks (under mpiexec; needs a build with `--features mpi`; docs/cluster.md).
         #[arg(long)]
         mpi: bool,
@@ -175,6 +180,7 @@ pub fn main() -> ExitCode {
             threads,
             quiet,
             shard,
+            keep,
             mpi,
         } => crate::tools::sweep::main(
             &sweep,
@@ -184,6 +190,7 @@ pub fn main() -> ExitCode {
                 quiet,
                 shard,
                 mpi,
+                keep,
             },
         ),
         Command::BuildTarget {
@@ -284,6 +291,7 @@ fn run(
     let id = SceneId::of(&loaded.source);
     let opts = RunOptions {
         out_dir: Some(out.clone()),
+        ..Default::default()
     };
     in_pool(threads, move || {
         // Built (every check done) before the directory is touched.
@@ -408,7 +416,7 @@ fn drive(mut sim: Simulation, dir: &RunDir, quiet: bool) -> ExitCode {
     }
     if let Some(exp) = &sim.loaded.scene.output.experiment {
         let path = crate::tools::analyze::scene_relative(&sim.loaded.source.path, exp);
-        match crate::tools::analyze::analyze(&out, Some(&path), None) {
+        match crate::tools::analyze::analyze(&out, Some(&path), None, true) {
             Ok(a) => {
                 doc["fidelity_A"] = serde_json::json!(a.fidelity);
                 doc["experiment"] = serde_json::json!(path.display().to_string());
@@ -508,7 +516,7 @@ fn analyze(dir: &Path, experiment: Option<&Path>, touching: Option<f64>) -> Exit
         eprintln!("error: --touching must be in [1, 3], got {l}");
         return ExitCode::from(2);
     }
-    match crate::tools::analyze::analyze(dir, experiment, touching) {
+    match crate::tools::analyze::analyze(dir, experiment, touching, true) {
         Ok(a) => {
             say!(
                 "fragments: {} ({} single particles)",

@@ -363,8 +363,14 @@ pub fn restore_from(
     }
     let mut loaded = loaded;
     loaded.source.sets = c.sets.clone();
-    let mut sim = Simulation::new(loaded, &crate::engine::sim::RunOptions { out_dir })
-        .map_err(|e| mismatch(e.to_string()))?;
+    let mut sim = Simulation::new(
+        loaded,
+        &crate::engine::sim::RunOptions {
+            out_dir,
+            ..Default::default()
+        },
+    )
+    .map_err(|e| mismatch(e.to_string()))?;
     if sim.res.params.dt.to_bits() != c.dt.to_bits() {
         return Err(mismatch(format!(
             "{}: the time step resolves differently now ({} vs {} s)",

@@ -20,6 +20,48 @@ use crate::scene::schema::Span;
 pub struct RunOptions {
     /// Output directory; None writes nothing (tests, benchmarks).
     pub out_dir: Option<PathBuf>,
+    /// Which files the run keeps: a plain run keeps everything, a sweep's
+    /// runs only what its reports read, unless the sweep asks for more.
+    pub keep: Keep,
+}
+
+/// Which of its files a run writes. The final state, the summary, the
+/// manifest, `walls.csv` and `bonds_broken.csv` are always written.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum Keep {
+    /// Everything: the numbered snapshots, `energy.csv`, VTK, plots.
+    #[default]
+    All,
+    /// The final state and the numbered snapshots (`particles-NNNNNN.csv`
+    /// with `snapshots.csv`: what the hopper report reads); no `energy.csv`,
+    /// VTK or plots.
+    Snapshots,
+    /// The final state only: what the impact, Brazilian and discrimination
+    /// reports read.
+    Final,
+}
+
+impl Keep {
+    pub const NAMES: &'static str = "final, snapshots or all";
+    pub fn snapshots(self) -> bool {
+        self != Keep::Final
+    }
+    /// `energy.csv`, VTK files and per-run plots.
+    pub fn extras(self) -> bool {
+        self == Keep::All
+    }
+}
+
+impl std::str::FromStr for Keep {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Keep, String> {
+        match s.to_ascii_lowercase().as_str() {
+            "all" => Ok(Keep::All),
+            "snapshots" => Ok(Keep::Snapshots),
+            "final" => Ok(Keep::Final),
+            _ => Err(format!("`{s}` is not a keep level: use {}", Keep::NAMES)),
+        }
+    }
 }
 
 pub struct Simulation {

@@ -120,6 +120,7 @@ pub fn analyze(
     dir: &Path,
     experiment: Option<&Path>,
     touching: Option<f64>,
+    plots: bool,
 ) -> Result<Analysis, AnalyzeError> {
     let fragments = fragments_of(dir, touching)?;
     let summary = FragmentSummary::from_fragments(&fragments);
@@ -136,7 +137,7 @@ pub fn analyze(
         &dir.join("fragments.csv"),
         crate::io::output::fragments_csv(&fragments).as_bytes(),
     )?;
-    if let Some(e) = &exp {
+    if let Some(e) = exp.as_ref().filter(|_| plots) {
         crate::tools::plot::plot_cumulative(
             &dir.join("cumulative"),
             "Cumulative mass distribution of fragments",

@@ -151,6 +151,7 @@ pub(super) fn run_stage(
         loaded,
         &RunOptions {
             out_dir: Some(dir.clone()),
+            ..Default::default()
         },
     )
     .map_err(|e| blame_original(e, &copy, &st.path))?;

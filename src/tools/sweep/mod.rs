@@ -77,6 +77,8 @@ pub struct Options {
     pub shard: Option<Shard>,
     /// Hand the runs out over MPI ranks (feature `mpi`).
     pub mpi: bool,
+    /// Which files each run keeps, over the sweep file's `keep`.
+    pub keep: Option<crate::engine::sim::Keep>,
 }
 
 /// `sinter sweep`. Exit codes: 0 every run completed; 2 bad input (nothing
@@ -124,10 +126,13 @@ struct Prepared {
 /// Plan, check every run, open `--out` and see what is finished. Err: the
 /// exit code (the message is printed; a number, to be broadcast over MPI).
 fn prepare(sweep: &Path, opts: &Options, pool: &rayon::ThreadPool) -> Result<Prepared, u8> {
-    let plan = plan(sweep).map_err(|e| {
+    let mut plan = plan(sweep).map_err(|e| {
         eprintln!("{e}");
         2
     })?;
+    if let Some(k) = opts.keep {
+        plan.keep = k;
+    }
     // Every run, also in a shard: a bad run fails every task of an array
     // alike, before any of them writes.
     let checked = pool.install(|| plan.validate()).map_err(|e| {

@@ -20,6 +20,9 @@ pub(super) struct SweepFile {
     /// Experimental fragment list for the fidelity A, relative to the sweep file.
     #[serde(default)]
     pub(super) experiment: Option<String>,
+    /// Which files each run keeps (`Final`, `Snapshots`, `All`); default `Final`.
+    #[serde(default)]
+    pub(super) keep: Option<crate::engine::sim::Keep>,
 }
 
 /// A node of the combination tree. The value lists hold any RON value; their
@@ -166,6 +169,8 @@ pub struct Plan {
     /// SHA-256 over everything that decides the runs' results.
     pub hash: String,
     pub(super) locator: Locator,
+    /// Which files each run keeps: not part of the hash (it decides no result).
+    pub keep: crate::engine::sim::Keep,
 }
 
 /// The sweep file's text and trees, for locating issues and reading values.
@@ -300,6 +305,7 @@ pub fn plan_str(path: &Path, text: &str) -> Result<Plan, SceneError> {
         runs,
         hash,
         locator: loc,
+        keep: file.keep.unwrap_or(crate::engine::sim::Keep::Final),
     })
 }
 

@@ -146,6 +146,7 @@ fn run_in(plan: &Plan, i: usize, dir: &Path, t0: Instant) -> Option<State> {
         loaded,
         &RunOptions {
             out_dir: Some(dir.clone()),
+            keep: plan.keep,
         },
     ) {
         Ok(s) => s,
@@ -165,7 +166,7 @@ fn run_in(plan: &Plan, i: usize, dir: &Path, t0: Instant) -> Option<State> {
     };
     let mut doc = crate::io::summary::summary(&mut sim, &status, 1);
     if let Some(exp) = &experiment {
-        match crate::tools::analyze::analyze(&dir, Some(exp), None) {
+        match crate::tools::analyze::analyze(&dir, Some(exp), None, plan.keep.extras()) {
             Ok(a) => {
                 doc["fidelity_A"] = json!(a.fidelity);
                 doc["experiment"] = json!(exp.display().to_string());
