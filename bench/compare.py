@@ -442,14 +442,15 @@ def read_particles(path):
     return out
 
 
-def spheres_source(parts):
-    lines = ["Spheres(["]
-    for p in parts:
-        lines.append(f"        (position: ({p['x']!r}, {p['y']!r}, {p['z']!r}), radius: {p['radius']!r}, "
-                     f"mass: {p['mass']!r}, velocity: ({p['vx']!r}, {p['vy']!r}, {p['vz']!r}), "
-                     f"angular_velocity: ({p['wx']!r}, {p['wy']!r}, {p['wz']!r})),")
-    lines.append("    ])")
-    return "\n".join(lines)
+def csv_source(parts, path):
+    """Write the state as a CSV table and return the scene's `Csv(...)` source: read as a stream, it
+    loads 10^5 spheres in a fraction of the memory a `Spheres([...])` list takes (docs/performance.md)."""
+    with open(path, "w") as fh:
+        fh.write("x,y,z,vx,vy,vz,wx,wy,wz,radius,mass\n")
+        for p in parts:
+            fh.write(",".join(repr(p[k]) for k in ("x", "y", "z", "vx", "vy", "vz", "wx", "wy", "wz",
+                                                  "radius", "mass")) + "\n")
+    return f'Csv("{os.path.basename(path)}")'
 
 
 def lammps_atoms(parts, ptype=None):
@@ -589,8 +590,8 @@ def prepare_bed(work, n, threads=2):
 
 
 def generated_rss(d, n, side, height):
-    """Peak RSS of sinter for the same N from a generated RandomPacking (no explicit Spheres list to
-    parse): a 100-step run; the bed scenes' RSS is dominated by loading their Spheres([...]) text."""
+    """Peak RSS of sinter for the same N from a generated RandomPacking (no state file to read): a
+    100-step run, beside the bed scenes' (whose state loads from a CSV table)."""
     sx, sy = sxy(side)
     src = (f"RandomPacking(count: {n}, radius: Fixed({R}), min: (0.0, 0.0, 0.0), "
            f"max: ({sx!r}, {sy!r}, {height!r}), speed: 0.05)")
@@ -614,7 +615,7 @@ def write_bed_inputs(d, tag, state_csv, n, side, height, steps):
     scenes = {}
     for rolling in (False, True):
         path = os.path.join(d, f"{tag}{'_rolling' if rolling else ''}.ron")
-        src = spheres_source(parts)
+        src = csv_source(parts, os.path.join(d, f"{tag}.csv"))
         txt = scene_text(f"bed {n} {tag}{' rolling' if rolling else ''}", steps, src, side, rolling=rolling)
         with open(path, "w") as fh:
             fh.write(txt)
@@ -625,7 +626,8 @@ def write_bed_inputs(d, tag, state_csv, n, side, height, steps):
     order = sorted(parts, key=lambda p: (int(p["z"] // c), int(p["y"] // c), int(p["x"] // c)))
     path = os.path.join(d, f"{tag}_sorted.ron")
     with open(path, "w") as fh:
-        fh.write(scene_text(f"bed {n} {tag} sorted", steps, spheres_source(order), side))
+        fh.write(scene_text(f"bed {n} {tag} sorted", steps, csv_source(order, os.path.join(d, f"{tag}_sorted.csv")),
+                            side))
     scenes["sorted"] = path
     return parts, data, scenes
 

@@ -338,7 +338,13 @@ fn merge_pairs(new: Vec<(u32, u32)>, old: PairList, res: &Resources) -> PairList
         radii: Vec::with_capacity(p),
         bond: Vec::with_capacity(p),
         hist: Vec::with_capacity(p),
-        out: vec![PairOut::default(); p],
+        // Per-pair force slots only for the parallel kernel (the serial one
+        // scatters directly), like the incidence below: 72 bytes a pair.
+        out: if res.params.parallel {
+            vec![PairOut::default(); p]
+        } else {
+            Vec::new()
+        },
         bonded_trial: if res.bonds.is_empty() {
             Vec::new()
         } else {

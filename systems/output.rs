@@ -14,9 +14,7 @@ use crate::engine::error::SimError;
 use crate::engine::resources::{EnergyLedger, Resources};
 use crate::engine::schedule::{Stage, System};
 use crate::io::num::Num;
-use crate::io::output::{
-    ParticleExtras, Stream, StreamMark, energy_header, energy_row, particles_csv,
-};
+use crate::io::output::{ParticleExtras, Stream, StreamMark, energy_header, energy_row};
 use crate::io::run_dir::{MANIFEST_FORMAT, Manifest, SceneId};
 
 /// Write a whole file atomically, the error naming it.
@@ -213,8 +211,14 @@ impl Output {
             let text = crate::io::output::fragments_csv(&f.list);
             self.put(format!("fragments{suffix}.csv"), text.as_bytes())?;
         }
-        let text = particles_csv(res, &extra);
-        self.put(format!("particles{suffix}.csv"), text.as_bytes())?;
+        let name = format!("particles{suffix}.csv");
+        if let Some(dir) = &self.dir {
+            crate::io::atomic::write_with(&dir.join(&name), |w| {
+                crate::io::output::write_particles_csv(w, res, &extra)
+            })
+            .map_err(|e| e.into_io())?;
+            self.owned.insert(name);
+        }
         if !res.bonds.is_empty() {
             let text = crate::io::output::bonds_csv(res);
             self.put(format!("bonds{suffix}.csv"), text.as_bytes())?;

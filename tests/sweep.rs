@@ -871,7 +871,15 @@ fn a_sweep_run_keeps_its_final_state_unless_asked_for_more() {
     assert_eq!(files(&d.join("snap")), t([1, 1, 1, 1, 1, 1, 1, 0]));
     // The command line asks for more than the file.
     let o = Command::new(exe())
-        .args(["sweep", "--quiet", "--threads", "1", "--keep", "all", "--out"])
+        .args([
+            "sweep",
+            "--quiet",
+            "--threads",
+            "1",
+            "--keep",
+            "all",
+            "--out",
+        ])
         .arg(d.join("all"))
         .arg(&file)
         .stdin(Stdio::null())
@@ -891,7 +899,10 @@ fn a_sweep_run_keeps_its_final_state_unless_asked_for_more() {
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     let e = text(&o);
     assert!(e.contains("bad.ron:1:") && e.contains("keep"), "{e}");
-    assert!(e.contains("Final") && e.contains("Snapshots") && e.contains("All"), "{e}");
+    assert!(
+        e.contains("Final") && e.contains("Snapshots") && e.contains("All"),
+        "{e}"
+    );
     assert!(!d.join("bad").exists());
     let o = Command::new(exe())
         .args(["sweep", "--keep", "some", "--out"])

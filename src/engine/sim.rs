@@ -93,7 +93,11 @@ pub struct Simulation {
 /// Spawn one particle entity with every component the engine expects.
 pub fn spawn_particle(world: &mut hecs::World, p: &crate::scene::BuiltParticle) -> hecs::Entity {
     let inertia = 0.4 * p.mass * p.radius * p.radius;
-    let e = world.spawn((
+    // Every component in one bundle, the dense slot as a placeholder and
+    // the body id when there is one: each later `insert_one` would move the
+    // particle to another archetype, and hecs keeps the storage it left
+    // (for 10⁵ particles, tens of MB).
+    let core = (
         ParticleId(p.id),
         Position(p.position),
         Velocity(p.velocity),
@@ -105,10 +109,15 @@ pub fn spawn_particle(world: &mut hecs::World, p: &crate::scene::BuiltParticle) 
         Inertia(inertia),
         MaterialId(p.material),
         p.motion,
-    ));
-    if p.body != u32::MAX {
-        world.insert_one(e, BodyId(p.body)).expect("spawned");
-    }
+        Slot(u32::MAX),
+    );
+    let e = if p.body != u32::MAX {
+        let mut b = hecs::EntityBuilder::new();
+        b.add_bundle(core).add(BodyId(p.body));
+        world.spawn(b.build())
+    } else {
+        world.spawn(core)
+    };
     if p.projectile {
         world.insert_one(e, Projectile).expect("spawned");
     }

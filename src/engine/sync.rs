@@ -26,7 +26,10 @@ pub fn gather(world: &mut hecs::World, st: &mut ParticleState) {
         &Force,
         &Torque,
     )>() {
-        let d = &mut st.dy[slot.0 as usize];
+        // A particle spawned since the last rebuild holds the placeholder slot.
+        let Some(d) = st.dy.get_mut(slot.0 as usize) else {
+            continue;
+        };
         d.pos = x.0;
         d.vel = v.0;
         d.omega = w.0;
@@ -67,7 +70,9 @@ pub fn write_back(world: &mut hecs::World, res: &Resources) {
         &mut Force,
         &mut Torque,
     )>() {
-        let d = &st.dy[slot.0 as usize];
+        let Some(d) = st.dy.get(slot.0 as usize) else {
+            continue;
+        };
         x.0 = d.pos;
         v.0 = d.vel;
         w.0 = d.omega;
@@ -104,6 +109,19 @@ pub fn rebuild_state(world: &mut hecs::World, st: &mut ParticleState) {
         .max()
         .unwrap_or(0);
     st.slot_of = vec![u32::MAX; max_eid];
+    let n = rows.len();
+    st.entity.reserve_exact(n);
+    st.id.reserve_exact(n);
+    st.dy.reserve_exact(n);
+    st.radius.reserve_exact(n);
+    st.mass.reserve_exact(n);
+    st.inertia.reserve_exact(n);
+    st.inv_mass.reserve_exact(n);
+    st.inv_inertia.reserve_exact(n);
+    st.material.reserve_exact(n);
+    st.motion.reserve_exact(n);
+    st.projectile.reserve_exact(n);
+    st.body.reserve_exact(n);
     for (s, &(id, e)) in rows.iter().enumerate() {
         st.slot_of[e.id() as usize] = s as u32;
         let ent = world.entity(e).expect("queried");
@@ -145,6 +163,16 @@ pub fn rebuild_state(world: &mut hecs::World, st: &mut ParticleState) {
     }
     st.dy_prev = st.dy.clone();
     for (s, &(_, e)) in rows.iter().enumerate() {
-        world.insert_one(e, Slot(s as u32)).expect("entity exists");
+        // In place when the entity has its slot already (no archetype move).
+        let placed = match world.get::<&mut Slot>(e) {
+            Ok(mut slot) => {
+                slot.0 = s as u32;
+                true
+            }
+            Err(_) => false,
+        };
+        if !placed {
+            world.insert_one(e, Slot(s as u32)).expect("entity exists");
+        }
     }
 }

@@ -21,12 +21,25 @@ pub fn temp_name(path: &Path) -> PathBuf {
 
 /// Write `bytes` to `path` atomically.
 pub fn write(path: &Path, bytes: &[u8]) -> Result<(), IoError> {
+    write_with(path, |w| w.write_all(bytes))
+}
+
+/// Write `path` atomically from what `fill` writes, buffered: a large file
+/// (the final state of 10⁶ particles) need not exist in memory whole.
+pub fn write_with(
+    path: &Path,
+    fill: impl FnOnce(&mut std::io::BufWriter<&mut File>) -> std::io::Result<()>,
+) -> Result<(), IoError> {
     let tmp = temp_name(path);
     let result = (|| {
         let mut f = File::create(&tmp).map_err(|e| IoError::new("writing", path, e))?;
-        f.write_all(bytes)
-            .and_then(|()| f.sync_all())
-            .map_err(|e| IoError::new("writing", path, e))?;
+        {
+            let mut w = std::io::BufWriter::with_capacity(1 << 16, &mut f);
+            fill(&mut w)
+                .and_then(|()| w.flush())
+                .map_err(|e| IoError::new("writing", path, e))?;
+        }
+        f.sync_all().map_err(|e| IoError::new("writing", path, e))?;
         std::fs::rename(&tmp, path).map_err(|e| IoError::new("writing", path, e))
     })();
     if result.is_err() {

@@ -151,67 +151,11 @@ impl Csv {
     }
 
     fn parse_bytes(path: &Path, bytes: &[u8], opts: Options) -> Result<Csv, CsvError> {
-        let mut reader = ::csv::ReaderBuilder::new()
-            .has_headers(false)
-            .flexible(true)
-            .trim(::csv::Trim::All)
-            .comment(opts.comments.then_some(b'#'))
-            .from_reader(bytes);
-        // The parser's own line count leaves out the blank and comment lines
-        // it skips, and a record's byte offset is where that skipping began,
-        // so lines are counted here: past the skipped lines, then newlines.
-        let comments = opts.comments;
-        let (mut counted_to, mut newlines) = (0usize, 0usize);
-        let mut line_at = |byte: u64| {
-            let mut byte = (byte as usize).min(bytes.len());
-            if byte == 0 && bytes.starts_with("\u{feff}".as_bytes()) {
-                byte = 3;
-            }
-            loop {
-                match bytes.get(byte) {
-                    Some(b'\n' | b'\r') => byte += 1,
-                    Some(b'#') if comments => {
-                        byte = bytes[byte..]
-                            .iter()
-                            .position(|&b| b == b'\n')
-                            .map_or(bytes.len(), |k| byte + k + 1);
-                    }
-                    _ => break,
-                }
-            }
-            if byte > counted_to {
-                newlines += bytes[counted_to..byte]
-                    .iter()
-                    .filter(|&&b| b == b'\n')
-                    .count();
-                counted_to = byte;
-            }
-            newlines + 1
-        };
         let mut records = Vec::new();
-        for rec in reader.records() {
-            let rec = rec.map_err(|e| CsvError::Malformed {
-                path: path.to_path_buf(),
-                line: e.position().map_or(0, |p| line_at(p.byte())),
-                message: match e.kind() {
-                    ::csv::ErrorKind::Utf8 { err, .. } => {
-                        format!("field {} is not UTF-8 text", err.field() + 1)
-                    }
-                    _ => e.to_string(),
-                },
-            })?;
-            // The parser skips empty lines; a line of blanks is one empty field.
-            if rec.len() == 1 && rec[0].is_empty() {
-                continue;
-            }
-            // An indented comment is not the parser's comment (which must
-            // start the line), but it is still a comment.
-            if opts.comments && rec.get(0).is_some_and(|f| f.starts_with('#')) {
-                continue;
-            }
-            let line = rec.position().map_or(0, |p| line_at(p.byte()));
+        visit(path, bytes, opts, |line, rec| {
             records.push((line, rec.iter().map(str::to_string).collect::<Vec<_>>()));
-        }
+            Ok(())
+        })?;
         let mut it = records.into_iter();
         let Some((header_line, header)) = it.next() else {
             return Err(CsvError::Empty {
@@ -322,6 +266,218 @@ impl Csv {
         let c = self.require(name)?;
         (0..self.rows.len()).map(|r| self.f64(r, c)).collect()
     }
+}
+
+/// Parse `bytes` record by record (header included), handing each
+/// non-blank, non-comment record to `each` with its 1-based line; nothing
+/// is kept, so a large file costs its bytes and one record.
+fn visit(
+    path: &Path,
+    bytes: &[u8],
+    opts: Options,
+    mut each: impl FnMut(usize, &::csv::StringRecord) -> Result<(), CsvError>,
+) -> Result<(), CsvError> {
+    let mut reader = ::csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .trim(::csv::Trim::All)
+        .comment(opts.comments.then_some(b'#'))
+        .from_reader(bytes);
+    // The parser's own line count leaves out the blank and comment lines
+    // it skips, and a record's byte offset is where that skipping began,
+    // so lines are counted here: past the skipped lines, then newlines.
+    let comments = opts.comments;
+    let (mut counted_to, mut newlines) = (0usize, 0usize);
+    let mut line_at = |byte: u64| {
+        let mut byte = (byte as usize).min(bytes.len());
+        if byte == 0 && bytes.starts_with("\u{feff}".as_bytes()) {
+            byte = 3;
+        }
+        loop {
+            match bytes.get(byte) {
+                Some(b'\n' | b'\r') => byte += 1,
+                Some(b'#') if comments => {
+                    byte = bytes[byte..]
+                        .iter()
+                        .position(|&b| b == b'\n')
+                        .map_or(bytes.len(), |k| byte + k + 1);
+                }
+                _ => break,
+            }
+        }
+        if byte > counted_to {
+            newlines += bytes[counted_to..byte]
+                .iter()
+                .filter(|&&b| b == b'\n')
+                .count();
+            counted_to = byte;
+        }
+        newlines + 1
+    };
+    for rec in reader.records() {
+        let rec = rec.map_err(|e| CsvError::Malformed {
+            path: path.to_path_buf(),
+            line: e.position().map_or(0, |p| line_at(p.byte())),
+            message: match e.kind() {
+                ::csv::ErrorKind::Utf8 { err, .. } => {
+                    format!("field {} is not UTF-8 text", err.field() + 1)
+                }
+                _ => e.to_string(),
+            },
+        })?;
+        // The parser skips empty lines; a line of blanks is one empty field.
+        if rec.len() == 1 && rec[0].is_empty() {
+            continue;
+        }
+        // An indented comment is not the parser's comment (which must
+        // start the line), but it is still a comment.
+        if opts.comments && rec.get(0).is_some_and(|f| f.starts_with('#')) {
+            continue;
+        }
+        let line = rec.position().map_or(0, |p| line_at(p.byte()));
+        each(line, &rec)?;
+    }
+    Ok(())
+}
+
+/// The header of a file read by [`stream`], for finding columns and
+/// reporting a record's errors at its line and column.
+#[derive(Debug, Clone)]
+pub struct Header {
+    pub path: PathBuf,
+    /// Column names, trimmed.
+    pub names: Vec<String>,
+    /// 1-based line of the header.
+    pub line: usize,
+}
+
+impl Header {
+    pub fn col(&self, name: &str) -> Option<usize> {
+        self.names.iter().position(|h| h == name)
+    }
+    /// Index of column `name`, or an error listing the columns there are.
+    pub fn require(&self, name: &str) -> Result<usize, CsvError> {
+        self.col(name).ok_or_else(|| CsvError::MissingColumn {
+            path: self.path.clone(),
+            line: self.line,
+            name: name.to_string(),
+            columns: self.names.join(", "),
+        })
+    }
+    /// Field `c` of the record at `line`; an error if the record is too short.
+    pub fn cell<'r>(
+        &self,
+        line: usize,
+        rec: &'r ::csv::StringRecord,
+        c: usize,
+    ) -> Result<&'r str, CsvError> {
+        rec.get(c).ok_or_else(|| CsvError::MissingField {
+            path: self.path.clone(),
+            line,
+            column: self.names[c].clone(),
+            found: rec.len(),
+            needed: c + 1,
+        })
+    }
+    /// Field `c` as an `f64`, exactly as written; an empty field is `None`.
+    pub fn number(
+        &self,
+        line: usize,
+        rec: &::csv::StringRecord,
+        c: usize,
+    ) -> Result<Option<f64>, CsvError> {
+        let v = self.cell(line, rec, c)?;
+        if v.is_empty() {
+            return Ok(None);
+        }
+        v.parse().map(Some).map_err(|_| CsvError::Parse {
+            path: self.path.clone(),
+            line,
+            column: self.names[c].clone(),
+            text: v.to_string(),
+            expected: "a number",
+        })
+    }
+}
+
+/// Read the text of `path` record by record: `header` sees the header
+/// once, then `row` each record with its line. For files too large to hold
+/// as strings (a state of 10⁶ spheres); [`Csv`] is simpler for everything else.
+pub fn stream(
+    path: &Path,
+    bytes: &[u8],
+    opts: Options,
+    header: impl FnOnce(&Header) -> Result<(), CsvError>,
+    mut row: impl FnMut(&Header, usize, &::csv::StringRecord) -> Result<(), CsvError>,
+) -> Result<Header, CsvError> {
+    let mut head: Option<Header> = None;
+    let mut header = Some(header);
+    visit(path, bytes, opts, |line, rec| match &head {
+        None => {
+            let h = Header {
+                path: path.to_path_buf(),
+                names: rec.iter().map(str::to_string).collect(),
+                line,
+            };
+            if let Some(f) = header.take() {
+                f(&h)?;
+            }
+            head = Some(h);
+            Ok(())
+        }
+        Some(h) => {
+            if opts.same_width && rec.len() != h.names.len() {
+                return Err(CsvError::Width {
+                    path: path.to_path_buf(),
+                    line,
+                    found: rec.len(),
+                    expected: h.names.len(),
+                    header: h.names.join(", "),
+                });
+            }
+            row(h, line, rec)
+        }
+    })?;
+    head.ok_or_else(|| CsvError::Empty {
+        path: path.to_path_buf(),
+    })
+}
+
+/// The 1-based character column where field `field` (0-based) of line
+/// `line` (1-based) of `bytes` starts, past leading blanks: for pointing an
+/// error at a cell. Quoted fields may hold commas; a field past the end of
+/// the line points just after it.
+pub fn column_of(bytes: &[u8], line: usize, field: usize) -> usize {
+    let text = String::from_utf8_lossy(bytes);
+    let Some(l) = text.split('\n').nth(line.saturating_sub(1)) else {
+        return 1;
+    };
+    let l = l.strip_prefix('\u{feff}').unwrap_or(l);
+    let (mut f, mut quoted) = (0usize, false);
+    let mut start = 0usize;
+    for (k, ch) in l.chars().enumerate() {
+        if f == field {
+            start = k;
+            break;
+        }
+        match ch {
+            '"' => quoted = !quoted,
+            ',' if !quoted => {
+                f += 1;
+                start = k + 1;
+            }
+            _ => {}
+        }
+    }
+    if f < field {
+        return l.chars().count() + 1;
+    }
+    let blanks = l
+        .chars()
+        .skip(start)
+        .take_while(|c| *c == ' ' || *c == '\t')
+        .count();
+    start + blanks + 1
 }
 
 #[cfg(test)]

@@ -189,13 +189,28 @@ pub struct ParticleExtras<'a> {
 /// `particles.csv` text: one row per particle in id order. Numbers are
 /// shortest round-trip ([`Num`]), so files compare bit for bit.
 pub fn particles_csv(res: &Resources, extra: &ParticleExtras) -> String {
+    // A row of shortest round-trip numbers is up to ~300 bytes: reserving
+    // that once avoids a doubling that would briefly hold 1.5× the text.
+    let mut v = Vec::with_capacity(res.state.len() * 300 + 200);
+    write_particles_csv(&mut v, res, extra).expect("writing to memory");
+    String::from_utf8(v).expect("the rows are UTF-8")
+}
+
+/// [`particles_csv`] written straight to `w` (a file: the final state of a
+/// large scene is never held as text).
+pub fn write_particles_csv(
+    w: &mut impl std::io::Write,
+    res: &Resources,
+    extra: &ParticleExtras,
+) -> std::io::Result<()> {
     let st = &res.state;
-    let mut s = String::with_capacity(st.len() * 200 + 200);
-    s.push_str("id,x,y,z,vx,vy,vz,wx,wy,wz,radius,mass,material,body,projectile,bonds,fragment\n");
+    w.write_all(
+        b"id,x,y,z,vx,vy,vz,wx,wy,wz,radius,mass,material,body,projectile,bonds,fragment\n",
+    )?;
     for k in 0..st.len() {
         let d = &st.dy[k];
-        let _ = write!(
-            s,
+        write!(
+            w,
             "{},{},{},{},{},{},{},{},{},{},{},{},{},",
             st.id[k],
             Num(d.pos.x),
@@ -210,27 +225,23 @@ pub fn particles_csv(res: &Resources, extra: &ParticleExtras) -> String {
             Num(st.radius[k]),
             Num(st.mass[k]),
             res.params.materials.names[st.material[k] as usize],
-        );
+        )?;
         if st.body[k] == u32::MAX {
-            s.push_str("-1,");
+            w.write_all(b"-1,")?;
         } else {
-            let _ = write!(s, "{},", st.body[k]);
+            write!(w, "{},", st.body[k])?;
         }
-        s.push_str(if st.projectile[k] { "1," } else { "0," });
+        w.write_all(if st.projectile[k] { b"1," } else { b"0," })?;
         match extra.bonds {
-            Some(b) => {
-                let _ = write!(s, "{},", b[k]);
-            }
-            None => s.push_str("0,"),
+            Some(b) => write!(w, "{},", b[k])?,
+            None => w.write_all(b"0,")?,
         }
         match extra.fragment {
-            Some(f) => {
-                let _ = writeln!(s, "{}", f[k]);
-            }
-            None => s.push_str("-1\n"),
+            Some(f) => writeln!(w, "{}", f[k])?,
+            None => w.write_all(b"-1\n")?,
         }
     }
-    s
+    Ok(())
 }
 
 /// `bonds.csv` text: one row per bond in key order.

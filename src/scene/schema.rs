@@ -342,6 +342,10 @@ pub enum BodySource {
     RandomPacking(PackingSpec),
     /// A body file (RON, see docs/scene-format.md), path relative to the scene file.
     File(String),
+    /// A CSV table of spheres (columns x, y, z, radius; optional vx, vy, vz,
+    /// wx, wy, wz, mass, material), e.g. a `particles.csv` sinter wrote;
+    /// relative to the scene file. Read as a stream: the form for large states.
+    Csv(String),
 }
 
 /// One explicit sphere.

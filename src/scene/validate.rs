@@ -439,6 +439,11 @@ pub fn scene(s: &Scene, loc: &Locator) -> Result<(), SceneError> {
                     c.fail(&sp, "empty body file path");
                 }
             }
+            BodySource::Csv(f) => {
+                if f.trim().is_empty() {
+                    c.fail(&sp, "empty CSV file path");
+                }
+            }
         }
         if let Some(bs) = &b.bonds {
             let q = format!("{p}.bonds");

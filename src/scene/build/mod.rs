@@ -24,6 +24,7 @@ mod bodies;
 mod bonds;
 mod checks;
 mod packing;
+mod state_csv;
 
 pub use bodies::{BodySummary, check_body_file};
 use bodies::{body_issues, check_memory, load_body_file};
@@ -175,7 +176,7 @@ pub fn build(s: &Scene, src: &SceneSource, loc: &Locator) -> Result<Built, Scene
                 .and_then(|v| v.checked_mul(l.counts.2))
                 .unwrap_or(u64::MAX),
             BodySource::RandomPacking(pk) => pk.count,
-            BodySource::File(_) => 0,
+            BodySource::File(_) | BodySource::Csv(_) => 0,
         })
         .fold(s.projectiles.len() as u64, u64::saturating_add);
     if s.bodies.len() > 1 {
@@ -274,6 +275,31 @@ pub fn build(s: &Scene, src: &SceneSource, loc: &Locator) -> Result<Built, Scene
                     Err(msg) => issues.push(loc.issue(&format!("{p}.source"), msg)),
                 }
             }
+            BodySource::Csv(f) => {
+                let path = dir.join(f);
+                let names = materials.names.join(", ");
+                let by_name = |n: &str| materials.id(n);
+                match state_csv::read(&path, &by_name, &names, default_mat.is_some()) {
+                    Ok(list) => {
+                        *file_total += list.len() as u64;
+                        check_memory(*file_total, loc, &format!("{p}.source"))?;
+                        raw.extend(list.into_iter().map(|q| Raw {
+                            position: q.position,
+                            velocity: q.velocity,
+                            angular_velocity: q.angular_velocity,
+                            radius: q.radius,
+                            mass: q.mass,
+                            material: q.material.or(default_mat).expect("checked by the reader"),
+                            motion,
+                            local: None,
+                        }));
+                    }
+                    Err(found) => {
+                        issues.extend(found);
+                        continue;
+                    }
+                }
+            }
             BodySource::File(f) => {
                 let path = dir.join(f);
                 let mut files = Vec::new();
@@ -356,13 +382,21 @@ pub fn build(s: &Scene, src: &SceneSource, loc: &Locator) -> Result<Built, Scene
             .map(|(axis, angle)| DQuat::from_axis_angle(axis.normalize(), angle));
         let first_id = next_id;
         let mut local_to_id = BTreeMap::new();
+        // Without rotation or contraction a position is kept exactly (a
+        // state read back from a run's particles.csv starts where it ended):
+        // centre + (x − centre) may differ from x in the last bit.
+        let rigid = rot.is_none() && b.contract == 0.0;
         for (k, r) in raw.iter().enumerate() {
-            let mut x = r.position - centre;
-            if let Some(q) = rot {
-                x = q * x;
-            }
-            x *= 1.0 - b.contract;
-            let pos = centre + x + b.offset;
+            let pos = if rigid {
+                r.position + b.offset
+            } else {
+                let mut x = r.position - centre;
+                if let Some(q) = rot {
+                    x = q * x;
+                }
+                x *= 1.0 - b.contract;
+                centre + x + b.offset
+            };
             let m = masses[k] * b.mass_scale;
             let mut vel = r.velocity + b.velocity;
             let mut spin = r.angular_velocity + b.angular_velocity;
