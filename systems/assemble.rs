@@ -103,7 +103,7 @@ impl Simulation {
             energy_ledger: scene.run.energy_ledger,
             exact_onset: scene.run.contact_onset == crate::scene::schema::ContactOnset::Exact,
             seed: scene.run.seed,
-            parallel: built.particles.len() >= crate::engine::par::PARALLEL_MIN_PARTICLES,
+            parallel: crate::engine::par::parallel_pays(built.particles.len()),
         });
         res.friction_orders = friction_orders;
         // Effects become systems; their needs decide the engine systems.

@@ -370,40 +370,47 @@ fn kernel<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &mut Resour
 }
 
 fn serial<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &mut Resources) -> Tally {
-    let mut tally = Tally::default();
     let (ctx, hist, _out, trials, friction, dy, want_orders) = split_ctx!(res);
     let n = hist.len();
     let ctx = ctx.sub(0, n);
-    for k in 0..n {
-        let (i, j) = (ctx.i[k] as usize, ctx.j[k] as usize);
-        // Shared borrows end with the call, so the scatter below needs no copies.
-        let hit = ctx.eval::<RT, LEDGER, HOLD>(k, &dy[i], &dy[j], &mut hist[k], &mut tally);
-        match hit {
-            Some(hit) => {
-                if ctx.bond[k] != NO_BOND {
-                    trials[k] = hit.trial;
+    // Tallied per CHUNK of pairs and folded in chunk order, as the parallel
+    // kernel does, so the two paths give the same sums to the bit and which
+    // one runs can depend on the thread count.
+    let mut total = Tally::default();
+    for c in 0..n.div_ceil(CHUNK) {
+        let mut tally = Tally::default();
+        for k in c * CHUNK..((c + 1) * CHUNK).min(n) {
+            let (i, j) = (ctx.i[k] as usize, ctx.j[k] as usize);
+            // Shared borrows end with the call, so the scatter below needs no copies.
+            let hit = ctx.eval::<RT, LEDGER, HOLD>(k, &dy[i], &dy[j], &mut hist[k], &mut tally);
+            match hit {
+                Some(hit) => {
+                    if ctx.bond[k] != NO_BOND {
+                        trials[k] = hit.trial;
+                    }
+                    if want_orders {
+                        friction[k] = hit.order;
+                    }
+                    // Scatter in pair order: each particle receives its pairs in ascending key order.
+                    let o = hit.out;
+                    dy[i].force += o.f;
+                    dy[i].torque += o.m_i;
+                    dy[j].force -= o.f;
+                    dy[j].torque += o.m_j;
                 }
-                if want_orders {
-                    friction[k] = hit.order;
-                }
-                // Scatter in pair order: each particle receives its pairs in ascending key order.
-                let o = hit.out;
-                dy[i].force += o.f;
-                dy[i].torque += o.m_i;
-                dy[j].force -= o.f;
-                dy[j].torque += o.m_j;
-            }
-            None => {
-                if ctx.bond[k] != NO_BOND {
-                    trials[k] = BondedTrial::default();
-                }
-                if want_orders {
-                    friction[k] = FrictionOrder::default();
+                None => {
+                    if ctx.bond[k] != NO_BOND {
+                        trials[k] = BondedTrial::default();
+                    }
+                    if want_orders {
+                        friction[k] = FrictionOrder::default();
+                    }
                 }
             }
         }
+        total = total.merge(tally);
     }
-    tally
+    total
 }
 
 fn parallel_kernel<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &mut Resources) -> Tally {

@@ -71,8 +71,20 @@ impl System for Kick {
                 .into_iter()
                 .fold((None, 0.0), |(b, p), (b2, p2)| (b.or(b2), p + p2))
         } else {
+            // Chunk by chunk, folded as the parallel path folds.
             let n = st.dy.len();
-            chunk(&mut st.dy[..n], &st.inv_mass, &st.inv_inertia, 0)
+            let mut acc = (None, 0.0);
+            for c in 0..n.div_ceil(CHUNK) {
+                let r = c * CHUNK..((c + 1) * CHUNK).min(n);
+                let (b2, p2) = chunk(
+                    &mut st.dy[r.clone()],
+                    &st.inv_mass[r.clone()],
+                    &st.inv_inertia[r],
+                    c * CHUNK,
+                );
+                acc = (acc.0.or(b2), acc.1 + p2);
+            }
+            acc
         };
         if let Some(k) = bad {
             return Err(non_finite(res, k));

@@ -250,16 +250,21 @@ fn run<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &mut Resources
             .collect();
         parts.into_iter().fold(Tally::default(), Tally::merge)
     } else {
-        let mut t = Tally::default();
-        for k in 0..n {
-            let (po, order, p) = eval(k, &mut hist[k], &mut t).unwrap_or_default();
-            out[k] = po;
-            at[k] = p;
-            if want_orders {
-                friction[k] = order;
+        // Chunked like the parallel path, so both give the same sums.
+        let mut total = Tally::default();
+        for c in 0..n.div_ceil(CHUNK) {
+            let mut t = Tally::default();
+            for k in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                let (po, order, p) = eval(k, &mut hist[k], &mut t).unwrap_or_default();
+                out[k] = po;
+                at[k] = p;
+                if want_orders {
+                    friction[k] = order;
+                }
             }
+            total = total.merge(t);
         }
-        t
+        total
     };
     // Apply in (particle, wall) order on one thread: wall pairs are few, and
     // the wall sums then have one fixed order whatever the kernel path.

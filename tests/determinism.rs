@@ -120,3 +120,59 @@ fn held_jkr_contacts_are_identical_for_any_thread_count_and_either_kernel() {
     assert!(a == b, "JKR: particles.csv differs between 1 and 2 threads");
     assert!(a == c, "JKR: serial and parallel kernels differ");
 }
+
+/// A bonded, rolling, twisting block dropped on a floor with the energy
+/// ledger on: every path that sums (contact, wall contact, bonds, kick)
+/// with more chunks than threads. (particles.csv, the ledger's numbers.)
+fn run_block(threads: usize, parallel: Option<bool>) -> (String, String) {
+    let text = r#"(
+    run: (duration: Steps(1000000), dt: Auto(steps_per_collision: 50), seed: 3, energy_ledger: true),
+    materials: { "glass": (density: 2500.0, normal: Linear(k_n: 5.91e4), damping: Coefficient(1.16),
+                           tangential: Spring(mu_s: 0.5, c_t: 1.16),
+                           rolling: ConstantTorque(mu_r: 0.1), twisting: ConstantTorque(mu_t: 0.05)) },
+    effects: [Contact, WallContact, Cohesion, Gravity(g: (0.0, 0.0, -9.81))],
+    bodies: [(name: "block", material: "glass", contract: 0.05, velocity: (0.3, 0.0, -1.5),
+              angular_velocity: (0.0, 40.0, 0.0), bonds: (youngs: Fixed(4e6), limit: Strain(Fixed(0.02))),
+              source: Lattice(radius: 2.4e-3, origin: (0.0, 0.0, 3.0e-3), counts: (12, 10, 8),
+                              spacing: 4.8e-3, jitter: 0.02))],
+    walls: [(name: "floor", point: (0.0, 0.0, 0.0), normal: (0.0, 0.0, 1.0), material: "glass")],
+)"#;
+    sinter::cli::with_threads(Some(threads), || {
+        let mut s = common::sim(text);
+        if let Some(p) = parallel {
+            s.res.params.parallel = p;
+        }
+        s.prime().unwrap();
+        for _ in 0..600 {
+            s.step().unwrap();
+        }
+        let broken = s.res.bonds.intact.iter().filter(|b| !**b).count();
+        assert!(broken > 0, "the drop must break bonds");
+        assert!(
+            s.res.wall_pairs.hist.iter().filter(|h| h.active).count() > 20,
+            "the block must rest on the floor"
+        );
+        let l = sinter::engine::ledger::report(&mut s.res);
+        (
+            particles_csv(&s.res, &ParticleExtras::default()),
+            format!("{l:?}"),
+        )
+    })
+    .unwrap()
+}
+
+#[test]
+fn serial_and_parallel_paths_give_the_same_ledger_bit_for_bit() {
+    // The serial kernels sum per chunk in the parallel kernels' order, so
+    // which path runs (1 thread: serial) changes no bit of the state or the
+    // energy ledger.
+    let one = run_block(1, None);
+    let two = run_block(2, None);
+    assert!(one.0 == two.0, "particles differ between 1 and 2 threads");
+    assert_eq!(one.1, two.1, "the ledger differs between 1 and 2 threads");
+    let forced_serial = run_block(2, Some(false));
+    let forced_parallel = run_block(1, Some(true));
+    assert_eq!(one.1, forced_serial.1);
+    assert_eq!(one.1, forced_parallel.1);
+    assert!(one.0 == forced_serial.0 && one.0 == forced_parallel.0);
+}

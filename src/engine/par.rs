@@ -7,12 +7,23 @@
 
 use rayon::prelude::*;
 
-/// Items per parallel chunk. A constant, so the split never depends on the pool.
-pub const CHUNK: usize = 1024;
+/// Items per parallel chunk. A constant, so the split never depends on the
+/// pool; the serial kernels sum over the same chunks in the same order, so
+/// serial and parallel paths give the same bits.
+pub const CHUNK: usize = 256;
 
 /// Scenes with fewer particles than this run the serial kernels (rayon's
-/// per-call overhead would dominate). Decided once per scene from its size.
-pub const PARALLEL_MIN_PARTICLES: usize = 4096;
+/// per-call overhead would dominate).
+pub const PARALLEL_MIN_PARTICLES: usize = 512;
+
+/// Whether a scene of `n` particles runs the parallel kernels in the
+/// current thread pool: only with more than one thread (on one, the
+/// parallel kernels' per-pair slots and gather are pure overhead) and from
+/// [`PARALLEL_MIN_PARTICLES`]. Either path gives bit-identical results, so
+/// this is a choice of speed alone.
+pub fn parallel_pays(n: usize) -> bool {
+    n >= PARALLEL_MIN_PARTICLES && rayon::current_num_threads() > 1
+}
 
 /// Map fixed chunks of `0..n` to partial results in parallel and fold them in chunk order.
 pub fn chunked_fold<T, F, G>(n: usize, parallel: bool, map: F, mut fold: G, init: T) -> T

@@ -234,17 +234,23 @@ impl<L: PairLaw> System for PairForceSystem<L> {
             }
             crate::engine::par::gather(&mut st.dy, inc, &self.outs);
         } else {
-            for k in 0..n {
-                let (i, j) = (is[k] as usize, js[k] as usize);
-                let r = env.eval(k, &st.dy[i], &st.dy[j], &mut self.states[k]);
-                self.flags[k] = (r.flag, r.value, r.aux);
-                energy += r.energy;
-                dissipation += r.dissipation;
-                // Scatter in key order: each particle receives its pairs in ascending key order.
-                st.dy[i].force += r.f;
-                st.dy[i].torque += r.m_i;
-                st.dy[j].force -= r.f;
-                st.dy[j].torque += r.m_j;
+            // Summed per CHUNK and folded in chunk order, as in parallel.
+            for c in 0..n.div_ceil(CHUNK) {
+                let (mut e, mut d) = (0.0, 0.0);
+                for k in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                    let (i, j) = (is[k] as usize, js[k] as usize);
+                    let r = env.eval(k, &st.dy[i], &st.dy[j], &mut self.states[k]);
+                    self.flags[k] = (r.flag, r.value, r.aux);
+                    e += r.energy;
+                    d += r.dissipation;
+                    // Scatter in key order: each particle receives its pairs in ascending key order.
+                    st.dy[i].force += r.f;
+                    st.dy[i].torque += r.m_i;
+                    st.dy[j].force -= r.f;
+                    st.dy[j].torque += r.m_j;
+                }
+                energy += e;
+                dissipation += d;
             }
         }
         match L::LEDGER {
