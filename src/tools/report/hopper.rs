@@ -70,7 +70,11 @@ pub struct HopperReport {
 /// [[σ_a², c], [c, σ_b²]]). With `sigma` None the weights are equal and the
 /// covariance is scaled by the residuals' variance (the slope's standard
 /// error of an ordinary fit).
-fn line_fit(x: &[f64], y: &[f64], sigma: Option<&[f64]>) -> Option<((f64, f64), [f64; 3])> {
+pub(super) fn line_fit(
+    x: &[f64],
+    y: &[f64],
+    sigma: Option<&[f64]>,
+) -> Option<((f64, f64), [f64; 3])> {
     let n = x.len();
     if n < 2 {
         return None;

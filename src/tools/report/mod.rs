@@ -19,10 +19,12 @@ use crate::tools::plot::PlotError;
 
 mod brazilian;
 mod discrimination;
+mod drum;
 mod figures;
 mod hopper;
 mod impact;
 mod paper;
+mod repose;
 mod sweep;
 mod tables;
 
@@ -34,12 +36,19 @@ pub use discrimination::{
     DiscriminationReport, ReadingImpact, ReadingPlate, discrimination, discrimination_markdown,
     write_discrimination,
 };
+pub use drum::{
+    DrumOpts, DrumReport, DrumRun, SurfaceFit, drum, drum_markdown, surface_angle, write_drum,
+};
 pub use figures::{write_brazilian, write_impact};
 pub use hopper::{HopperOpts, HopperReport, HopperRun, hopper, hopper_markdown, write_hopper};
 pub use impact::{BEST_RUNS, EnsembleStats, ImpactReport, PointStats, ScoredRun, SetStats, impact};
 pub use paper::{
     DEFAULT_DIAMETER, DEFAULT_THICKNESS, EXPERIMENT_LARGEST, MEASURED_STRENGTH, PAPER_TABLE1,
     PAPER_TABLE2, POINT_TOLERANCE, PaperBest, PaperPoint, paper_point,
+};
+pub use repose::{
+    AngleError, Bead, PileAngle, PileOpts, ReposeReport, ReposeRun, SectorFit, pile_angle, repose,
+    repose_markdown, write_repose,
 };
 pub use sweep::{LeftOut, SweepDir, SweepRun, parse_tuple};
 pub use tables::{
@@ -96,6 +105,43 @@ pub enum ReportKind {
         #[arg(long, value_name = "F", default_value_t = 0.25)]
         skip: f64,
     },
+    /// Static angle of repose of poured piles: the flank's slope per run, averaged over azimuth (docs/validation.md).
+    Repose {
+        /// A sweep's output folder (e.g. of scenes/repose_sweep.ron).
+        sweep_dir: PathBuf,
+        /// Output folder. Default: SWEEP_DIR/report.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Azimuthal sectors averaged over.
+        #[arg(long, value_name = "N", default_value_t = 8)]
+        sectors: usize,
+        /// The flank's lower end, as a fraction of the pile's height (leaves out the foot).
+        #[arg(long, value_name = "F", default_value_t = 0.2)]
+        lo: f64,
+        /// The flank's upper end, as a fraction of the pile's height (leaves out the top cap).
+        #[arg(long, value_name = "F", default_value_t = 0.8)]
+        hi: f64,
+        /// At rest: the final kinetic energy per bead below this fraction of m g d.
+        #[arg(long, value_name = "F", default_value_t = 1e-3)]
+        rest: f64,
+        /// The floor's top [m]. Default: the mean top of the beads of every body but the first.
+        #[arg(long, value_name = "Z", allow_negative_numbers = true)]
+        floor: Option<f64>,
+    },
+    /// Rotating drum: the time-averaged free-surface angle per run (docs/validation.md).
+    Drum {
+        /// A sweep's output folder (e.g. of scenes/drum_sweep.ron).
+        sweep_dir: PathBuf,
+        /// Output folder. Default: SWEEP_DIR/report.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Fraction of each run left out as the spin-up transient.
+        #[arg(long, value_name = "F", default_value_t = 0.4)]
+        skip: f64,
+        /// Central fraction of the bed's chord the surface line is fitted over.
+        #[arg(long, value_name = "F", default_value_t = 0.6)]
+        core: f64,
+    },
     /// Discrimination study: every reading of the bond model (the sweeps' `name` column) against the paper's impact and Brazilian results (docs/discrimination.md).
     Discrimination {
         /// A folder holding one `sinter sweep` output folder per experiment (impact sweeps and Brazilian sweeps).
@@ -147,6 +193,60 @@ pub fn main(args: &ReportArgs) -> ExitCode {
             print!("{}", hopper_markdown(&r));
             let out = out.clone().unwrap_or_else(|| sweep_dir.join("report"));
             write_hopper(&r, &out).map(|files| (files, r.notes.clone()))
+        }),
+        ReportKind::Repose {
+            sweep_dir,
+            out,
+            sectors,
+            lo,
+            hi,
+            rest,
+            floor,
+        } => check_opts(
+            sweep_dir,
+            *sectors >= 1 && 0.0 <= *lo && lo < hi && *hi <= 1.0 && *rest > 0.0,
+            "--sectors must be ≥ 1, 0 ≤ --lo < --hi ≤ 1 and --rest > 0",
+        )
+        .and_then(|()| {
+            repose(
+                sweep_dir,
+                &PileOpts {
+                    sectors: *sectors,
+                    lo: *lo,
+                    hi: *hi,
+                    rest: *rest,
+                    floor: *floor,
+                },
+            )
+        })
+        .and_then(|r| {
+            print!("{}", repose_markdown(&r));
+            let out = out.clone().unwrap_or_else(|| sweep_dir.join("report"));
+            write_repose(&r, &out).map(|files| (files, r.notes.clone()))
+        }),
+        ReportKind::Drum {
+            sweep_dir,
+            out,
+            skip,
+            core,
+        } => check_opts(
+            sweep_dir,
+            (0.0..1.0).contains(skip) && *core > 0.0 && *core <= 1.0,
+            "--skip must be in [0, 1) and --core in (0, 1]",
+        )
+        .and_then(|()| {
+            drum(
+                sweep_dir,
+                &DrumOpts {
+                    skip: *skip,
+                    core: *core,
+                },
+            )
+        })
+        .and_then(|r| {
+            print!("{}", drum_markdown(&r));
+            let out = out.clone().unwrap_or_else(|| sweep_dir.join("report"));
+            write_drum(&r, &out).map(|files| (files, r.notes.clone()))
         }),
         ReportKind::Discrimination { dir, out } => discrimination(dir).and_then(|r| {
             let out = out.clone().unwrap_or_else(|| dir.join("report"));
@@ -204,6 +304,15 @@ impl ReportError {
             ReportError::Input { .. } | ReportError::Csv(_) => 2,
             ReportError::Write { .. } | ReportError::Plot { .. } => 4,
         }
+    }
+}
+
+/// A report option out of its range is bad input, like a broken sweep.
+fn check_opts(dir: &Path, ok: bool, what: &str) -> Result<(), ReportError> {
+    if ok {
+        Ok(())
+    } else {
+        Err(input(dir, None, format!("bad option: {what}")))
     }
 }
 
