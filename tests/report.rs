@@ -418,3 +418,138 @@ fn discrimination_report_sets_the_readings_side_by_side() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A tiny funnel pour: 150 beads onto 13 × 13 fixed ones, soft enough to
+/// settle in a few seconds of wall time.
+const TINY_PILE: &str = r#"(
+    name: "tiny pile",
+    run: (duration: Time(0.4), dt: Auto(steps_per_collision: 20), output_interval: Time(0.1), seed: 3),
+    materials: {
+        "glass": (density: 2500.0, normal: Linear(k_n: 1000.0), damping: Restitution(0.4),
+                  tangential: Spring(mu_s: 0.5), rolling: ConstantTorque(mu_r: 0.1)),
+    },
+    effects: [Contact, WallContact, Gravity(g: (0.0, 0.0, -9.81))],
+    bodies: [
+        (name: "beads", material: "glass",
+         source: RandomPacking(count: 150, radius: Uniform(0.9e-3, 1.1e-3),
+                               min: (-0.007, -0.007, 0.03), max: (0.007, 0.007, 0.045))),
+        (name: "floor", material: "glass", motion: Fixed(),
+         source: Lattice(radius: 1.0e-3, origin: (-0.0126, -0.0126, -1.0e-3), counts: (13, 13, 1),
+                         spacing: 2.1e-3, jitter: 0.1)),
+    ],
+    walls: [
+        (name: "funnel", material: "glass",
+         shape: Cone(axis_point: (0.0, 0.0, 0.012), axis: (0.0, 0.0, 1.0), radius_start: 0.005,
+                     radius_end: 0.011, length: 0.012, side: Inner)),
+        (name: "hold", material: "glass",
+         shape: Cylinder(axis_point: (0.0, 0.0, 0.024), axis: (0.0, 0.0, 1.0), radius: 0.011,
+                         length: 0.024, side: Inner)),
+        (name: "catch", material: "glass", point: (0.0, 0.0, -0.02), normal: (0.0, 0.0, 1.0)),
+    ],
+)"#;
+
+/// A tiny drum: 90 beads from a lattice, about a third of a drum of radius
+/// 10 mm turning at 3 rad/s (Fr = 9.2e-3).
+const TINY_DRUM: &str = r#"(
+    name: "tiny drum",
+    run: (duration: Time(0.6), dt: Auto(steps_per_collision: 20), output_interval: Time(0.05), seed: 3),
+    materials: {
+        "glass": (density: 2500.0, normal: Linear(k_n: 1000.0), damping: Restitution(0.4),
+                  tangential: Spring(mu_s: 0.5), rolling: ConstantTorque(mu_r: 0.1)),
+    },
+    effects: [Contact, WallContact, Gravity(g: (0.0, 0.0, -9.81))],
+    bodies: [
+        (name: "beads", material: "glass",
+         source: Lattice(radius: 1.0e-3, origin: (-0.00525, 0.00105, -0.007), counts: (6, 3, 5),
+                         spacing: 2.1e-3, jitter: 0.05)),
+    ],
+    walls: [
+        (name: "drum", material: "glass", angular_velocity: (0.0, 3.0, 0.0),
+         shape: Cylinder(axis_point: (0.0, 0.0, 0.0), axis: (0.0, 1.0, 0.0), radius: 0.01,
+                         length: 0.0062, side: Inner, caps: Both)),
+    ],
+)"#;
+
+/// Writes `scene` and a one-run sweep of it into `dir`, runs the sweep and
+/// returns its output folder.
+fn tiny_sweep(dir: &Path, scene: &str) -> PathBuf {
+    std::fs::write(dir.join("scene.ron"), scene).unwrap();
+    std::fs::write(
+        dir.join("sweep.ron"),
+        r#"Sweep(name: "tiny", base: "scene.ron", params: Param(path: "run.seed", values: [3]))"#,
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let o = sinter(&[
+        "sweep",
+        dir.join("sweep.ron").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    ok(&o);
+    out
+}
+
+#[test]
+fn repose_report_measures_a_poured_pile() {
+    let dir = temp_dir("repose");
+    let out = tiny_sweep(&dir, TINY_PILE);
+    let r = report::repose(&out, &report::PileOpts::default()).unwrap();
+    assert_eq!(r.runs.len(), 1, "{:?}", r.notes);
+    let run = &r.runs[0];
+    // Every poured bead is in the pile, off the floor or still in the funnel.
+    assert_eq!(run.beads + run.off_floor + run.in_funnel, 150);
+    assert!(run.beads > 100, "{run:?}");
+    let p = &run.pile;
+    // A pile of frictional, rolling-resisted beads stands at some angle
+    // well short of a vertical wall, and is wider than it is high.
+    assert!(p.angle > 5.0 && p.angle < 45.0, "{p:?}");
+    assert!(p.sectors.len() >= 3 && p.err > 0.0, "{p:?}");
+    assert!(p.height > 2.0 * p.d && p.foot > p.height, "{p:?}");
+    assert!(run.at_rest, "{run:?}");
+    // The command writes the table (one row per run) and the plot.
+    let o = sinter(&["report", "repose", out.to_str().unwrap()]);
+    ok(&o);
+    let md = std::fs::read_to_string(out.join("report/repose.md")).unwrap();
+    assert_eq!(md.lines().filter(|l| l.starts_with("| 0000")).count(), 1);
+    assert!(md.contains(&format!("{:.1}", p.angle)), "{md}");
+    assert!(is_png(&out.join("report/repose.png")));
+    // A bad option is bad input, and nothing is written.
+    let o = sinter(&[
+        "report",
+        "repose",
+        out.to_str().unwrap(),
+        "--lo",
+        "0.9",
+        "--out",
+        dir.join("bad").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(!dir.join("bad").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn drum_report_averages_the_free_surface_angle() {
+    let dir = temp_dir("drum");
+    let out = tiny_sweep(&dir, TINY_DRUM);
+    let r = report::drum(&out, &report::DrumOpts::default()).unwrap();
+    assert_eq!(r.runs.len(), 1, "{:?}", r.notes);
+    let run = &r.runs[0];
+    // ω²R/g from the scene's drum.
+    assert!((run.froude - 9.0 * 0.01 / 9.81).abs() < 1e-12, "{run:?}");
+    // Snapshots every 50 ms from 40 % of 0.6 s: 0.25, 0.30, …, 0.60.
+    assert_eq!(run.snapshots, 8, "{run:?}");
+    assert!(run.window.0 >= 0.24 - 1e-9);
+    // The bed is dragged up the rising side: a tilted surface, not a flat
+    // one, and short of vertical.
+    assert!(run.angle > 10.0 && run.angle < 60.0, "{run:?}");
+    assert!(run.fill > 0.2 && run.fill < 0.45, "{run:?}");
+    let o = sinter(&["report", "drum", out.to_str().unwrap()]);
+    ok(&o);
+    assert!(is_png(&out.join("report/drum.png")));
+    let md = std::fs::read_to_string(out.join("report/drum.md")).unwrap();
+    assert!(md.contains(&format!("{:.1}", run.angle)), "{md}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
