@@ -781,6 +781,8 @@ fn every_shipped_sweep_plans_and_every_run_loads() {
         ("scenes/gravity/spinup_sweep.ron", 3),
         ("scenes/gravity/spinup_friction.ron", 3),
         ("scenes/hopper_sweep.ron", 4),
+        ("scenes/repose_sweep.ron", 9),
+        ("scenes/drum_sweep.ron", 3),
         ("scenes/discrimination/brazilian_screen.ron", 15),
         ("scenes/discrimination/impact1_screen.ron", 3780),
         ("scenes/discrimination/impact1_recheck.ron", 252),

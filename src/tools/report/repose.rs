@@ -415,10 +415,17 @@ pub fn repose_markdown(r: &ReposeReport) -> String {
     s
 }
 
+/// One run's point on the plot: its parameters (short name, value), the
+/// angle and its error \[deg\].
+pub(super) type AnglePoint = (Vec<(String, String)>, f64, f64);
+
+/// One line of the plot: its label, points and error bars.
+type AngleLine = (String, Vec<(f64, f64)>, Vec<f64>);
+
 /// Angle ± σ against the sweep's last parameter, one series per value of
 /// the others (against the run's position when the sweep has none).
-pub(super) fn angle_series(rows: &[(Vec<(String, String)>, f64, f64)]) -> (String, Vec<Series>) {
-    let mut groups: Vec<(String, Vec<(f64, f64)>, Vec<f64>)> = Vec::new();
+pub(super) fn angle_series(rows: &[AnglePoint]) -> (String, Vec<Series>) {
+    let mut groups: Vec<AngleLine> = Vec::new();
     let mut x_name = "run".to_string();
     for (k, (params, a, e)) in rows.iter().enumerate() {
         let (label, x) = match params.split_last() {
