@@ -473,10 +473,16 @@ const TINY_DRUM: &str = r#"(
 /// Writes `scene` and a one-run sweep of it into `dir`, runs the sweep and
 /// returns its output folder.
 fn tiny_sweep(dir: &Path, scene: &str) -> PathBuf {
+    tiny_sweep_keeping(dir, scene, "Snapshots")
+}
+
+fn tiny_sweep_keeping(dir: &Path, scene: &str, keep: &str) -> PathBuf {
     std::fs::write(dir.join("scene.ron"), scene).unwrap();
     std::fs::write(
         dir.join("sweep.ron"),
-        r#"Sweep(name: "tiny", base: "scene.ron", params: Param(path: "run.seed", values: [3]))"#,
+        format!(
+            r#"Sweep(name: "tiny", base: "scene.ron", keep: {keep}, params: Param(path: "run.seed", values: [3]))"#
+        ),
     )
     .unwrap();
     let out = dir.join("out");
@@ -551,5 +557,17 @@ fn drum_report_averages_the_free_surface_angle() {
     assert!(is_png(&out.join("report/drum.png")));
     let md = std::fs::read_to_string(out.join("report/drum.md")).unwrap();
     assert!(md.contains(&format!("{:.1}", run.angle)), "{md}");
+    // A sweep that kept only the final states says what to keep instead.
+    let lean = temp_dir("drum-lean");
+    let out = tiny_sweep_keeping(&lean, TINY_DRUM, "Final");
+    let o = sinter(&["report", "drum", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("snapshots.csv") && e.contains("keep: Snapshots"),
+        "{e}"
+    );
+    assert!(!out.join("report").exists());
     let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_dir_all(&lean);
 }

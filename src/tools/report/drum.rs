@@ -161,7 +161,7 @@ pub fn drum(sweep_dir: &Path, opts: &DrumOpts) -> Result<DrumReport, ReportError
         let (c, a, radius, len, omega) = drum_geometry(&sweep, run.index)
             .map_err(|m| input(&dir.join("summary.json"), None, m))?;
         let snaps_path = dir.join("snapshots.csv");
-        let snaps = Csv::read(&snaps_path)?;
+        let snaps = super::snapshots_of(&dir)?;
         let (ci, ct) = (snaps.require("index")?, snaps.require("time")?);
         let t_end = match snaps.rows.len().checked_sub(1) {
             Some(r) => snaps.f64(r, ct)?,

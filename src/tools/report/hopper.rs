@@ -153,7 +153,7 @@ fn discharge(
     below: f64,
     silo: Option<f64>,
 ) -> Result<Discharge, ReportError> {
-    let snaps = Csv::read(&dir.join("snapshots.csv"))?;
+    let snaps = super::snapshots_of(dir)?;
     let (ci, ct) = (snaps.require("index")?, snaps.require("time")?);
     let mut series = Vec::new();
     let (mut d_bead, mut phi, mut total) = (f64::NAN, f64::NAN, 0.0);

@@ -316,6 +316,20 @@ fn check_opts(dir: &Path, ok: bool, what: &str) -> Result<(), ReportError> {
     }
 }
 
+/// `snapshots.csv` of a run folder, for the reports that read every
+/// snapshot: a sweep's runs keep only their final state unless asked.
+fn snapshots_of(dir: &Path) -> Result<Csv, ReportError> {
+    let path = dir.join("snapshots.csv");
+    if !path.is_file() {
+        return Err(input(
+            &path,
+            None,
+            "no snapshots: this report reads every particle snapshot of a run, which a sweep keeps only when asked (`keep: Snapshots` in the sweep file, or `sinter sweep --keep snapshots`)",
+        ));
+    }
+    Ok(Csv::read(&path)?)
+}
+
 fn input(path: &Path, line: Option<usize>, message: impl Into<String>) -> ReportError {
     ReportError::Input {
         path: path.to_path_buf(),
