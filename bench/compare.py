@@ -525,12 +525,13 @@ def physics_check(res, outroot, side):
 
 
 TILE = {"nx": 5, "ny": 2}       # --tile100k: the 10^5 bed = the settled 10^4 bed x 5 x 2
+TILES = {100000: (5, 2), 1000000: (10, 10)}   # ... and the 10^6 bed = the 10^4 bed x 10 x 10
 
 
 def prepare_tiled(work, n):
     """The settled 10^4 bed tiled TILE nx x ny in x and y (walls only at the outer faces): a nearly
     settled 10^5 bed without a 10^5 settling run (which takes > 30 min on a busy 2-core machine)."""
-    nx, ny = TILE["nx"], TILE["ny"]
+    nx, ny = TILES.get(n, (TILE["nx"], TILE["ny"]))
     base = n // (nx * ny)
     bd, bside, bheight, bstates = prepare_bed(work, base)
     d = os.path.join(work, f"bed{n}")
@@ -1265,7 +1266,8 @@ def main():
     ap.add_argument("--prep-only", action="store_true",
                     help="only settle the beds of --sizes (cached in WORK/bedN/prep) and exit: untimed")
     ap.add_argument("--tile100k", action="store_true",
-                    help="10^5 bed = the settled 10^4 bed tiled 5 x 2 instead of its own 10^5 settling run")
+                    help="10^5 bed = the settled 10^4 bed tiled 5 x 2 instead of its own 10^5 settling run "
+                         "(and a 10^6 bed in --sizes = the 10^4 bed tiled 10 x 10)")
     ap.add_argument("--configs", nargs="+", default=[],
                     help="beds/rolling: rerun only configurations whose names contain one of these strings, "
                          "with the step count of the earlier result in WORK, and merge them into it")

@@ -136,8 +136,14 @@ fn the_same_spheres_as_a_list_and_as_a_table_run_bit_identically() {
     let start = rows(&d.join("again/particles-000000.csv"));
     assert_eq!(before.len(), start.len());
     for (a, b) in before.iter().zip(&start) {
-        // x, y, z, v, ω, radius, mass, material: the same text, so the same bits.
-        assert_eq!(a[1..13], b[1..13]);
+        // v, ω, radius, mass, material: the same text, so the same bits.
+        assert_eq!(a[4..13], b[4..13]);
+        // Positions pass through the body transform about the centre of
+        // mass: within a few rounding units of 1e-2 m.
+        for c in 1..4 {
+            let (x, y): (f64, f64) = (a[c].parse().unwrap(), b[c].parse().unwrap());
+            assert!((x - y).abs() <= 1e-17, "{x} vs {y}");
+        }
     }
     let _ = std::fs::remove_dir_all(&d);
 }

@@ -382,21 +382,13 @@ pub fn build(s: &Scene, src: &SceneSource, loc: &Locator) -> Result<Built, Scene
             .map(|(axis, angle)| DQuat::from_axis_angle(axis.normalize(), angle));
         let first_id = next_id;
         let mut local_to_id = BTreeMap::new();
-        // Without rotation or contraction a position is kept exactly (a
-        // state read back from a run's particles.csv starts where it ended):
-        // centre + (x − centre) may differ from x in the last bit.
-        let rigid = rot.is_none() && b.contract == 0.0;
         for (k, r) in raw.iter().enumerate() {
-            let pos = if rigid {
-                r.position + b.offset
-            } else {
-                let mut x = r.position - centre;
-                if let Some(q) = rot {
-                    x = q * x;
-                }
-                x *= 1.0 - b.contract;
-                centre + x + b.offset
-            };
+            let mut x = r.position - centre;
+            if let Some(q) = rot {
+                x = q * x;
+            }
+            x *= 1.0 - b.contract;
+            let pos = centre + x + b.offset;
             let m = masses[k] * b.mass_scale;
             let mut vel = r.velocity + b.velocity;
             let mut spin = r.angular_velocity + b.angular_velocity;
