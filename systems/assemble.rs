@@ -237,6 +237,7 @@ impl Simulation {
             end_time,
             fine_steps: 0,
             coarse_steps: 0,
+            ticks: 0,
         })
     }
 }

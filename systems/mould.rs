@@ -193,6 +193,7 @@ mod tests {
         DtAnalysis {
             dt: h,
             coarse_dt: None,
+            adaptive: None,
             rows: Vec::new(),
             warnings: Vec::new(),
             errors: Vec::new(),

@@ -8,10 +8,19 @@
 //! force on a prescribed particle must be part of the work the kick books
 //! for it, or the ledger would not close.
 //!
-//! The tree is rebuilt from the positions at every force evaluation, so
-//! the system carries no state between steps and needs none in a
-//! checkpoint: a resumed run rebuilds exactly the tree the uninterrupted
-//! run built at that step (the build depends on positions and masses alone).
+//! The tree is rebuilt from the positions at every force evaluation: a
+//! resumed run rebuilds exactly the tree the uninterrupted run built at that
+//! step (the build depends on positions and masses alone).
+//!
+//! With `dt: Auto` (or `Staged`) the step adapts to the field: every force
+//! evaluation leaves the limit η √(ℓ / max|a|) on the next step, ℓ the
+//! softening (the radius of each particle when ε = 0) and a the
+//! gravitational acceleration alone (contacts have their own collision-time
+//! rows). The initial-state rows cannot see a collapse concentrating the
+//! mass inside a few ε; the acceleration can. The engine turns the limit
+//! into a power-of-two rung of the Auto step (`engine::timestep::rung`);
+//! the limit is the one piece of state a checkpoint must carry, because a
+//! resumed run takes its first step before any force evaluation of its own.
 
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
@@ -42,6 +51,10 @@ pub struct Spec {
     /// scenes raise it to make gravity matter on lab scales.
     #[serde(default = "g_si")]
     pub g_const: f64,
+    /// η of the adaptive step dt ≤ η √(ℓ / max|a|). Default 0.1 with `dt:
+    /// Auto`/`Staged`; refused with `dt: Fixed`, whose step never changes.
+    #[serde(default)]
+    pub eta: Option<f64>,
 }
 
 fn g_si() -> f64 {
@@ -58,6 +71,21 @@ pub enum Method {
 
 /// θ when the scene gives none.
 pub const DEFAULT_THETA: f64 = 0.5;
+/// η when the scene gives none (docs/gravity.md §5 measures the choice).
+pub const DEFAULT_ETA: f64 = 0.1;
+
+/// η of the adaptive step, if this scene's step adapts: it has
+/// `SelfGravity` and a step the engine chooses (`Auto` or `Staged`).
+pub fn adaptive_eta(scene: &crate::scene::schema::Scene) -> Option<f64> {
+    use crate::scene::schema::DtSpec;
+    if matches!(scene.run.dt, DtSpec::Fixed(_)) {
+        return None;
+    }
+    scene.effects.iter().find_map(|e| match e {
+        crate::systems::Effect::SelfGravity(s) => Some(s.eta.unwrap_or(DEFAULT_ETA)),
+        _ => None,
+    })
+}
 
 impl Spec {
     pub fn theta(&self) -> f64 {
@@ -75,23 +103,33 @@ pub enum SpecError {
     Param(#[from] gravity::GravityError),
     #[error("`theta` applies to `method: Tree` only; remove it or use the tree")]
     ThetaWithDirect,
+    #[error("`eta` must be in (0, 1], got {0}")]
+    Eta(f64),
+    #[error(
+        "`eta` sets how the step adapts, and `run.dt: Fixed` never changes it; remove `eta`, or use `dt: Auto` to let the step adapt"
+    )]
+    EtaWithFixed,
 }
 
 pub fn check(spec: &Spec) -> Result<(), SpecError> {
     if spec.method == Method::Direct && spec.theta.is_some() {
         return Err(SpecError::ThetaWithDirect);
     }
+    if let Some(eta) = spec.eta
+        && !(eta > 0.0 && eta <= 1.0)
+    {
+        return Err(SpecError::Eta(eta));
+    }
     gravity::check_params(Some(spec.theta()), spec.softening, spec.g_const)?;
     Ok(())
 }
 
-pub fn build(spec: &Spec, _: &BuildCtx) -> Result<Box<dyn System>, String> {
+pub fn build(spec: &Spec, ctx: &BuildCtx) -> Result<Box<dyn System>, String> {
     check(spec).map_err(|e| e.to_string())?;
-    Ok(Box::new(SelfGravity {
-        spec: spec.clone(),
-        tree: Octree::new(),
-        pos: Vec::new(),
-    }))
+    if spec.eta.is_some() && ctx.dt.adaptive.is_none() {
+        return Err(SpecError::EtaWithFixed.to_string());
+    }
+    Ok(Box::new(SelfGravity::new(spec.clone(), ctx.dt.adaptive)))
 }
 
 pub struct SelfGravity {
@@ -99,9 +137,37 @@ pub struct SelfGravity {
     tree: Octree,
     /// Positions gathered from the dense state (scratch).
     pos: Vec<DVec3>,
+    /// η when the step adapts.
+    eta: Option<f64>,
+    pub adapt: AdaptRecord,
+}
+
+/// What the adaptive step carries through a checkpoint and reports.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+pub struct AdaptRecord {
+    /// The longest next step the last force evaluation allows \[s\].
+    pub limit: f64,
+    /// Steps taken shorter than the Auto step.
+    pub shortened: u64,
+    /// The shortest step taken \[s\] (∞ before the first).
+    pub shortest: f64,
 }
 
 impl SelfGravity {
+    pub fn new(spec: Spec, eta: Option<f64>) -> SelfGravity {
+        SelfGravity {
+            spec,
+            tree: Octree::new(),
+            pos: Vec::new(),
+            eta,
+            adapt: AdaptRecord {
+                limit: f64::INFINITY,
+                shortened: 0,
+                shortest: f64::INFINITY,
+            },
+        }
+    }
+
     /// The field of the current positions in `res` (also used by tools).
     pub fn field(&mut self, res: &Resources) -> Field {
         let st = &res.state;
@@ -139,11 +205,54 @@ impl System for SelfGravity {
             st.dy[k].force += f.acc[k] * st.mass[k];
         }
         res.elastic.gravity += f.potential_energy(&st.mass);
+        if let Some(eta) = self.eta {
+            // The minimum of ℓ/|a| (a min, so the same for any order of
+            // evaluation); prescribed particles' steps are not integrated.
+            let eps = self.spec.softening;
+            let mut q = f64::INFINITY;
+            for k in 0..st.len() {
+                let a = f.acc[k].length();
+                if st.inv_mass[k] > 0.0 && a > 0.0 {
+                    let l = if eps > 0.0 { eps } else { st.radius[k] };
+                    q = q.min(l / a);
+                }
+            }
+            self.adapt.limit = eta * q.sqrt();
+            if !res.priming {
+                let a = &mut self.adapt;
+                a.shortest = a.shortest.min(res.h);
+                if res.h < res.params.dt {
+                    a.shortened += 1;
+                }
+            }
+        }
+        Ok(())
+    }
+    fn max_step(&self) -> Option<f64> {
+        self.eta.map(|_| self.adapt.limit)
+    }
+    fn save(&self) -> Option<Vec<u8>> {
+        self.eta
+            .map(|_| postcard::to_stdvec(&self.adapt).expect("a record serialises"))
+    }
+    fn load(&mut self, state: &[u8]) -> Result<(), String> {
+        self.adapt = postcard::from_bytes(state).map_err(|e| e.to_string())?;
         Ok(())
     }
     fn as_any(&self) -> Option<&dyn std::any::Any> {
         Some(self)
     }
+}
+
+/// The `self_gravity` entry of `summary.json` (None without `SelfGravity`).
+pub fn summary(schedule: &crate::engine::schedule::Schedule) -> Option<serde_json::Value> {
+    let s = schedule.get::<SelfGravity>()?;
+    let a = &s.adapt;
+    Some(serde_json::json!({
+        "eta": s.eta,
+        "steps_shortened": a.shortened,
+        "shortest_step": if a.shortest.is_finite() { Some(a.shortest) } else { None },
+    }))
 }
 
 /// Label of the time-step row (`sinter check`); the analysis warns on it but never refuses.
@@ -231,12 +340,9 @@ mod tests {
                 theta: None,
                 softening: 0.0,
                 g_const: 2.0,
+                eta: None,
             };
-            let mut s = SelfGravity {
-                spec,
-                tree: Octree::new(),
-                pos: Vec::new(),
-            };
+            let mut s = SelfGravity::new(spec, None);
             res.elastic = Default::default();
             for d in &mut res.state.dy {
                 d.force = DVec3::ZERO;
@@ -256,6 +362,7 @@ mod tests {
             theta: Some(0.5),
             softening: 0.0,
             g_const: 1.0,
+            eta: None,
         };
         assert!(check(&ok).is_ok());
         let e = check(&Spec { theta: Some(2.0), ..ok.clone() }).unwrap_err().to_string();
@@ -263,6 +370,9 @@ mod tests {
         let e = check(&Spec { method: Method::Direct, ..ok.clone() }).unwrap_err().to_string();
         assert!(e.contains("applies to `method: Tree` only"), "{e}");
         assert!(check(&Spec { method: Method::Direct, theta: None, ..ok.clone() }).is_ok());
+        let e = check(&Spec { eta: Some(0.0), ..ok.clone() }).unwrap_err().to_string();
+        assert!(e.contains("`eta` must be in (0, 1], got 0"), "{e}");
+        assert!(check(&Spec { eta: Some(1.0), ..ok.clone() }).is_ok());
         let e = check(&Spec { g_const: -1.0, ..ok }).unwrap_err().to_string();
         assert!(e.contains("`g_const`"), "{e}");
     }

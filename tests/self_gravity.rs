@@ -137,10 +137,33 @@ fn auto_dt_resolves_the_dynamical_time_and_check_prints_the_row() {
     );
     assert!(out.contains("self-gravity τ_dyn"), "{out}");
     assert!(out.contains("8.7 steps per dynamical time"), "{out}");
+    assert!(!out.contains("the step adapts"), "{out}");
     assert!(
         out.contains("schedule: drift → self_gravity → kick → output"),
         "{out}"
     );
+    // With Auto the table says the step adapts, and with which η.
+    let with = |extra: &str| {
+        let g = format!("SelfGravity(theta: 0.5, softening: 0.0, g_const: 1.0{extra})");
+        std::fs::write(
+            &p,
+            kepler("Time(10.0)", "Auto(steps_per_collision: 50)", &g),
+        )
+        .unwrap();
+        let o = Command::new(exe()).arg("check").arg(&p).output().unwrap();
+        assert!(o.status.success());
+        String::from_utf8_lossy(&o.stdout).into_owned()
+    };
+    let out = with("");
+    assert!(
+        out.contains("the step adapts") && out.contains("η = 0.1"),
+        "{out}"
+    );
+    assert!(
+        out.contains("at the Auto step (more where the step adapts)"),
+        "{out}"
+    );
+    assert!(with(", eta: 0.3").contains("η = 0.3"));
     let _ = std::fs::remove_dir_all(&d);
 }
 
@@ -425,6 +448,13 @@ fn bad_self_gravity_specs_are_located_errors() {
         e.contains("effects[1]") && e.contains("`rate` must be"),
         "{e}"
     );
+    let e = check_error("SelfGravity(theta: 0.5, softening: 0.0, g_const: 1.0, eta: 0.1)");
+    assert!(
+        e.contains("effects[0]") && e.contains("`run.dt: Fixed` never changes it"),
+        "{e}"
+    );
+    let e = check_error("SelfGravity(theta: 0.5, softening: 0.0, g_const: 1.0, eta: 2.0)");
+    assert!(e.contains("`eta` must be in (0, 1], got 2"), "{e}");
     let e = check_error("FragmentLabel(link: Bound())");
     assert!(e.contains("`link: Bound` needs G"), "{e}");
 }
@@ -516,17 +546,12 @@ fn verify_self_energy_of_a_ball() {
     assert!((slope + 2.0 / 3.0).abs() < 0.05, "slope {slope}");
 }
 
-/// `cargo test --release --test self_gravity -- --ignored --nocapture verify_cold_collapse`
-///
-/// 10⁴ particles at rest, uniform in a unit ball (M = G = 1), no contacts,
-/// softening 0.02: they fall to the centre in about the free-fall time
-/// t_ff = (π/2) √(R³ / (2 G M)) and rebound; the ledger's residual is the
-/// integrator's and the tree's error.
-#[test]
-#[ignore = "documented run (docs/verification.md §12)"]
-fn verify_cold_collapse() {
+/// A cold collapse: `n` particles of equal mass at rest, uniform in a unit
+/// ball (M = G = 1), no contacts, softening `eps`, run for `t_ffs` free-fall
+/// times t_ff = (π/2) √(R³ / (2 G M)) with the given `dt` and `gravity`
+/// options (appended to `SelfGravity(…)`).
+fn collapse_scene(n: usize, eps: f64, t_ffs: f64, dt: &str, extra: &str) -> String {
     use rand::{RngExt, SeedableRng};
-    let n = 10_000;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(12);
     let mut spheres = String::new();
     let mut count = 0;
@@ -538,57 +563,290 @@ fn verify_cold_collapse() {
         );
         if p.length() <= 1.0 {
             spheres += &format!(
-                "(position: ({:e}, {:e}, {:e}), radius: 1e-4, mass: 1e-4),\n",
-                p.x, p.y, p.z
+                "(position: ({:e}, {:e}, {:e}), radius: 1e-4, mass: {:e}),\n",
+                p.x,
+                p.y,
+                p.z,
+                1.0 / n as f64
             );
             count += 1;
         }
     }
-    let t_ff = PI / 2.0 * 0.5f64.sqrt();
-    let text = format!(
+    format!(
         r#"(
-    run: (duration: Time({}), dt: Auto(steps_per_collision: 50)),
+    run: (duration: Time({}), dt: {dt}),
     materials: {{"dust": (density: 1000.0, normal: Linear(k_n: 1.0))}},
-    effects: [SelfGravity(theta: 0.5, softening: 0.02, g_const: 1.0)],
+    effects: [SelfGravity(softening: {eps:e}, g_const: 1.0{extra})],
     bodies: [(material: "dust", source: Spheres([{spheres}]))],
 )"#,
-        3.0 * t_ff
-    );
-    let mut sim = common::sim(&text);
-    println!("dt = {:.4e} ({:?})", sim.res.params.dt, sim.dt.rows[0].pair);
+        t_ffs * T_FF
+    )
+}
+
+/// (π/2) √(R³ / (2 G M)) with R = G = M = 1.
+const T_FF: f64 = PI / 2.0 * std::f64::consts::FRAC_1_SQRT_2;
+
+/// What a collapse run measured.
+#[derive(Debug)]
+struct Collapse {
+    /// The Auto (or fixed) step.
+    dt: f64,
+    steps: u64,
+    /// Worst |ΔE/E₀| over every step.
+    worst: f64,
+    w0: f64,
+    /// Deepest potential energy and when.
+    w_min: f64,
+    t_min: f64,
+    /// The step taken at the deepest W.
+    h_at_min: f64,
+    shortest: f64,
+    residual: f64,
+    virial: f64,
+    wall: f64,
+}
+
+fn run_collapse(sim: &mut sinter::engine::sim::Simulation) -> Collapse {
     sim.prime().unwrap();
     let l0 = sinter::engine::ledger::report(&mut sim.res);
-    let (mut w_min, mut t_min) = (0.0f64, 0.0);
-    let mut worst = 0.0f64;
+    let (mut w_min, mut t_min, mut h_at_min) = (0.0f64, 0.0, 0.0);
+    let (mut worst, mut shortest) = (0.0f64, f64::INFINITY);
     let t0 = std::time::Instant::now();
     while !sim.finished() {
         sim.step().unwrap();
+        shortest = shortest.min(sim.res.h);
         let l = sinter::engine::ledger::report(&mut sim.res);
         if l.potential_gravity < w_min {
-            (w_min, t_min) = (l.potential_gravity, sim.res.time);
+            (w_min, t_min, h_at_min) = (l.potential_gravity, sim.res.time, sim.res.h);
         }
         worst = worst.max(((l.total() - l0.total()) / l0.total()).abs());
     }
     let l = sinter::engine::ledger::report(&mut sim.res);
-    let virial = 2.0 * l.kinetic_translational / l.potential_gravity.abs();
-    println!(
-        "steps {}, wall {:.1} s; W0 = {:.5} (uniform ball −0.6); deepest W = {:.4} at t = {:.4} = {:.3} t_ff; \
-         worst |ΔE/E0| = {worst:.2e}; final relative residual {:.2e}; final 2K/|W| = {virial:.3}",
-        sim.res.step,
-        t0.elapsed().as_secs_f64(),
-        l0.potential_gravity,
+    Collapse {
+        dt: sim.res.params.dt,
+        steps: sim.res.step,
+        worst,
+        w0: l0.potential_gravity,
         w_min,
         t_min,
-        t_min / t_ff,
-        l.relative_residual
+        h_at_min,
+        shortest,
+        residual: l.relative_residual,
+        virial: 2.0 * l.kinetic_translational / l.potential_gravity.abs(),
+        wall: t0.elapsed().as_secs_f64(),
+    }
+}
+
+/// The scene of the cheap collapse checks: 1000 direct-summed particles,
+/// ε = 0.02, to 1.3 t_ff (past the bounce at ~1.05 t_ff). At 20 steps per
+/// `ε core` time the Auto step (3.2e-3) is 1.1 × √(ε³/(G M)), the time
+/// scale of the bounce: the 10⁴-particle verification's regime (1.4 × there).
+fn small_collapse(dt: &str, extra: &str) -> String {
+    collapse_scene(1000, 0.02, 1.3, dt, &format!(", method: Direct{extra}"))
+}
+
+#[test]
+fn an_adaptive_step_shrinks_through_the_bounce_of_a_cold_collapse() {
+    let mut sim = common::sim(&small_collapse("Auto(steps_per_collision: 20)", ""));
+    let dt = sim.res.params.dt;
+    assert_eq!(
+        sim.dt.adaptive,
+        Some(sinter::systems::self_gravity::DEFAULT_ETA)
+    );
+    let adaptive = run_collapse(&mut sim);
+    let fixed = run_collapse(&mut common::sim(&small_collapse(
+        &format!("Fixed({dt:?})"),
+        "",
+    )));
+    println!("adaptive {adaptive:?}\nfixed    {fixed:?}");
+    // Far from the bounce nothing changes: the run starts at the Auto step…
+    assert_eq!(fixed.dt, dt);
+    // …and it shrinks by halvings where the mass crowds into the core.
+    assert!(adaptive.h_at_min <= dt / 4.0, "{adaptive:?}");
+    assert!(adaptive.shortest < dt && adaptive.steps > fixed.steps);
+    assert!((adaptive.t_min / T_FF - 1.0).abs() < 0.1, "{adaptive:?}");
+    // Measured 1.3e-2 at the fixed step, 7.8e-4 adaptive, falling as η²
+    // (3.5e-3, 7.8e-4, 2.0e-4 at η = 0.2, 0.1, 0.05: the leapfrog's own
+    // O(h²) error). 2e-3 leaves room for round-off and fails a step that does
+    // not shrink, or shrinks a rung too few.
+    assert!(fixed.worst > 1e-2, "{fixed:?}");
+    assert!(adaptive.worst < 2e-3, "{adaptive:?}");
+    let s = sim_summary(&sim);
+    assert_eq!(s["self_gravity"]["eta"], 0.1);
+    assert!(s["self_gravity"]["steps_shortened"].as_u64().unwrap() > 0);
+    assert_eq!(
+        s["self_gravity"]["shortest_step"].as_f64().unwrap(),
+        adaptive.shortest
+    );
+}
+
+fn sim_summary(sim: &sinter::engine::sim::Simulation) -> serde_json::Value {
+    let s = sim
+        .schedule
+        .get::<sinter::systems::self_gravity::SelfGravity>()
+        .unwrap();
+    serde_json::json!({"self_gravity": {
+        "eta": sim.dt.adaptive,
+        "steps_shortened": s.adapt.shortened,
+        "shortest_step": s.adapt.shortest,
+    }})
+}
+
+/// A 400-particle tree collapse (the parallel walk needs ≥ 256) up to the bounce.
+fn thread_collapse() -> String {
+    collapse_scene(
+        400,
+        0.02,
+        1.1,
+        "Auto(steps_per_collision: 20)",
+        ", theta: 0.5",
+    )
+}
+
+#[test]
+fn an_adaptive_collapse_is_bit_identical_on_one_and_two_threads() {
+    let text = thread_collapse();
+    let run = |threads: usize| {
+        sinter::cli::with_threads(Some(threads), || {
+            let mut sim = common::sim(&text);
+            let mut steps = Vec::new();
+            while !sim.finished() {
+                sim.step().unwrap();
+                steps.push(sim.res.h.to_bits());
+            }
+            let st: Vec<[u64; 6]> = sim
+                .res
+                .state
+                .dy
+                .iter()
+                .map(|d| {
+                    let (p, v) = (d.pos.to_array(), d.vel.to_array());
+                    [p[0], p[1], p[2], v[0], v[1], v[2]].map(f64::to_bits)
+                })
+                .collect();
+            (steps, st, sim.res.params.dt)
+        })
+        .unwrap()
+    };
+    let one = run(1);
+    let two = run(2);
+    assert!(
+        one.0.iter().any(|&h| f64::from_bits(h) < one.2),
+        "the step never adapted"
+    );
+    assert!(one == two, "1 and 2 threads differ");
+}
+
+#[test]
+fn a_collapse_resumed_in_the_middle_of_an_auto_step_is_bit_identical() {
+    let d = tmp("ck-adapt");
+    let p = d.join("collapse.ron");
+    let text = collapse_scene(
+        300,
+        0.02,
+        1.3,
+        "Auto(steps_per_collision: 8), output_interval: Time(0.25), log_interval: Steps(5)",
+        ", method: Direct",
+    );
+    std::fs::write(&p, &text).unwrap();
+    let full = d.join("full");
+    let o = Command::new(exe())
+        .args(["run", "--quiet", "--out"])
+        .arg(&full)
+        .arg(&p)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // Step to a shortened step that ends inside an Auto step, checkpoint there, resume.
+    let part = d.join("part");
+    let loaded = sinter::scene::load(&p, &[]).unwrap();
+    let mut sim = sinter::engine::sim::Simulation::new(
+        loaded,
+        &sinter::engine::sim::RunOptions {
+            out_dir: Some(part.clone()),
+        },
+    )
+    .unwrap();
+    let per = sinter::engine::timestep::TICKS_PER_STEP;
+    loop {
+        sim.step().unwrap();
+        assert!(!sim.finished(), "the step never shrank");
+        if sim.ticks % per != 0 {
+            break;
+        }
+    }
+    sinter::engine::checkpoint::write(&mut sim, &part.join("checkpoint.bin")).unwrap();
+    drop(sim);
+    let o = Command::new(exe())
+        .args(["resume", "--quiet"])
+        .arg(part.join("checkpoint.bin"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in ["particles.csv", "energy.csv", "particles-000004.csv"] {
+        assert!(
+            std::fs::read(full.join(f)).unwrap() == std::fs::read(part.join(f)).unwrap(),
+            "{f} differs after resume"
+        );
+    }
+    let summary = |dir: &Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+    };
+    let (a, b) = (summary(&full), summary(&part));
+    assert_eq!(a["energy"], b["energy"]);
+    assert_eq!(a["steps"], b["steps"]);
+    assert_eq!(a["self_gravity"], b["self_gravity"]);
+    assert!(a["self_gravity"]["steps_shortened"].as_u64().unwrap() > 0);
+    // The run ends on the Auto step nearest the duration, as a fixed one would.
+    let t_end = a["simulated_time"].as_f64().unwrap();
+    let dt = a["provenance"]["dt"].as_f64().unwrap();
+    let want = (1.3 * T_FF / dt).round() * dt;
+    assert!((t_end - want).abs() < 1e-12, "t = {t_end}, want {want}");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// `cargo test --release --test self_gravity -- --ignored --nocapture verify_cold_collapse`
+///
+/// 10⁴ particles at rest, uniform in a unit ball (M = G = 1), no contacts,
+/// softening 0.02: they fall to the centre in about the free-fall time
+/// t_ff and rebound; the ledger's residual is the integrator's and the
+/// tree's error.
+#[test]
+#[ignore = "documented run (docs/verification.md §12)"]
+fn verify_cold_collapse() {
+    let n: usize = std::env::var("COLLAPSE_N").map_or(10_000, |v| v.parse().unwrap());
+    let text = collapse_scene(
+        n,
+        0.02,
+        3.0,
+        "Auto(steps_per_collision: 50)",
+        ", theta: 0.5",
+    );
+    let mut sim = common::sim(&text);
+    println!("dt = {:.4e} ({:?})", sim.res.params.dt, sim.dt.rows[0].pair);
+    let c = run_collapse(&mut sim);
+    println!(
+        "N {n}: steps {}, wall {:.1} s; W0 = {:.5} (uniform ball −0.6); deepest W = {:.4} at t = {:.4} = {:.3} t_ff (step there {:.3e}, shortest {:.3e}); \
+         worst |ΔE/E0| = {:.2e}; final relative residual {:.2e}; final 2K/|W| = {:.3}",
+        c.steps,
+        c.wall,
+        c.w0,
+        c.w_min,
+        c.t_min,
+        c.t_min / T_FF,
+        c.h_at_min,
+        c.shortest,
+        c.worst,
+        c.residual,
+        c.virial
     );
     assert!(
-        (t_min / t_ff - 1.0).abs() < 0.1,
+        (c.t_min / T_FF - 1.0).abs() < 0.1,
         "collapse at {} t_ff",
-        t_min / t_ff
+        c.t_min / T_FF
     );
-    assert!(worst < 1e-2, "energy error {worst:e}");
-    assert!((l0.potential_gravity + 0.6).abs() < 0.02);
+    assert!(c.worst < 1e-2, "energy error {:e}", c.worst);
+    assert!((c.w0 + 0.6).abs() < 0.02);
 }
 
 /// `cargo test --release --test self_gravity -- --ignored --nocapture verify_rubble_pile_virial`

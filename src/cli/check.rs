@@ -88,6 +88,12 @@ fn scene(path: &Path, sets: &[String]) -> ExitCode {
         loaded.built.walls.len()
     );
     say!("time step: {:.4e} s", dt.dt);
+    if let Some(eta) = dt.adaptive {
+        say!(
+            "the step adapts: each step is the one above halved (up to 2^-{} of it) while self-gravity's η √(ℓ/max|a|), η = {eta}, is shorter; re-evaluated after every step",
+            crate::engine::timestep::MAX_RUNG
+        );
+    }
     say!();
     say!(
         "{:<28} {:>10} {:>10} {:>10} {:>8} {:>9} {:>10} {:>9} {:>8}",
@@ -133,6 +139,10 @@ fn scene(path: &Path, sets: &[String]) -> ExitCode {
                 (Some(t), Some(c)) => say!(
                     "staged step: fine {:.4e} s near projectiles, coarse {c:.4e} s otherwise; run to t = {t} s",
                     sim.res.params.dt
+                ),
+                _ if sim.dt.adaptive.is_some() => say!(
+                    "steps to run: {} at the Auto step (more where the step adapts)",
+                    sim.end_step
                 ),
                 _ => say!("steps to run: {}", sim.end_step),
             }

@@ -368,7 +368,7 @@ fn drive(mut sim: Simulation, dir: &RunDir, quiet: bool) -> ExitCode {
     };
     let pos = move |s: &Simulation| match end_time {
         Some(t) => (1000.0 * s.res.time / t) as u64,
-        None => s.res.step,
+        None => s.progress_steps(),
     };
     let step0 = sim.res.step;
     let bar = crate::io::progress::StepBar::new(len, quiet, step0);

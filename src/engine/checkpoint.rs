@@ -1,14 +1,15 @@
 //! Checkpoints: the full state of a run, written atomically, from which
 //! `sinter resume` continues bit-identically.
 //!
-//! ## Format (version 4)
+//! ## Format (version 5)
 //! `b"SINTERCK"`, the format version as a little-endian u32, a postcard
 //! (serde) encoding of [`Checkpoint`], then the SHA-256 of every byte before
 //! it. A file whose magic, version or checksum is wrong is refused (exit 2)
 //! with a message saying which; so is one whose embedded scene text does not
 //! match the scene hash stored beside it. Version 1 had no checksum; version 2 no
 //! pending contact-radii list; version 3 no ledger term for the energy held
-//! contacts (JKR necks) lose when they snap off.
+//! contacts (JKR necks) lose when they snap off; version 4 no tick count
+//! (the adaptive step's exact clock).
 //!
 //! ## What is in it, and why that is enough
 //! - the scene text (after `--set` overrides), its SHA-256, and its absolute
@@ -20,7 +21,8 @@
 //!   bytes: resume refuses a directory whose manifest is another run's, or
 //!   whose streams no longer begin with what the checkpoint saw
 //!   (`crate::io::run_dir`);
-//! - step, time and step size;
+//! - step, time, step size and the tick count of an adaptive step
+//!   (`Simulation::ticks`);
 //! - every particle's position, velocity, spin, and last force and torque
 //!   (the first half-kick of the next step needs them);
 //! - walls (position, received force), bond intact flags;
@@ -48,7 +50,7 @@ use crate::engine::sim::Simulation;
 use crate::io::output::StreamMark;
 
 pub const MAGIC: &[u8; 8] = b"SINTERCK";
-pub const VERSION: u32 = 4;
+pub const VERSION: u32 = 5;
 /// Bytes of the trailing checksum.
 const SUM: usize = 32;
 /// Largest checkpoint read (a guard against reading a disk image by mistake).
@@ -101,6 +103,8 @@ pub struct Checkpoint {
     pub step: u64,
     pub time: f64,
     pub dt: f64,
+    /// `Simulation::ticks`.
+    pub ticks: u64,
     /// (id, position, velocity, spin, force, torque).
     pub particles: Vec<(u64, [DVec3; 5])>,
     /// (name, point, received force).
@@ -219,6 +223,7 @@ pub fn capture(sim: &mut Simulation) -> Checkpoint {
         step: res.step,
         time: res.time,
         dt: res.params.dt,
+        ticks: sim.ticks,
         particles,
         walls,
         wall_motion,
@@ -429,6 +434,7 @@ pub fn restore_from(
     res.step = c.step;
     res.time = c.time;
     res.h = c.dt;
+    sim.ticks = c.ticks;
     res.structure_dirty = true;
     res.bonds_dirty = true;
     res.rebuild_neighbours = true;

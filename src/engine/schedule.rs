@@ -85,6 +85,13 @@ pub trait System: Send {
     fn flush(&mut self) -> Result<(), SimError> {
         Ok(())
     }
+    /// The longest next step the state after this system's last run allows
+    /// \[s\] (None: no opinion). Only consulted when the step adapts
+    /// (`DtAnalysis::adaptive`); the engine takes the next rung at or below
+    /// the least of these.
+    fn max_step(&self) -> Option<f64> {
+        None
+    }
     /// State to carry through a checkpoint (None: the system keeps none, or
     /// derives it from the restored resources).
     fn save(&self) -> Option<Vec<u8>> {
@@ -151,6 +158,14 @@ impl Schedule {
             s.finish(world, res)?;
         }
         Ok(())
+    }
+
+    /// The least of the systems' step limits (∞ if none has one).
+    pub fn max_step(&self) -> f64 {
+        self.systems
+            .iter()
+            .filter_map(|s| s.max_step())
+            .fold(f64::INFINITY, f64::min)
     }
 
     pub fn get<T: 'static>(&self) -> Option<&T> {

@@ -46,6 +46,10 @@ pub struct Simulation {
     /// Steps taken at the fine and at the coarse size (staged runs).
     pub fine_steps: u64,
     pub coarse_steps: u64,
+    /// Time run, in `timestep::TICKS_PER_STEP` parts of an Auto step: an
+    /// adaptive run ends, and changes rung, on exact tick counts
+    /// (checkpointed; unused by staged runs, whose time is not a tick count).
+    pub ticks: u64,
 }
 
 /// Spawn one particle entity with every component the engine expects.
@@ -87,6 +91,10 @@ impl Cadence {
     pub fn new(span: &Span, dt: &DtAnalysis) -> Cadence {
         match (span, dt.coarse_dt) {
             (Span::Time(t), Some(_)) => Cadence::Time(*t),
+            // An adaptive step tiles every Auto step exactly, so a cadence
+            // of whole Auto steps is a time that steps always land on, and
+            // the same steps as `Steps` while the step never shrinks.
+            _ if dt.adaptive.is_some() => Cadence::Time(span_steps(span, dt.dt) as f64 * dt.dt),
             _ => Cadence::Steps(span_steps(span, dt.dt)),
         }
     }
@@ -106,7 +114,14 @@ pub fn log_cadence(scene: &crate::scene::schema::Scene, dt: &DtAnalysis) -> Cade
         Some(s) => Cadence::new(s, dt),
         None => match (scene.run.duration, dt.coarse_dt) {
             (Span::Time(t), Some(_)) => Cadence::Time(t / 1000.0),
-            _ => Cadence::Steps((span_steps(&scene.run.duration, dt.dt) / 1000).max(1)),
+            _ => {
+                let n = (span_steps(&scene.run.duration, dt.dt) / 1000).max(1);
+                if dt.adaptive.is_some() {
+                    Cadence::Time(n as f64 * dt.dt)
+                } else {
+                    Cadence::Steps(n)
+                }
+            }
         },
     }
 }
@@ -169,7 +184,7 @@ impl Simulation {
         if !self.primed {
             self.prime()?;
         }
-        self.res.h = match self.dt.coarse_dt {
+        let base = match self.dt.coarse_dt {
             Some(coarse) if !self.projectile_near(coarse) => {
                 self.coarse_steps += 1;
                 coarse
@@ -179,9 +194,18 @@ impl Simulation {
                 self.res.params.dt
             }
         };
+        // Between steps, the kick–drift–kick is synchronised (the last
+        // half kick used the old step), so the new one opens cleanly.
+        let k = match self.dt.adaptive {
+            Some(_) => crate::engine::timestep::rung(base, self.schedule.max_step(), self.ticks),
+            None => 0,
+        };
+        self.res.h = crate::engine::timestep::rung_step(base, k);
         let t = self.res.time;
         let r = self.schedule.step(&mut self.world, &mut self.res);
-        if r.is_err() {
+        if r.is_ok() {
+            self.ticks += crate::engine::timestep::TICKS_PER_STEP >> k;
+        } else {
             // `drift` swapped the buffers: the previous one is the last good state.
             let st = &mut self.res.state;
             std::mem::swap(&mut st.dy, &mut st.dy_prev);
@@ -219,10 +243,26 @@ impl Simulation {
         })
     }
 
+    /// How far the run is, in the units of `end_step` (Auto steps when the
+    /// step adapts, steps otherwise).
+    pub fn progress_steps(&self) -> u64 {
+        match self.dt.adaptive {
+            Some(_) => self.ticks / crate::engine::timestep::TICKS_PER_STEP,
+            None => self.res.step,
+        }
+    }
+
     /// Whether the run has reached its end.
     pub fn finished(&self) -> bool {
         match self.end_time {
             Some(t) => self.res.time >= t - 0.25 * self.res.params.dt,
+            // `end_step` counts Auto steps; shorter ones are parts of them.
+            None if self.dt.adaptive.is_some() => {
+                self.ticks
+                    >= self
+                        .end_step
+                        .saturating_mul(crate::engine::timestep::TICKS_PER_STEP)
+            }
             None => self.res.step >= self.end_step,
         }
     }

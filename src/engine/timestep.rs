@@ -36,6 +36,10 @@ pub struct DtAnalysis {
     pub dt: f64,
     /// A staged run's coarse step \[s\], used while no projectile is near a contact.
     pub coarse_dt: Option<f64>,
+    /// η of self-gravity's acceleration criterion when the step adapts
+    /// (`SelfGravity` with `dt: Auto` or `Staged`): each step is then the
+    /// step above halved as often as η √(ℓ / |a|) asks (see [`rung`]).
+    pub adaptive: Option<f64>,
     pub rows: Vec<PairReport>,
     pub warnings: Vec<String>,
     pub errors: Vec<String>,
@@ -293,10 +297,50 @@ fn finish(scene: &Scene, built: &Built, mut rows: Vec<PairReport>) -> DtAnalysis
     DtAnalysis {
         dt,
         coarse_dt,
+        adaptive: crate::systems::self_gravity::adaptive_eta(scene),
         rows,
         warnings,
         errors,
     }
+}
+
+impl DtAnalysis {
+    /// Whether the step can change during the run (staged or adaptive).
+    pub fn varies(&self) -> bool {
+        self.coarse_dt.is_some() || self.adaptive.is_some()
+    }
+}
+
+/// Deepest rung of the adaptive step: dt / 2^MAX_RUNG is the shortest step.
+/// A criterion that asks for less is held there (and the energy ledger shows
+/// the cost); 2^20 leaves a u64 tick count room for 10¹² steps.
+pub const MAX_RUNG: u32 = 20;
+/// Ticks in one Auto step: an adaptive run counts its time in ticks, so the
+/// end, every cadence and every rung change fall on exact multiples.
+pub const TICKS_PER_STEP: u64 = 1 << MAX_RUNG;
+
+/// The rung k of the next step, which is `base / 2^k`: the shallowest rung
+/// whose step is within `limit`, but no shallower than the time `ticks`
+/// allows. Growing only at a multiple of the longer step's ticks makes the
+/// steps tile every Auto step exactly (pkdgrav's block steps, with one
+/// global rung): an adaptive run that never needs a shorter step takes the
+/// same steps, outputs and end as a fixed one. Shrinking is never delayed.
+pub fn rung(base: f64, limit: f64, ticks: u64) -> u32 {
+    let mut need = 0;
+    let mut h = base;
+    // `!(h <= limit)` also descends for a NaN limit, so a broken criterion
+    // cannot lengthen the step.
+    while need < MAX_RUNG && !(h <= limit) {
+        h *= 0.5;
+        need += 1;
+    }
+    let aligned = MAX_RUNG - ticks.trailing_zeros().min(MAX_RUNG);
+    need.max(aligned)
+}
+
+/// The step of rung `k`: exact, a power-of-two division.
+pub fn rung_step(base: f64, k: u32) -> f64 {
+    base / (1u64 << k) as f64
 }
 
 /// One contact pair's row: the law's collision time at the scene's
@@ -324,5 +368,26 @@ fn row(
         load,
         overlap_load: ol,
         overlap_fraction: ok.max(ol) / rmin,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_rung_halves_to_the_limit_and_grows_only_on_aligned_ticks() {
+        let t = TICKS_PER_STEP;
+        assert_eq!(rung(1.0, 2.0, 0), 0);
+        assert_eq!(rung(1.0, 1.0, 5 * t), 0);
+        assert_eq!(rung(1.0, 0.3, 0), 2);
+        assert_eq!(rung(1.0, 0.0, 0), MAX_RUNG);
+        assert_eq!(rung(1.0, f64::NAN, 0), MAX_RUNG);
+        // Half-way through an Auto step only half steps may be taken…
+        assert_eq!(rung(1.0, 2.0, t / 2), 1);
+        // …and a quarter past, quarter steps, however long the limit.
+        assert_eq!(rung(1.0, 2.0, 3 * t / 4), 2);
+        assert_eq!(rung(1.0, 0.1, 3 * t / 4), 4);
+        assert_eq!(rung_step(0.75, 3), 0.75 / 8.0);
     }
 }

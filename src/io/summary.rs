@@ -91,6 +91,7 @@ pub fn summary(sim: &mut Simulation, status: &str, threads: usize) -> Value {
         },
         "time_step": serde_json::to_value(&sim.dt).unwrap_or(Value::Null),
         "spin_up": crate::systems::spin_up::summary(&sim.schedule),
+        "self_gravity": crate::systems::self_gravity::summary(&sim.schedule),
         "fragments": res.fragments.as_ref().map(|f| json!({
             "step": f.step,
             "count": f.summary.fragment_count,
