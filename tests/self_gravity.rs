@@ -771,7 +771,7 @@ fn a_collapse_resumed_in_the_middle_of_an_auto_step_is_bit_identical() {
     loop {
         sim.step().unwrap();
         assert!(!sim.finished(), "the step never shrank");
-        if sim.ticks % per != 0 {
+        if !sim.ticks.is_multiple_of(per) {
             break;
         }
     }

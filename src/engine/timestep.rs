@@ -328,9 +328,9 @@ pub const TICKS_PER_STEP: u64 = 1 << MAX_RUNG;
 pub fn rung(base: f64, limit: f64, ticks: u64) -> u32 {
     let mut need = 0;
     let mut h = base;
-    // `!(h <= limit)` also descends for a NaN limit, so a broken criterion
-    // cannot lengthen the step.
-    while need < MAX_RUNG && !(h <= limit) {
+    // A NaN limit compares as not `Less`/`Equal` and descends too, so a
+    // broken criterion cannot lengthen the step.
+    while need < MAX_RUNG && h.partial_cmp(&limit).is_none_or(|o| o.is_gt()) {
         h *= 0.5;
         need += 1;
     }
