@@ -10,11 +10,13 @@ use rayon::prelude::*;
 /// Items per parallel chunk. A constant, so the split never depends on the
 /// pool; the serial kernels sum over the same chunks in the same order, so
 /// serial and parallel paths give the same bits.
-pub const CHUNK: usize = 256;
+pub const CHUNK: usize = 1024;
 
-/// Scenes with fewer particles than this run the serial kernels (rayon's
-/// per-call overhead would dominate).
-pub const PARALLEL_MIN_PARTICLES: usize = 512;
+/// Scenes with fewer particles than this run the serial kernels: a step of
+/// 10³ particles (~0.1–0.2 ms) is not much longer than the ~10 wake-ups of
+/// rayon's sleeping workers it needs (with 512 here and 256-item chunks, 2
+/// threads ran a settled 10³ bed 3× slower than 1 on this 2-vCPU VM).
+pub const PARALLEL_MIN_PARTICLES: usize = 4096;
 
 /// Whether a scene of `n` particles runs the parallel kernels in the
 /// current thread pool: only with more than one thread (on one, the
