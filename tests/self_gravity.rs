@@ -765,6 +765,7 @@ fn a_collapse_resumed_in_the_middle_of_an_auto_step_is_bit_identical() {
         loaded,
         &sinter::engine::sim::RunOptions {
             out_dir: Some(part.clone()),
+            ..Default::default()
         },
     )
     .unwrap();
