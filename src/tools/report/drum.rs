@@ -16,7 +16,7 @@ use std::path::{Path, PathBuf};
 use glam::DVec3;
 
 use super::repose::{AngleError, Bead, angle_series, mean_sd, run_params, slope_angle};
-use super::repose::{write_md, write_plot};
+use super::repose::{run_table, write_md, write_plot};
 use super::sweep::status_problem;
 use super::{Csv, ReportError, SweepDir, input};
 use crate::engine::walls::WallShape;
@@ -226,37 +226,33 @@ pub fn drum(sweep_dir: &Path, opts: &DrumOpts) -> Result<DrumReport, ReportError
 }
 
 pub fn drum_markdown(r: &DrumReport) -> String {
-    let names: Vec<String> = r.runs.first().map_or(Vec::new(), |x| {
-        x.params.iter().map(|p| p.0.clone()).collect()
+    let cols = [
+        "angle [°]",
+        "±σ [°]",
+        "snapshot sd [°]",
+        "fit σ [°]",
+        "snapshots",
+        "window [s]",
+        "Fr",
+        "fill",
+    ];
+    let rows = r.runs.iter().map(|run| {
+        (
+            run.folder.as_str(),
+            &run.params[..],
+            vec![
+                format!("{:.1}", run.angle),
+                format!("{:.1}", run.err),
+                format!("{:.1}", run.spread),
+                format!("{:.1}", run.fit_err),
+                run.snapshots.to_string(),
+                format!("{:.2}–{:.2}", run.window.0, run.window.1),
+                format!("{:.1e}", run.froude),
+                format!("{:.0} %", 100.0 * run.fill),
+            ],
+        )
     });
-    let mut s = String::from("| run |");
-    for n in &names {
-        s.push_str(&format!(" {n} |"));
-    }
-    s.push_str(
-        " angle [°] | ±σ [°] | snapshot sd [°] | fit σ [°] | snapshots | window [s] | Fr | fill |\n|---|",
-    );
-    s.push_str(&"---|".repeat(names.len() + 8));
-    s.push('\n');
-    for run in &r.runs {
-        s.push_str(&format!("| {} |", run.folder));
-        for (_, v) in &run.params {
-            s.push_str(&format!(" {v} |"));
-        }
-        s.push_str(&format!(
-            " {:.1} | {:.1} | {:.1} | {:.1} | {} | {:.2}–{:.2} | {:.1e} | {:.0} % |\n",
-            run.angle,
-            run.err,
-            run.spread,
-            run.fit_err,
-            run.snapshots,
-            run.window.0,
-            run.window.1,
-            run.froude,
-            100.0 * run.fill
-        ));
-    }
-    s
+    run_table(&cols, rows)
 }
 
 /// `drum.md`, and `drum.png`/`.svg`: the angle against the sweep's parameters.

@@ -378,41 +378,62 @@ pub fn repose(sweep_dir: &Path, opts: &PileOpts) -> Result<ReposeReport, ReportE
 }
 
 pub fn repose_markdown(r: &ReposeReport) -> String {
-    let names: Vec<String> = r.runs.first().map_or(Vec::new(), |x| {
-        x.params.iter().map(|p| p.0.clone()).collect()
-    });
-    let mut s = String::from("| run |");
-    for n in &names {
-        s.push_str(&format!(" {n} |"));
-    }
-    s.push_str(
-        " angle [°] | ±σ [°] | sector sd [°] | fit σ [°] | sectors | H/d | foot/d | beads (off floor, in funnel) | KE/(N m g d) | at rest |\n|---|",
-    );
-    s.push_str(&"---|".repeat(names.len() + 10));
-    s.push('\n');
-    for run in &r.runs {
+    let cols = [
+        "angle [°]",
+        "±σ [°]",
+        "sector sd [°]",
+        "fit σ [°]",
+        "sectors",
+        "H/d",
+        "foot/d",
+        "beads (off floor, in funnel)",
+        "KE/(N m g d)",
+        "at rest",
+    ];
+    let rows = r.runs.iter().map(|run| {
         let p = &run.pile;
-        s.push_str(&format!("| {} |", run.folder));
-        for (_, v) in &run.params {
-            s.push_str(&format!(" {v} |"));
-        }
-        s.push_str(&format!(
-            " {:.1} | {:.1} | {:.1} | {:.1} | {} | {:.1} | {:.1} | {} ({}, {}) | {:.1e} | {} |\n",
-            p.angle,
-            p.err,
-            p.spread,
-            p.fit_err,
-            p.sectors.len(),
-            p.height / p.d,
-            p.foot / p.d,
-            run.beads,
-            run.off_floor,
-            run.in_funnel,
-            run.ke_ratio,
-            if run.at_rest { "yes" } else { "no" }
-        ));
+        (
+            run.folder.as_str(),
+            &run.params[..],
+            vec![
+                format!("{:.1}", p.angle),
+                format!("{:.1}", p.err),
+                format!("{:.1}", p.spread),
+                format!("{:.1}", p.fit_err),
+                p.sectors.len().to_string(),
+                format!("{:.1}", p.height / p.d),
+                format!("{:.1}", p.foot / p.d),
+                format!("{} ({}, {})", run.beads, run.off_floor, run.in_funnel),
+                format!("{:.1e}", run.ke_ratio),
+                (if run.at_rest { "yes" } else { "no" }).to_string(),
+            ],
+        )
+    });
+    run_table(&cols, rows)
+}
+
+/// A per-run table: the run's folder, its parameter values (named after
+/// the first run's), then `cols`.
+pub(super) fn run_table<'a>(
+    cols: &[&str],
+    rows: impl Iterator<Item = (&'a str, &'a [(String, String)], Vec<String>)>,
+) -> String {
+    let rows: Vec<_> = rows.collect();
+    let mut header = vec!["run".to_string()];
+    if let Some((_, params, _)) = rows.first() {
+        header.extend(params.iter().map(|p| p.0.clone()));
     }
-    s
+    header.extend(cols.iter().map(|c| c.to_string()));
+    let body: Vec<Vec<String>> = rows
+        .into_iter()
+        .map(|(folder, params, cells)| {
+            let mut r = vec![folder.to_string()];
+            r.extend(params.iter().map(|p| p.1.clone()));
+            r.extend(cells);
+            r
+        })
+        .collect();
+    super::tables::md_table(&header, &body)
 }
 
 /// One run's point on the plot: its parameters (short name, value), the
