@@ -12,7 +12,7 @@ import os
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 
-D = 4.8e-3  # bead diameter [m] (PHYSICS.md §7)
+D = 4.8e-3  # bead diameter [m] (docs/physics.md §7)
 R = D / 2
 CLEAR = 0.02e-3  # smallest surface gap inside a layer pattern [m]
 
@@ -121,7 +121,7 @@ BUILD_GLASS = """        // Building glass: the paper's k_n, C_n, k_t, C_t; fric
         ),
 """
 
-PAPER_GLASS = """        // The paper's glass (PHYSICS.md §7); friction of its impact 1 best fit.
+PAPER_GLASS = """        // The paper's glass (docs/physics.md §7); friction of its impact 1 best fit.
         "glass": (
             density: 2500.0,
             normal: Linear(k_n: 5.91e4),
@@ -148,7 +148,9 @@ def scene(fname, comment, title, duration, effects, bodies, walls, product, glas
     text += "// Written by design.py; edit that and re-run it rather than this file.\n"
     text += "(\n"
     text += '    name: "%s",\n' % title
-    text += "    run: (duration: %s, dt: Auto(steps_per_collision: 50)%s),\n" % (duration, extra_run)
+    text += "    // contact_onset: Step — the shipped body files were made with it; Exact (the\n"
+    text += "    // default since 2026-12-21) would pack them a little differently.\n"
+    text += "    run: (contact_onset: Step, duration: %s, dt: Auto(steps_per_collision: 50)%s),\n" % (duration, extra_run)
     text += "    materials: {\n%s    },\n" % glass
     text += "    effects: [%s],\n" % ", ".join(effects)
     text += "    bodies: [\n%s    ],\n" % "".join(bodies)
@@ -232,7 +234,7 @@ gravity on the floor.""",
 )
 
 BOND = """            bonds: (
-                // Y ~ 4 ± 1 MPa, truncated at ±2σ (PHYSICS.md §5: the paper gives no bounds).
+                // Y ~ 4 ± 1 MPa, truncated at ±2σ (docs/physics.md §5: the paper gives no bounds).
                 youngs: Gaussian(mean: 4.0e6, std: 1.0e6, min: 2.0e6, max: 6.0e6),
                 limit: %s,
             ),
@@ -265,7 +267,7 @@ for fname, product, limit, what in [
         fname,
         """Target stage %s/6: gravity and floor gone, the settled beads move 10 %% closer
 to their centroid and every overlapping pair is bonded, at equilibrium
-(z from PHYSICS.md §5), with %s.
+(z from docs/physics.md §5), with %s.
 A short run without gravity checks that the bonded target stays at rest."""
         % (fname[1], what),
         "target %s/6: bond (%s)" % (fname[1], "stress limit" if "stress" in fname else "strain limit"),

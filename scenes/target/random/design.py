@@ -77,7 +77,9 @@ def pour_scene(k, n_pours, mould_d, friction, count):
 // Written by design.py; edit that and re-run it rather than this file.
 (
     name: "random target: pour {k}/{n_pours}",
-    run: (duration: Time({POUR_TIME}), dt: Auto(steps_per_collision: 50)),
+    // contact_onset: Step — the shipped body files were made with it; Exact (the
+    // default since 2026-12-21) would pack them a little differently.
+    run: (contact_onset: Step, duration: Time({POUR_TIME}), dt: Auto(steps_per_collision: 50)),
     materials: {{
 {glass(friction)}
     }},
@@ -109,7 +111,9 @@ def settle_scene(n_pours, mould_d):
 // Written by design.py; edit that and re-run it rather than this file.
 (
     name: "random target: settle",
-    run: (duration: Time({SETTLE_TIME}), dt: Auto(steps_per_collision: 50)),
+    // contact_onset: Step — the shipped body files were made with it; Exact (the
+    // default since 2026-12-21) would pack them a little differently.
+    run: (contact_onset: Step, duration: Time({SETTLE_TIME}), dt: Auto(steps_per_collision: 50)),
     materials: {{
 {glass(FRICTION["build"])}
     }},
@@ -149,7 +153,9 @@ def bond_scene(n_pours, stress, settle):
 // Written by design.py; edit that and re-run it rather than this file.
 (
     name: "random target: bond ({"stress" if stress else "strain"} limit)",
-    run: (duration: Time(0.002), dt: Auto(steps_per_collision: 50), seed: 2013),
+    // contact_onset: Step — the shipped body files were made with it; Exact (the
+    // default since 2026-12-21) would pack them a little differently.
+    run: (contact_onset: Step, duration: Time(0.002), dt: Auto(steps_per_collision: 50), seed: 2013),
     materials: {{
         // The paper's glass; friction of its impact-1 best fit (irrelevant at rest).
 {glass(BOND_FRICTION)}
