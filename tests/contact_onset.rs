@@ -301,8 +301,8 @@ fn a_frictionless_gas_keeps_its_energy_at_least_as_well_with_exact_onset() {
 }
 
 #[test]
-fn step_onset_is_bit_identical_to_a_scene_without_the_field() {
-    // Step is the default: naming it changes nothing.
+fn exact_onset_is_bit_identical_to_a_scene_without_the_field() {
+    // Exact is the default: naming it changes nothing, naming Step does.
     let run = |sets: &[&str]| {
         let mut s = sim_with(&two_beads(), sets);
         s.prime().unwrap();
@@ -316,8 +316,8 @@ fn step_onset_is_bit_identical_to_a_scene_without_the_field() {
             .map(|d| (d.pos, d.vel))
             .collect::<Vec<_>>()
     };
-    assert!(run(&[]) == run(&["run.contact_onset=Step"]));
-    assert!(run(&[]) != run(&["run.contact_onset=Exact"]));
+    assert!(run(&[]) == run(&["run.contact_onset=Exact"]));
+    assert!(run(&[]) != run(&["run.contact_onset=Step"]));
 }
 
 #[test]

@@ -788,6 +788,8 @@ fn every_shipped_sweep_plans_and_every_run_loads() {
         ("scenes/discrimination/impact1_recheck.ron", 252),
         ("scenes/discrimination/random_targets.ron", 840),
         ("scenes/discrimination/impact2.ron", 420),
+        ("scenes/discrimination/brazilian_slow.ron", 2),
+        ("scenes/discrimination/finalists_grid.ron", 3024),
     ];
     let mut seen = 0;
     for entry in walk_ron(&root().join("scenes")) {

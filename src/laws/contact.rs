@@ -513,26 +513,65 @@ pub fn exact_applies(p: &PairParams, hist: &ContactHistory) -> bool {
 
 /// `contact_onset: Exact` for a pair whose surfaces are apart at this
 /// evaluation (`g.x` ≤ 0) but overlap during part of the kick around it —
-/// about to touch, or just parted: the normal slot's window force, or None
-/// when the surfaces stay apart over the whole kick. Nothing else acts and
-/// no history is kept: the tangential spring starts when the surfaces
-/// touch, and a parted contact's history is already cleared (the Coulomb
-/// cap, μ_s times this small force, bounds what that leaves out).
-/// `un`: the normal relative speed at the predicted velocities.
+/// about to touch, or just parted: the normal slot's window force and the
+/// tangential dashpot over the same part of the kick, or None when the
+/// surfaces stay apart over the whole kick. No history is kept: the
+/// tangential spring starts when the surfaces touch, and a parted
+/// contact's history is already cleared.
+///
+/// The dashpot matters: at onset the tangential velocity is at its largest,
+/// and leaving the window's share out (while the overlapping side of the
+/// same phase gets it, scaled by its window) biased the tangential
+/// restitution by +0.6 % on average over contact phases.
+/// `un`: the normal relative speed at the predicted velocities; `u_of`:
+/// the contact-point relative velocity there, asked for only when the
+/// window overlaps.
 #[inline(never)]
-pub fn evaluate_apart(p: &PairParams, c_n: f64, g: &Geom, un: f64, h: f64) -> Option<Eval> {
+pub fn evaluate_apart(
+    p: &PairParams,
+    c_n: f64,
+    g: &Geom,
+    un: f64,
+    h: f64,
+    u_of: impl FnOnce() -> DVec3,
+) -> Option<Eval> {
     let reach = 0.5 * h * un.abs();
     if g.x + reach <= 0.0 {
         return None;
     }
     let ne = p.normal.evaluate_partial(g, c_n, p.eta_scales, un, reach);
-    Some(Eval {
-        f: ne.fn_scalar * g.n,
+    let n = g.n;
+    let mut e = Eval {
+        f: ne.fn_scalar * n,
         f_n: ne.f_cap,
         kx: ne.nf.f,
         p_normal_damping: (ne.fn_scalar - ne.f_el) * un,
         ..Eval::default()
-    })
+    };
+    if let Some(t) = &p.tangential {
+        let cl = match t {
+            Tangential::Spring(s) => s.coulomb(&ne.nf),
+            other => other.coulomb(&ne.nf),
+        };
+        let c_t = cl.c_t.unwrap_or(ne.eta) * ne.window;
+        if c_t > 0.0 {
+            let u = u_of();
+            let u_t = u - u.dot(n) * n;
+            let mut f_t = c_t * u_t;
+            // The same Coulomb cap as in contact: a dashpot alone cannot
+            // exceed what friction allows either.
+            let cap = cl.mu_s * e.f_n;
+            let mag = f_t.length();
+            if mag > cap {
+                f_t *= cap / mag;
+            }
+            e.f += f_t;
+            e.m_i = g.l_i * n.cross(f_t);
+            e.m_j = g.l_j * n.cross(f_t);
+            e.p_tangential_damping = f_t.dot(u_t);
+        }
+    }
+    Some(e)
 }
 
 /// What a kernel pass sums besides forces: powers and stored energies for

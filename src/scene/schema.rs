@@ -78,7 +78,7 @@ pub struct RunSpec {
     /// Stop early when a condition holds (checked at log intervals). Default: none.
     #[serde(default)]
     pub stop_when: Option<StopRule>,
-    /// How a contact that starts or ends inside a step is integrated. Default `Step`.
+    /// How a contact that starts or ends inside a step is integrated. Default `Exact`.
     #[serde(default)]
     pub contact_onset: ContactOnset,
 }
@@ -89,10 +89,12 @@ pub struct RunSpec {
 pub enum ContactOnset {
     /// The force at the evaluated overlap acts over the whole kick (zero if
     /// the surfaces are apart): a first-order error in ε_n at onset and release.
-    #[default]
     Step,
     /// The impulse is integrated over only the part of the kick in which the
-    /// pair overlaps, the overlap taken linear in time: second order.
+    /// pair overlaps, the overlap taken linear in time: second order. The
+    /// default: the same worst-case restitution error at a fifth of the steps
+    /// per collision for about 5 % more work per step (docs/accuracy-cost.md).
+    #[default]
     Exact,
 }
 

@@ -203,13 +203,24 @@ impl Ctx {
     /// The ensemble of `text` over the jittered aim points, and the cost of
     /// one run at the nominal aim [s] (cached per invocation).
     pub(super) fn ensemble_of(&mut self, text: &str) -> Res<(Vec<ImpactRun>, f64)> {
-        if let Some(r) = self.cache.get(text) {
+        self.ensemble_jittered(text, self.imp.jitter)
+    }
+
+    /// [`Ctx::ensemble_of`] with an aim jitter of its own (half-width per axis [m]).
+    pub(super) fn ensemble_jittered(
+        &mut self,
+        text: &str,
+        jitter: f64,
+    ) -> Res<(Vec<ImpactRun>, f64)> {
+        // The jitter is part of the key: the same scene at another jitter is another ensemble.
+        let key = format!("{jitter:e}\n{text}");
+        if let Some(r) = self.cache.get(&key) {
             return Ok(r.clone());
         }
         let (ax, ay) = self.imp.aim;
         let aims = crate::tools::sweep::jitter(
             &[ax, ay],
-            &[self.imp.jitter, self.imp.jitter],
+            &[jitter, jitter],
             crate::tools::sweep::Noise::Uniform,
             self.ensemble,
             JITTER_SEED,
@@ -225,7 +236,7 @@ impl Ctx {
             runs.push(run_impact(&self.imp, &t)?.0);
         }
         let cost = impact_timing(&self.imp, text, self.reps)?.0.wall;
-        self.cache.insert(text.to_string(), (runs.clone(), cost));
+        self.cache.insert(key, (runs.clone(), cost));
         Ok((runs, cost))
     }
 }
@@ -363,6 +374,16 @@ pub(super) fn bit_identical_runs(a: &[ImpactRun], b: &[ImpactRun]) -> usize {
 
 /// The cost and outcome tables of a list of ensembles, compared with `cases[reference]`.
 pub(super) fn ensemble_tables(cases: &[Case], reference: usize, imp: &Impact) -> String {
+    ensemble_tables_at(cases, reference, imp, imp.jitter)
+}
+
+/// [`ensemble_tables`] for ensembles drawn with their own aim `jitter` [m].
+pub(super) fn ensemble_tables_at(
+    cases: &[Case],
+    reference: usize,
+    imp: &Impact,
+    jitter: f64,
+) -> String {
     let mut md = String::new();
     let rf = &cases[reference];
     md.push_str("**Cost** (wall per run: the run at the nominal aim, repeated and each step's fastest time kept, i.e. the cost on a free core; the ensemble's own wall times, mean ± std, include whatever else the machine was doing; step counts are ensemble means; the fine step is used while the projectile is in or near contact)\n\n");
@@ -403,7 +424,7 @@ pub(super) fn ensemble_tables(cases: &[Case], reference: usize, imp: &Impact) ->
          reference: {}; ΔA is ⟨A⟩ minus the reference's, ΔA/SE the same in units of the standard error of the difference (±∞: neither ensemble has any spread); \
          “same fragments” and “same bonds broken” count runs that match the reference run at the same aim)\n",
         rf.stats.n,
-        length_text(imp.jitter),
+        length_text(jitter),
         rf.label
     );
     let head = [
@@ -448,7 +469,7 @@ pub(super) fn ensemble_tables(cases: &[Case], reference: usize, imp: &Impact) ->
         "\nThe projectile comes in at {:.0} m/s; v_out is its speed when the run ends. Fragment sizes are bead counts, largest first.",
         imp.speed
     );
-    md.push_str(&spread_note(cases, imp.jitter));
+    md.push_str(&spread_note(cases, jitter));
     md
 }
 

@@ -27,7 +27,7 @@
 //!
 //! Layout: this file holds the command line, the errors, the shared
 //! context and the driver; `runs` builds, edits and times the small runs,
-//! `steps` is part 1, `onset` part 1b, `impact` the impact ensembles the impact parts share,
+//! `steps` is part 1, `onset` part 1b, `onset_impact` part 1c, `impact` the impact ensembles the impact parts share,
 //! `impact_parts` parts 2, 3 and 4c, `knobs` parts 4a, 4b and 4d, and
 //! `report` renders `accuracy-cost.md`.
 
@@ -46,6 +46,7 @@ mod impact;
 mod impact_parts;
 mod knobs;
 mod onset;
+mod onset_impact;
 mod report;
 mod runs;
 mod steps;
@@ -54,9 +55,13 @@ use impact::{Impact, ImpactRun};
 use report::today;
 
 /// The parts of the study, in report order: `--only` name and section title.
-pub const PARTS: [(&str, &str); 8] = [
+pub const PARTS: [(&str, &str); 9] = [
     ("steps", "1. Steps per collision: reference problems"),
     ("onset", "1b. Contact onset and release: Step vs Exact"),
+    (
+        "onset-impact",
+        "1c. Contact onset and the impact outcome: Step vs Exact ensembles",
+    ),
     (
         "stiffness",
         "2. Projectile–bead stiffness for the 78 m/s impact",
@@ -68,9 +73,10 @@ pub const PARTS: [(&str, &str); 8] = [
     ("ledger", "4d. Energy ledger on or off"),
 ];
 
-const PART_NAMES: [&str; 8] = [
+const PART_NAMES: [&str; 9] = [
     "steps",
     "onset",
+    "onset-impact",
     "stiffness",
     "impact-steps",
     "skin",
@@ -298,6 +304,7 @@ fn run(args: &AccuracyArgs) -> Res<()> {
         let out = match name {
             "steps" => steps::part_steps(&mut ctx)?,
             "onset" => onset::part_onset(&mut ctx)?,
+            "onset-impact" => onset_impact::part_onset_impact(&mut ctx)?,
             "stiffness" => impact_parts::part_stiffness(&mut ctx)?,
             "impact-steps" => impact_parts::part_impact_steps(&mut ctx)?,
             "skin" => knobs::part_skin(&mut ctx)?,

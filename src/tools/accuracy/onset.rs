@@ -220,8 +220,8 @@ pub(super) fn part_onset(ctx: &mut Ctx) -> Res<PartOut> {
     let mut md = String::new();
     let _ = writeln!(
         md,
-        "`run.contact_onset: Step` (the default) applies the force at the evaluated overlap over the whole kick, so a contact that starts or ends inside a step gets its dashpot \
-         (and spring) for the whole step or not at all, a first-order error; `Exact` integrates the impulse over only the part of the kick in which the pair overlaps, \
+        "`run.contact_onset: Step` (the default before 2026-12-21) applies the force at the evaluated overlap over the whole kick, so a contact that starts or ends inside a step gets its dashpot \
+         (and spring) for the whole step or not at all, a first-order error; `Exact` (the default) integrates the impulse over only the part of the kick in which the pair overlaps, \
          with the overlap linear in time (docs/physics.md §4). scenes/two_beads.ron (k_n = {KN:.3e} N/m, C_n = {CN} kg/s: ε_n = {eps0:.5}, τ = {tau0:.4e} s) with \
          `run.dt=Auto(steps_per_collision: …)` and `run.contact_onset=…` set, {phases} contact phases per setting, steps per collision the nominal value × {SPC_SCALE}. \
          Cost: wall time of the step loop per collision (about steps per collision + 5 steps), one thread, fastest of {reps} repeat(s) per step.\n"

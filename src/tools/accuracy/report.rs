@@ -188,7 +188,19 @@ pub(super) fn recommend(stored: &BTreeMap<String, Value>) -> String {
                     );
                 }
             }
-            md.push_str(" The worst-case restitution error is first order in h, so halving it doubles the cost; 20 steps per collision is the floor for a 10 % per-collision restitution budget.\n");
+            // The floor follows from the measured errors, whichever onset scheme the part ran.
+            let floor = rows
+                .iter()
+                .filter(|r| f(&r["eps_worst"]) <= 0.1)
+                .map(|r| f(&r["nominal"]))
+                .fold(f64::INFINITY, f64::min);
+            if floor.is_finite() {
+                let _ = write!(
+                    md,
+                    " {floor:.0} steps per collision is the floor for a 10 % per-collision restitution budget."
+                );
+            }
+            md.push('\n');
         }
     }
     if let Some(s) = facts("onset") {
@@ -233,6 +245,24 @@ pub(super) fn recommend(stored: &BTreeMap<String, Value>) -> String {
             );
         }
         md.push('\n');
+    }
+    if let Some(s) = facts("onset-impact") {
+        let readings = s["readings"].as_array().cloned().unwrap_or_default();
+        if !readings.is_empty() {
+            let same = readings.iter().filter(|r| r["same"] == true).count();
+            let _ = writeln!(
+                md,
+                "- **The impact outcome does not hang on the onset scheme** where this holds: over ±{} aim ensembles, {same} of {} bond readings give the same M_lr/M_t, fragment and A distributions with `Step` and `Exact` (means within {} standard errors); `Exact` costs {} of `Step` per impact run.",
+                super::impact::length_text(f(&s["jitter"])),
+                readings.len(),
+                super::onset_impact::SAME_WITHIN_SE,
+                readings
+                    .iter()
+                    .map(|r| format!("{:.2}×", f(&r["cost_ratio"])))
+                    .collect::<Vec<_>>()
+                    .join(" and "),
+            );
+        }
     }
     if let Some(s) = facts("stiffness") {
         let cases = s["cases"].as_array().cloned().unwrap_or_default();

@@ -289,7 +289,8 @@ pub(super) fn part_steps(ctx: &mut Ctx) -> Res<PartOut> {
          at the same number of steps per *bond* collision time π sqrt(μ/k_eff); the leapfrog's own prediction ω_num h = 2 asin(ωh/2) is listed beside it. \
          The gas is {gas_n} frictionless, undamped beads at 1 m/s in a walled box (25 % solid fraction) run for {gas_taus} bead collision times \
          (the same simulated time at every setting, {:.4} s), its energy error sampled ten times per collision time. \
-         ±2αh is the first-order onset/release bound of docs/physics.md §4 (α = C_n/2μ).\n",
+         Every run uses the default `run.contact_onset` (`Exact`; part 1b sets `Step` beside it). \
+         ±2αh is the bound of a first-order onset and release (`Step`, docs/physics.md §4; α = C_n/2μ).\n",
         bond_k_eff().1,
         gas_taus * closed_form(KN, 0.0, mu).1,
     );
@@ -421,14 +422,20 @@ pub(super) fn part_steps(ctx: &mut Ctx) -> Res<PartOut> {
         && rows.len() >= 2
     {
         let order = |e1: f64, e2: f64| (e1 / e2).ln() / (b.spc / a.spc).ln();
+        let eps_order = order(a.eps_worst, b.eps_worst);
+        // The scheme in play decides the order, so the text reads it off the measurement.
+        let why = if eps_order < 1.5 {
+            "first order, set by the dashpot switching on and off between steps, as with `contact_onset: Step`"
+        } else {
+            "second order: the default `contact_onset: Exact` integrates onset and release, and what is left is the leapfrog's own error"
+        };
         let _ = writeln!(
             md,
-            "- From {:.0} to {:.0} steps per collision the worst ε_n error falls {:.0}× (observed order {:.2}: first order, set by the dashpot switching on and off between steps), \
+            "- From {:.0} to {:.0} steps per collision the worst ε_n error falls {:.0}× (observed order {eps_order:.2}: {why}), \
              the bond period error {:.0}× (order {:.2}), the gas energy error {:.0}× (order {:.2}); the cost grows {:.0}× (gas).",
             a.spc,
             b.spc,
             a.eps_worst / b.eps_worst,
-            order(a.eps_worst, b.eps_worst),
             (a.bond_err / b.bond_err).abs(),
             order(a.bond_err.abs(), b.bond_err.abs()),
             a.gas_err / b.gas_err,
@@ -437,10 +444,20 @@ pub(super) fn part_steps(ctx: &mut Ctx) -> Res<PartOut> {
         );
     }
     let within = rows.iter().filter(|r| r.eps_worst <= r.bound_2ah).count();
+    // Worst over mean: large when the error depends on the contact phase (Step), near 1 when it does not (Exact).
+    let spread = rows
+        .iter()
+        .map(|r| r.eps_worst / r.eps_mean.abs().max(f64::MIN_POSITIVE))
+        .fold(0.0f64, f64::max);
     let _ = writeln!(
         md,
-        "- The worst ε_n error is within ±2αh at {within} of {} settings; the mean error is far smaller than the worst case, because onset and release errors of opposite sign average out over phases.",
-        rows.len()
+        "- The worst ε_n error is within ±2αh (the bound of a first-order onset) at {within} of {} settings. {}",
+        rows.len(),
+        if spread > 2.0 {
+            "The mean error is far smaller than the worst case, because onset and release errors of opposite sign average out over phases."
+        } else {
+            "The worst and mean errors nearly coincide at every setting (worst/mean ≤ 2): the error no longer depends on where in a step the contact starts."
+        }
     );
     let bond_fit = rows
         .iter()
