@@ -312,15 +312,19 @@ impl Ctx<'_> {
         // Spin terms of the contact-point velocity are tangent to n̂.
         let un = (dj.vel_pred - di.vel_pred).dot(g.n);
         let p = self.materials.by_index(self.mat[k] as usize);
-        let e = evaluate_apart(p, self.c_n[k], &g, un, self.h)?;
+        let e = evaluate_apart(p, self.c_n[k], &g, un, self.h, || {
+            dj.vel_pred - di.vel_pred
+                + g.l_j * g.n.cross(dj.omega_pred)
+                + g.l_i * g.n.cross(di.omega_pred)
+        })?;
         if LEDGER {
             tally.add_eval(&e);
         }
         Some(Hit {
             out: PairOut {
                 f: e.f,
-                m_i: DVec3::ZERO,
-                m_j: DVec3::ZERO,
+                m_i: e.m_i,
+                m_j: e.m_j,
             },
             trial: BondedTrial::default(),
             order: FrictionOrder {

@@ -150,7 +150,9 @@ fn run<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &mut Resources
                         // Apart now, but possibly touching (or just parted) within the kick.
                         let g = Geom::wall_any(dist, r, nrm);
                         let un = (vw - d.vel_pred).dot(g.n);
-                        let e = evaluate_apart(materials.by_index(wl.mat[k] as usize), wl.c_n[k], &g, un, h)?;
+                        let e = evaluate_apart(materials.by_index(wl.mat[k] as usize), wl.c_n[k], &g, un, h, || {
+                            vw - d.vel_pred + g.l_i * g.n.cross(d.omega_pred)
+                        })?;
                         if LEDGER {
                             t.add_eval(&e);
                             t.powers.walls += e.f.dot(vw);
@@ -158,8 +160,8 @@ fn run<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &mut Resources
                         return Some((
                             PairOut {
                                 f: e.f,
-                                m_i: DVec3::ZERO,
-                                m_j: DVec3::ZERO,
+                                m_i: e.m_i,
+                                m_j: e.m_j,
                             },
                             FrictionOrder {
                                 n: g.n,
