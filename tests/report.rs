@@ -351,8 +351,28 @@ fn discrimination_report_sets_the_readings_side_by_side() {
         ),
     )
     .unwrap();
+    // A sweep of one reading that names it in `set`, not as a parameter.
+    let solo = dir.join("solo.ron");
+    std::fs::write(
+        &solo,
+        format!(
+            r#"Sweep(
+    name: "discrimination one named reading",
+    base: "{base}",
+    set: ["name=\"solo\"", "walls[0].velocity=(0.0, 0.0, -2e-2)", "walls[1].velocity=(0.0, 0.0, 2e-2)",
+          "run.duration=Time(0.025)", "run.log_interval=Time(2.5e-5)"],
+    params: Param(path: "run.seed", values: [7]),
+)"#,
+            base = scenes().join("brazilian/brazilian.ron").display(),
+        ),
+    )
+    .unwrap();
     let study = dir.join("study");
-    for (file, sub) in [(&impact, "impact1"), (&plates, "brazilian")] {
+    for (file, sub) in [
+        (&impact, "impact1"),
+        (&plates, "brazilian"),
+        (&solo, "solo"),
+    ] {
         ok(&sinter(&[
             "sweep",
             file.to_str().unwrap(),
@@ -372,7 +392,13 @@ fn discrimination_report_sets_the_readings_side_by_side() {
 
     let r = report::discrimination(&study).expect("report");
     assert_eq!(r.impacts.len(), 1);
-    assert_eq!(r.plates.len(), 1);
+    assert_eq!(r.plates.len(), 2);
+    let named: Vec<&str> = r.plates[1].2.iter().map(|x| x.reading.as_str()).collect();
+    assert_eq!(named, ["solo"], "the reading named in the sweep's set");
+    assert!(
+        !md.contains("solo: no `name`"),
+        "a reading named in `set` needs no note: {md}"
+    );
     let csv = report::Csv::read(&study.join("impact1/sweep.csv")).expect("sweep.csv");
     let (cn, cf, ca) = (
         csv.require("name").unwrap(),

@@ -99,7 +99,7 @@ pub struct DiscriminationReport {
 
 fn reading_of(sweep: &SweepDir, row: usize, col: Option<usize>) -> String {
     col.map_or_else(
-        || "base scene".to_string(),
+        || set_name(sweep).unwrap_or_else(|| "base scene".to_string()),
         |c| {
             sweep.csv.rows[row].1[c]
                 .trim()
@@ -107,6 +107,17 @@ fn reading_of(sweep: &SweepDir, row: usize, col: Option<usize>) -> String {
                 .to_string()
         },
     )
+}
+
+/// The reading's label of a sweep that studies one reading and names it in
+/// its `set` list (`name="…"`) rather than as a parameter.
+fn set_name(sweep: &SweepDir) -> Option<String> {
+    sweep.record.as_ref()?["set"]
+        .as_array()?
+        .iter()
+        .filter_map(|v| v.as_str())
+        .find_map(|e| e.trim().strip_prefix("name="))
+        .map(|v| v.trim().trim_matches('"').to_string())
 }
 
 /// Readings in first-appearance order, so tables follow the sweep file.
@@ -327,7 +338,7 @@ pub fn discrimination(dir: &Path) -> Result<DiscriminationReport, ReportError> {
         let label = sub
             .file_name()
             .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
-        if sweep.csv.col("name").is_none() {
+        if sweep.csv.col("name").is_none() && set_name(&sweep).is_none() {
             r.notes.push(format!(
                 "{label}: no `name` parameter, so all its runs count as one reading"
             ));
