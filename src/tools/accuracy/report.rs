@@ -252,7 +252,12 @@ pub(super) fn recommend(stored: &BTreeMap<String, Value>) -> String {
             let same = readings.iter().filter(|r| r["same"] == true).count();
             let _ = writeln!(
                 md,
-                "- **The impact outcome does not hang on the onset scheme** where this holds: over ±{} aim ensembles, {same} of {} bond readings give the same M_lr/M_t, fragment and A distributions with `Step` and `Exact` (means within {} standard errors); `Exact` costs {} of `Step` per impact run.",
+                "- **{}**: over ±{} aim ensembles, {same} of {} bond readings give the same M_lr/M_t, fragment and A distributions with `Step` and `Exact` (means within {} standard errors); `Exact` costs {} of `Step` per impact run.",
+                if same == readings.len() {
+                    "The impact outcome does not depend on the onset scheme"
+                } else {
+                    "The impact outcome depends on the onset scheme for some readings"
+                },
                 super::impact::length_text(f(&s["jitter"])),
                 readings.len(),
                 super::onset_impact::SAME_WITHIN_SE,
