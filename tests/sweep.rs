@@ -790,6 +790,7 @@ fn every_shipped_sweep_plans_and_every_run_loads() {
         ("scenes/discrimination/impact2.ron", 420),
         ("scenes/discrimination/brazilian_slow.ron", 2),
         ("scenes/discrimination/finalists_grid.ron", 3024),
+        ("scenes/brazilian/brazilian_onset.ron", 8),
     ];
     let mut seen = 0;
     for entry in walk_ron(&root().join("scenes")) {
