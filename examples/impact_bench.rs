@@ -19,13 +19,21 @@ fn main() {
             let mut touch = 0usize;
             let mut n = 0usize;
             let mut fr = 0usize;
-            while !sim.finished() && !sim.res.stop_requested {
+            while !sim.finished() && !sim.res.flags.stop_requested {
                 sim.step().unwrap();
                 n += 1;
-                tot += sim.res.pairs.i.len();
-                touch += sim.res.pairs.hist.iter().filter(|h| h.active).count();
+                tot += sim.res.contacts.pairs.i.len();
+                touch += sim
+                    .res
+                    .contacts
+                    .pairs
+                    .hist
+                    .iter()
+                    .filter(|h| h.active)
+                    .count();
                 fr += sim
                     .res
+                    .contacts
                     .pairs
                     .friction
                     .iter()
@@ -41,7 +49,7 @@ fn main() {
         }
         sim.run(|_| {}).unwrap();
         let s = t0.elapsed().as_secs_f64();
-        steps = sim.res.step;
+        steps = sim.res.clock.step;
         best = best.min(s);
     }
     println!(

@@ -88,10 +88,17 @@ fn main() {
     measured_steps(&mut sim, steps);
     let s = t0.elapsed().as_secs_f64();
     let n = sim.res.state.len();
-    let touching = sim.res.pairs.hist.iter().filter(|h| h.active).count();
+    let touching = sim
+        .res
+        .contacts
+        .pairs
+        .hist
+        .iter()
+        .filter(|h| h.active)
+        .count();
     println!(
         "{n} particles, {} pairs ({touching} touching), {steps} steps in {s:.4} s: {:.3e} particle-steps/s",
-        sim.res.pairs.len(),
+        sim.res.contacts.pairs.len(),
         (n as f64 * steps as f64) / s
     );
 }

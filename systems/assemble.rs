@@ -105,7 +105,7 @@ impl Simulation {
             seed: scene.run.seed,
             parallel: crate::engine::par::parallel_pays(built.particles.len()),
         });
-        res.friction_orders = friction_orders;
+        res.contacts.friction_orders = friction_orders;
         // Effects become systems; their needs decide the engine systems.
         let mut effects: Vec<&crate::systems::Effect> = scene.effects.iter().collect();
         effects.sort_by_key(|e| e.order());

@@ -35,19 +35,19 @@ impl System for BondBreak {
         // The priming pass only computes a_0: a bond over its limit at t = 0
         // breaks in the first step, after the ledger has booked the energy it
         // holds (breaking here would release energy the ledger never saw).
-        if res.priming {
+        if res.clock.priming {
             return Ok(());
         }
         activate_deferred_radii(res);
-        let pl = &res.pairs;
+        let pl = &res.contacts.pairs;
         for k in 0..pl.bonded_trial.len() {
             let b = pl.bond[k];
-            if b == NO_BOND || !res.bonds.intact[b as usize] {
+            if b == NO_BOND || !res.bonds.table.intact[b as usize] {
                 continue;
             }
             let p = res.params.materials.by_index(pl.mat[k] as usize);
             let mu_s = p.mu_s();
-            let bt = &res.bonds;
+            let bt = &res.bonds.table;
             if let Some(t) = p.bond.shear_breaks(
                 &pl.bonded_trial[k],
                 mu_s,
@@ -57,8 +57,8 @@ impl System for BondBreak {
                 self.pending.push((b as usize, BreakMode::Shear, t));
             }
         }
-        for b in 0..res.bonds.len() {
-            if res.bonds.tensile_break[b] && res.bonds.intact[b] {
+        for b in 0..res.bonds.table.len() {
+            if res.bonds.table.tensile_break[b] && res.bonds.table.intact[b] {
                 self.pending.push((b, BreakMode::Tensile, 0.0));
             }
         }
@@ -79,17 +79,21 @@ impl System for BondBreak {
 /// `after_break: ContactRadiiLater`: a pair broken while overlapping takes
 /// its recorded contact radii once its real spheres no longer touch.
 fn activate_deferred_radii(res: &mut Resources) {
-    if res.contact_radii_pending.is_empty() {
+    if res.contacts.contact_radii_pending.is_empty() {
         return;
     }
     let st = &res.state;
     let ready: Vec<u64> = res
+        .contacts
         .contact_radii_pending
         .keys()
         .copied()
-        .filter(|&key| match res.pairs.find(key) {
+        .filter(|&key| match res.contacts.pairs.find(key) {
             Some(k) => {
-                let (i, j) = (res.pairs.i[k] as usize, res.pairs.j[k] as usize);
+                let (i, j) = (
+                    res.contacts.pairs.i[k] as usize,
+                    res.contacts.pairs.j[k] as usize,
+                );
                 let d = (st.dy[j].pos - st.dy[i].pos).length();
                 d >= st.radius[i] + st.radius[j]
             }
@@ -98,12 +102,16 @@ fn activate_deferred_radii(res: &mut Resources) {
         })
         .collect();
     for key in ready {
-        let radii = res.contact_radii_pending.remove(&key).expect("listed");
-        if let Some(k) = res.pairs.find(key) {
-            res.pairs.radii[k] = radii;
-            res.pairs.hist[k] = ContactHistory::default();
+        let radii = res
+            .contacts
+            .contact_radii_pending
+            .remove(&key)
+            .expect("listed");
+        if let Some(k) = res.contacts.pairs.find(key) {
+            res.contacts.pairs.radii[k] = radii;
+            res.contacts.pairs.hist[k] = ContactHistory::default();
         }
-        res.contact_radii.insert(key, radii);
+        res.contacts.contact_radii.insert(key, radii);
     }
 }
 
@@ -115,7 +123,7 @@ pub fn apply_break(
     mode: BreakMode,
     trial: f64,
 ) {
-    let bt = &res.bonds;
+    let bt = &res.bonds.table;
     let (i, j) = (bt.i[b] as usize, bt.j[b] as usize);
     let st = &res.state;
     let (di, dj) = (st.dy[i], st.dy[j]);
@@ -156,8 +164,8 @@ pub fn apply_break(
     let mut p_cons = if active { -ya * eps * un } else { 0.0 };
     // The pair's contact springs vanish with the bond.
     let (mut e_n, mut e_t, mut e_r, mut e_q, mut f_t) = (0.0, 0.0, 0.0, 0.0, trial);
-    if let Some(k) = res.pairs.find(key) {
-        let h: ContactHistory = res.pairs.hist[k];
+    if let Some(k) = res.contacts.pairs.find(key) {
+        let h: ContactHistory = res.contacts.pairs.hist[k];
         if h.active && x > 0.0 {
             let g = crate::laws::contact::Geom::spheres(d, ri, rj).expect("overlapping");
             let nf = params.normal.force(&g);
@@ -198,7 +206,7 @@ pub fn apply_break(
                 f_cap: 0.0,
                 persistent: true,
                 n_prev: h.n_prev,
-                h: res.h,
+                h: res.clock.h,
             };
             if let Some(r) = params.rolling {
                 let (e, p) = r.held(&ctx, &h.roll, w);
@@ -211,45 +219,45 @@ pub fn apply_break(
                 p_cons += p;
             }
         }
-        res.pairs.bond[k] = NO_BOND;
-        res.pairs.hist[k] = ContactHistory::default();
+        res.contacts.pairs.bond[k] = NO_BOND;
+        res.contacts.pairs.hist[k] = ContactHistory::default();
     }
     if x > 0.0 {
         let l_i = (ri * ri - rj * rj + rho * rho) / (2.0 * rho);
         let radii = [l_i, rho - l_i];
         match after {
             AfterBreak::ContactRadii => {
-                if let Some(k) = res.pairs.find(key) {
-                    res.pairs.radii[k] = radii;
+                if let Some(k) = res.contacts.pairs.find(key) {
+                    res.contacts.pairs.radii[k] = radii;
                 }
-                res.contact_radii.insert(key, radii);
+                res.contacts.contact_radii.insert(key, radii);
             }
             AfterBreak::Release => {}
             AfterBreak::ContactRadiiLater => {
-                res.contact_radii_pending.insert(key, radii);
+                res.contacts.contact_radii_pending.insert(key, radii);
             }
         }
     }
-    let released = u_bond + e_n + e_t + e_r + e_q - 0.5 * res.h * p_cons;
+    let released = u_bond + e_n + e_t + e_r + e_q - 0.5 * res.clock.h * p_cons;
     // The current evaluation's stored energies lose what vanished, so the
     // ledger is exact at this very step.
-    res.elastic.bond -= u_bond;
-    res.elastic.normal -= e_n;
-    res.elastic.tangential -= e_t;
-    res.elastic.rolling -= e_r;
-    res.elastic.twisting -= e_q;
-    let l = &mut res.ledger;
+    res.energy.elastic.bond -= u_bond;
+    res.energy.elastic.normal -= e_n;
+    res.energy.elastic.tangential -= e_t;
+    res.energy.elastic.rolling -= e_r;
+    res.energy.elastic.twisting -= e_q;
+    let l = &mut res.energy.ledger;
     l.released_at_breaks += released;
     l.removed.tangential += e_t;
     l.removed.rolling += e_r;
     l.removed.twisting += e_q;
-    res.bonds.intact[b] = false;
-    if let Ok(mut bond) = world.get::<&mut Bond>(res.bonds.entity[b]) {
+    res.bonds.table.intact[b] = false;
+    if let Ok(mut bond) = world.get::<&mut Bond>(res.bonds.table.entity[b]) {
         bond.intact = false;
     }
-    res.breaks.push(BreakEvent {
-        time: res.time,
-        step: res.step + 1,
+    res.bonds.breaks.push(BreakEvent {
+        time: res.clock.time,
+        step: res.clock.step + 1,
         id_a,
         id_b,
         mode,

@@ -333,7 +333,7 @@ impl Ctx<'_> {
 
 macro_rules! split_ctx {
     ($res:ident) => {{
-        let pl = &mut $res.pairs;
+        let pl = &mut $res.contacts.pairs;
         (
             Ctx {
                 i: &pl.i,
@@ -343,12 +343,12 @@ macro_rules! split_ctx {
                 c_n: &pl.c_n,
                 mu: &pl.mu,
                 bond: &pl.bond,
-                rho0: &$res.bonds.rho0,
+                rho0: &$res.bonds.table.rho0,
                 radius: &$res.state.radius,
                 id: &$res.state.id,
                 materials: &$res.params.materials,
                 guards: &$res.params.guards,
-                h: $res.h,
+                h: $res.clock.h,
                 exact: $res.params.exact_onset,
             },
             &mut pl.hist,
@@ -356,7 +356,7 @@ macro_rules! split_ctx {
             &mut pl.bonded_trial,
             &mut pl.friction,
             &mut $res.state.dy,
-            $res.friction_orders,
+            $res.contacts.friction_orders,
         )
     }};
 }
@@ -457,7 +457,7 @@ fn parallel_kernel<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &m
             })
             .collect()
     };
-    crate::engine::par::gather(&mut res.state.dy, &res.pairs.incidence, &res.pairs.out);
+    crate::engine::par::gather(&mut res.state.dy, &res.contacts.pairs.incidence, &res.contacts.pairs.out);
     tallies.into_iter().fold(Tally::default(), Tally::merge)
 }
 
@@ -476,7 +476,7 @@ mod tests {
             testkit::bead(1, DVec3::new(d, 0.0, 0.0), DVec3::ZERO),
         ]);
         let mut res = testkit::resources(testkit::glass(None), 1e-6);
-        res.h = 0.0; // evaluate forces at the current state
+        res.clock.h = 0.0; // evaluate forces at the current state
         Drift.run(&mut world, &mut res).unwrap();
         NeighbourSearch::new(true, false).run(&mut world, &mut res).unwrap();
         Contact { rt: false, hold: false }.run(&mut world, &mut res).unwrap();
@@ -488,7 +488,7 @@ mod tests {
         assert_eq!(f0 + f1, DVec3::ZERO, "Newton's third law, exactly");
         assert_eq!(res.state.dy[0].torque, DVec3::ZERO);
         let e = 0.5 * 5.91e4 * x * x;
-        assert!((res.elastic.normal - e).abs() < 1e-9 * e, "{} vs {e}", res.elastic.normal);
+        assert!((res.energy.elastic.normal - e).abs() < 1e-9 * e, "{} vs {e}", res.energy.elastic.normal);
     }
 
     #[test]
@@ -498,16 +498,16 @@ mod tests {
             testkit::bead(1, DVec3::new(2.3e-3, 0.0, 0.0), DVec3::new(0.0, 5.0, 0.0)),
         ]);
         let mut res = testkit::resources(testkit::glass(Some(0.1)), 1e-6);
-        res.h = 0.0;
+        res.clock.h = 0.0;
         Drift.run(&mut world, &mut res).unwrap();
         NeighbourSearch::new(true, false).run(&mut world, &mut res).unwrap();
         // Mark the pair bonded: C_t u_t = 1.3 × 10 N ≫ μ_s k_n x = 0.1 × 5.91e4 × 2e-4 N.
-        res.bonds.rho0 = vec![4.6e-3];
-        res.pairs.bond[0] = 0;
-        res.pairs.bonded_trial = vec![Default::default(); res.pairs.len()];
+        res.bonds.table.rho0 = vec![4.6e-3];
+        res.contacts.pairs.bond[0] = 0;
+        res.contacts.pairs.bonded_trial = vec![Default::default(); res.contacts.pairs.len()];
         Contact { rt: false, hold: false }.run(&mut world, &mut res).unwrap();
         // The bond slot's default reading: |k_t S + C_t u_t| against μ_s k_n x.
-        let t = res.pairs.bonded_trial[0];
+        let t = res.contacts.pairs.bonded_trial[0];
         assert!(t.both > 10.0 && t.dashpot > 10.0, "{t:?}");
         assert!((t.kx - 5.91e4 * 2e-4).abs() < 1e-9);
         let mu_s = res.params.materials.by_index(0).mu_s();

@@ -37,26 +37,26 @@ impl System for Drift {
         Stage::Drift
     }
     fn run(&mut self, world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
-        if res.structure_dirty {
+        if res.flags.structure_dirty {
             rebuild_state(world, &mut res.state);
-            res.structure_dirty = false;
-            res.world_dirty = true;
-            res.bonds_dirty = true;
-            res.rebuild_neighbours = true;
+            res.flags.structure_dirty = false;
+            res.flags.world_dirty = true;
+            res.flags.bonds_dirty = true;
+            res.flags.rebuild_neighbours = true;
         }
-        if res.world_dirty {
+        if res.flags.world_dirty {
             gather(world, &mut res.state);
             gather_walls(world, res);
-            res.world_dirty = false;
+            res.flags.world_dirty = false;
         }
-        if res.bonds_dirty {
+        if res.flags.bonds_dirty {
             crate::engine::bonds::refresh(world, res);
-            res.bonds_dirty = false;
-            res.rebuild_neighbours = true;
+            res.flags.bonds_dirty = false;
+            res.flags.rebuild_neighbours = true;
         }
-        res.powers = Default::default();
-        res.elastic = Default::default();
-        let h = res.h;
+        res.energy.powers = Default::default();
+        res.energy.elastic = Default::default();
+        let h = res.clock.h;
         let half = 0.5 * h;
         let st = &mut res.state;
         std::mem::swap(&mut st.dy, &mut st.dy_prev);
@@ -95,7 +95,7 @@ impl System for Drift {
             }
         }
         res.walls.advance(h);
-        res.time += h;
+        res.clock.time += h;
         Ok(())
     }
 }

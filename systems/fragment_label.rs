@@ -112,9 +112,9 @@ impl System for FragmentLabel {
         Stage::PostStep
     }
     fn run(&mut self, _world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
-        let step = res.step;
-        let at_output = res.priming || self.every.is_some_and(|e| e.due(step, res.time, res.h));
-        let at_log = self.stop.is_some() && self.log_every.due(step, res.time, res.h);
+        let step = res.clock.step;
+        let at_output = res.clock.priming || self.every.is_some_and(|e| e.due(step, res.clock.time, res.clock.h));
+        let at_log = self.stop.is_some() && self.log_every.due(step, res.clock.time, res.clock.h);
         if at_output || at_log {
             res.fragments = Some(label(res, self.link));
         }
@@ -131,14 +131,14 @@ impl System for FragmentLabel {
 pub fn label(res: &Resources, link: Link) -> FragmentState {
     let st = &res.state;
     let mut uf = UnionFind::new(st.id.clone());
-    for k in 0..res.bonds.len() {
-        if res.bonds.intact[k] {
-            let _ = uf.union(res.bonds.i[k] as usize, res.bonds.j[k] as usize);
+    for k in 0..res.bonds.table.len() {
+        if res.bonds.table.intact[k] {
+            let _ = uf.union(res.bonds.table.i[k] as usize, res.bonds.table.j[k] as usize);
         }
     }
     if let Link::BondsAndTouching { factor } | Link::Bound { factor, .. } = link {
-        for k in 0..res.pairs.len() {
-            let (i, j) = (res.pairs.i[k] as usize, res.pairs.j[k] as usize);
+        for k in 0..res.contacts.pairs.len() {
+            let (i, j) = (res.contacts.pairs.i[k] as usize, res.contacts.pairs.j[k] as usize);
             if st.projectile[i] || st.projectile[j] {
                 continue;
             }
@@ -163,7 +163,7 @@ pub fn label(res: &Resources, link: Link) -> FragmentState {
     let list = fragments_from_labels(&labels, &st.mass, &pos, &vel, &include).unwrap_or_default();
     let summary = FragmentSummary::from_fragments(&list);
     FragmentState {
-        step: res.step,
+        step: res.clock.step,
         labels,
         list,
         summary,
@@ -174,9 +174,9 @@ pub fn label(res: &Resources, link: Link) -> FragmentState {
 pub fn fragments_touch(res: &Resources) -> bool {
     let Some(f) = &res.fragments else { return true };
     let st = &res.state;
-    (0..res.pairs.len()).any(|k| {
-        let (i, j) = (res.pairs.i[k] as usize, res.pairs.j[k] as usize);
-        res.pairs.hist[k].active
+    (0..res.contacts.pairs.len()).any(|k| {
+        let (i, j) = (res.contacts.pairs.i[k] as usize, res.contacts.pairs.j[k] as usize);
+        res.contacts.pairs.hist[k].active
             && !st.projectile[i]
             && !st.projectile[j]
             && f.labels[i] != f.labels[j]
@@ -198,17 +198,17 @@ mod tests {
             .collect();
         let mut world = testkit::world(&ps);
         let mut res = testkit::resources(testkit::glass(None), 1e-6);
-        res.h = 0.0;
+        res.clock.h = 0.0;
         crate::systems::drift::Drift
             .run(&mut world, &mut res)
             .unwrap();
         let mut sorted = bonds.to_vec();
         sorted.sort_by_key(|&(a, b)| pair_key(10 + a as u64, 10 + b as u64));
         for &(a, b) in &sorted {
-            res.bonds.key.push(pair_key(10 + a as u64, 10 + b as u64));
-            res.bonds.i.push(a.min(b));
-            res.bonds.j.push(a.max(b));
-            res.bonds.intact.push(true);
+            res.bonds.table.key.push(pair_key(10 + a as u64, 10 + b as u64));
+            res.bonds.table.i.push(a.min(b));
+            res.bonds.table.j.push(a.max(b));
+            res.bonds.table.intact.push(true);
         }
         res
     }
@@ -224,11 +224,11 @@ mod tests {
         // Break the chain's middle bond mid-run: 0 | 1-2.
         let k = res
             .bonds
-            .key
+            .table.key
             .iter()
             .position(|&k| k == pair_key(10, 11))
             .unwrap();
-        res.bonds.intact[k] = false;
+        res.bonds.table.intact[k] = false;
         let f = label(&res, Link::Bonds);
         assert_eq!(f.labels, vec![10, 11, 11, 13, 13, 13, 16, 17, 17]);
         assert_eq!(f.summary.fragment_count, 5);
@@ -259,7 +259,7 @@ mod tests {
         let mut res = with_bonds(3, &[]);
         res.state.dy[1].pos = DVec3::new(4.9e-3, 0.0, 0.0);
         res.state.dy[0].pos = DVec3::ZERO;
-        res.rebuild_neighbours = true;
+        res.flags.rebuild_neighbours = true;
         let mut world = hecs::World::new();
         crate::systems::neighbour_search::NeighbourSearch::new(true, false)
             .run(&mut world, &mut res)

@@ -72,7 +72,7 @@ impl System for Gravity {
         Stage::Force
     }
     fn run(&mut self, _world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
-        let g = self.spec.at(res.time);
+        let g = self.spec.at(res.clock.time);
         let st = &mut res.state;
         let mut power = 0.0;
         for k in 0..st.len() {
@@ -84,7 +84,7 @@ impl System for Gravity {
                 power += f.dot(st.dy[k].vel_pred);
             }
         }
-        res.powers.gravity += power;
+        res.energy.powers.gravity += power;
         Ok(())
     }
 }

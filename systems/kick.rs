@@ -25,10 +25,10 @@ impl System for Kick {
         Stage::Kick
     }
     fn run(&mut self, _world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
-        let h = res.h;
+        let h = res.clock.h;
         // One pass: the kick, the non-finite guard and the power the driven
         // particles deliver (computed from the evaluated forces before the kick).
-        let kick = !res.priming;
+        let kick = !res.clock.priming;
         let half = 0.5 * h;
         let st = &mut res.state;
         let chunk = |d: &mut [Dyn], im: &[f64], ii: &[f64], first: usize| -> (Option<usize>, f64) {
@@ -89,13 +89,13 @@ impl System for Kick {
         if let Some(k) = bad {
             return Err(non_finite(res, k));
         }
-        res.powers.prescribed += p;
-        if kick && res.friction_orders {
+        res.energy.powers.prescribed += p;
+        if kick && res.contacts.friction_orders {
             friction_impulses(res, h);
         }
         update_ledger(res, h);
-        if !res.priming {
-            res.step += 1;
+        if !res.clock.priming {
+            res.clock.step += 1;
         }
         Ok(())
     }
@@ -118,27 +118,28 @@ fn non_finite(res: &Resources, k: usize) -> SimError {
     };
     // The shortest collision time among the contacts in play.
     let tau_min = res
+        .contacts
         .pairs
         .hist
         .iter()
-        .chain(&res.wall_pairs.hist)
+        .chain(&res.contacts.wall_pairs.hist)
         .filter(|h| h.active && h.tau > 0.0)
         .map(|h| h.tau)
         .fold(f64::INFINITY, f64::min);
     let hint = if tau_min.is_finite() {
         format!(
             "The step h = {:.3e} s is {:.2} steps per shortest collision time ({:.3e} s); below ~3 the leapfrog is unstable (ω h > 2). Use `dt: Auto(steps_per_collision: 50)` or check the stiffnesses.",
-            res.h,
-            tau_min / res.h.max(1e-300),
+            res.clock.h,
+            tau_min / res.clock.h.max(1e-300),
             tau_min
         )
     } else {
         "Check the scene's stiffnesses, masses and time step.".to_string()
     };
     SimError::Numerical {
-        step: res.step + 1,
-        time: res.time,
-        last_good_step: res.step,
+        step: res.clock.step + 1,
+        time: res.clock.time,
+        last_good_step: res.clock.step,
         particles: vec![st.id[k]],
         cause: format!("{what} on particle {}", st.id[k]),
         hint,
@@ -151,7 +152,7 @@ fn non_finite(res: &Resources, k: usize) -> SimError {
 fn friction_impulses(res: &mut Resources, h: f64) {
     let mut removed = (0.0, 0.0);
     let st = &mut res.state;
-    let pl = &res.pairs;
+    let pl = &res.contacts.pairs;
     // Pairs come in runs sharing i (the list is sorted by key), so i's spin
     // stays in a register across its run instead of going through memory on
     // every impulse: each impulse waits on the previous one, and the
@@ -184,7 +185,7 @@ fn friction_impulses(res: &mut Resources, h: f64) {
     if cur != usize::MAX {
         st.dy[cur].omega = wi;
     }
-    let wl = &res.wall_pairs;
+    let wl = &res.contacts.wall_pairs;
     for k in 0..wl.friction.len() {
         let o = &wl.friction[k];
         if o.roll_cap == 0.0 && o.twist_cap == 0.0 {
@@ -195,8 +196,8 @@ fn friction_impulses(res: &mut Resources, h: f64) {
         removed.0 += r.0;
         removed.1 += r.1;
     }
-    res.ledger.rolling_impulse += removed.0;
-    res.ledger.twisting_impulse += removed.1;
+    res.energy.ledger.rolling_impulse += removed.0;
+    res.energy.ledger.twisting_impulse += removed.1;
 }
 
 /// Trapezoid rule over force evaluations: ∫P dt += h/2 (P_n + P_{n+1}).
@@ -204,9 +205,9 @@ fn update_ledger(res: &mut Resources, h: f64) {
     if !res.params.energy_ledger {
         return;
     }
-    let l = &mut res.ledger;
-    let now = res.powers;
-    if res.priming || !l.initialised {
+    let l = &mut res.energy.ledger;
+    let now = res.energy.powers;
+    if res.clock.priming || !l.initialised {
         l.last = now;
         l.initialised = true;
         crate::engine::ledger::initialise(res);
@@ -254,13 +255,13 @@ mod tests {
         let mut grav = gravity::Gravity {
             spec: gravity::Spec { g, tilt: None },
         };
-        res.priming = true;
-        res.h = 0.0;
+        res.clock.priming = true;
+        res.clock.h = 0.0;
         Drift.run(&mut world, &mut res).unwrap();
         grav.run(&mut world, &mut res).unwrap();
         Kick.run(&mut world, &mut res).unwrap();
-        res.priming = false;
-        res.h = h;
+        res.clock.priming = false;
+        res.clock.h = h;
         for _ in 0..1000 {
             Drift.run(&mut world, &mut res).unwrap();
             grav.run(&mut world, &mut res).unwrap();
@@ -271,7 +272,7 @@ mod tests {
         let want = DVec3::new(t, 0.0, 0.5 * g.z * t * t);
         assert!((d.pos - want).length() < 1e-12, "{:?} vs {want:?}", d.pos);
         assert!((d.vel - DVec3::new(1.0, 0.0, g.z * t)).length() < 1e-12);
-        assert_eq!(res.step, 1000);
+        assert_eq!(res.clock.step, 1000);
         // The ledger books gravity's work as the kinetic energy gained.
         let l = crate::engine::ledger::report(&mut res);
         assert!(
@@ -288,6 +289,6 @@ mod tests {
         res.state.dy[0].force = DVec3::new(f64::NAN, 0.0, 0.0);
         let e = Kick.run(&mut world, &mut res).unwrap_err().to_string();
         assert!(e.contains("non-finite force on particle 7"), "{e}");
-        assert_eq!(res.step, 0, "the failed step is not counted");
+        assert_eq!(res.clock.step, 0, "the failed step is not counted");
     }
 }

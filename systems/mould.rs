@@ -168,7 +168,7 @@ impl System for Mould {
                 energy += 0.5 * k * pen * pen;
             }
         }
-        res.elastic.other += energy;
+        res.energy.elastic.other += energy;
         Ok(())
     }
 }
@@ -251,9 +251,9 @@ mod tests {
         run(&mut world, &mut res, m.as_mut(), 8000, |r| {
             let (pen, _) = m_spec.penetration(r.state.dy[0].pos, 2.4e-3);
             max_pen = max_pen.max(pen);
-            max_el = max_el.max(r.elastic.other);
+            max_el = max_el.max(r.energy.elastic.other);
             let (kt, _) = crate::engine::ledger::kinetic(r);
-            worst = worst.max((kt + r.elastic.other - e0).abs() / e0);
+            worst = worst.max((kt + r.energy.elastic.other - e0).abs() / e0);
         });
         let v = res.state.dy[0].vel;
         // Leapfrog through a contact of ~150 steps: exit speed within O((ω h)²).
@@ -273,7 +273,7 @@ mod tests {
         assert!(worst < 1e-4, "energy error {worst:e}");
         let l = crate::engine::ledger::report(&mut res);
         assert!(l.relative_residual.abs() < 1e-4, "{l:?}");
-        assert!(res.elastic.other == 0.0, "off the wall again: nothing stored");
+        assert!(res.energy.elastic.other == 0.0, "off the wall again: nothing stored");
     }
 
     #[test]
@@ -286,7 +286,7 @@ mod tests {
         let mut res = testkit::resources(testkit::glass(None), 1e-6);
         let mut m = try_mould(&spec(7.4e-3 + 1e-9), 1e-6).unwrap();
         run(&mut world, &mut res, m.as_mut(), 100, |r| {
-            assert_eq!(r.elastic.other, 0.0)
+            assert_eq!(r.energy.elastic.other, 0.0)
         });
         assert_eq!(res.state.dy[0].pos, DVec3::new(5e-3, 0.0, 0.0));
         assert_eq!(res.state.dy[1].pos, DVec3::new(0.0, 0.0, 9.0));
@@ -300,14 +300,14 @@ mod tests {
         let mut world = testkit::world(&[testkit::bead(0, x, DVec3::ZERO)]);
         let mut res = testkit::resources(testkit::glass(None), 1e-6);
         let mut m = try_mould(&spec(r0), 1e-6).unwrap();
-        res.priming = true;
-        res.h = 0.0;
+        res.clock.priming = true;
+        res.clock.h = 0.0;
         Drift.run(&mut world, &mut res).unwrap();
         m.run(&mut world, &mut res).unwrap();
         let f = res.state.dy[0].force;
         let want = -5.91e4 * pen * DVec3::new(0.6, 0.8, 0.0);
         assert!((f - want).length() < 1e-9 * want.length(), "{f:?}");
-        assert!((res.elastic.other - 0.5 * 5.91e4 * pen * pen).abs() < 1e-18);
+        assert!((res.energy.elastic.other - 0.5 * 5.91e4 * pen * pen).abs() < 1e-18);
     }
 
     #[test]
@@ -345,8 +345,8 @@ mod tests {
             let mut world = testkit::world(&[testkit::bead(0, DVec3::ZERO, DVec3::ZERO)]);
             let mut res = testkit::resources(testkit::glass(None), h);
             let mut m = try_mould(&s, h).unwrap();
-            res.priming = true;
-            res.h = 0.0;
+            res.clock.priming = true;
+            res.clock.h = 0.0;
             Drift.run(&mut world, &mut res).unwrap();
             m.run(&mut world, &mut res)
                 .err()

@@ -66,7 +66,7 @@ impl System for NeighbourSearch {
         Stage::Neighbours
     }
     fn run(&mut self, _world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
-        if res.rebuild_neighbours || self.needs_rebuild(res) {
+        if res.flags.rebuild_neighbours || self.needs_rebuild(res) {
             // A grid over non-finite positions is meaningless: report the
             // particle instead (the step is then abandoned, state kept).
             if let Some(k) = res
@@ -76,17 +76,17 @@ impl System for NeighbourSearch {
                 .position(|d| !d.pos.is_finite() || d.pos.abs().max_element() > 1e150)
             {
                 return Err(SimError::Numerical {
-                    step: res.step + 1,
-                    time: res.time,
-                    last_good_step: res.step,
+                    step: res.clock.step + 1,
+                    time: res.clock.time,
+                    last_good_step: res.clock.step,
                     particles: vec![res.state.id[k]],
                     cause: format!("particle {} has a non-finite or absurd position {:?}", res.state.id[k], res.state.dy[k].pos),
                     hint: "Likely causes: a time step far above the collision time, or forces that overflowed; run `sinter check` on the scene.".into(),
                 });
             }
             self.rebuild(res);
-            res.rebuild_neighbours = false;
-            res.neighbour_rebuilds += 1;
+            res.flags.rebuild_neighbours = false;
+            res.diag.neighbour_rebuilds += 1;
         }
         Ok(())
     }
@@ -154,13 +154,13 @@ impl NeighbourSearch {
         let skin = res.params.skin + held;
         if self.pairs {
             let new = self.build_pairs(res, held);
-            let old = std::mem::take(&mut res.pairs);
-            res.pairs = merge_pairs(new, old, res);
+            let old = std::mem::take(&mut res.contacts.pairs);
+            res.contacts.pairs = merge_pairs(new, old, res);
         }
         if self.walls {
             let new = build_wall_pairs(res, skin);
-            let old = std::mem::take(&mut res.wall_pairs);
-            res.wall_pairs = merge_wall_pairs(new, old, res);
+            let old = std::mem::take(&mut res.contacts.wall_pairs);
+            res.contacts.wall_pairs = merge_wall_pairs(new, old, res);
         }
         self.ref_pos.clear();
         self.ref_pos.extend(res.state.dy.iter().map(|d| d.pos));
@@ -298,7 +298,7 @@ fn held_reach(res: &Resources) -> f64 {
         .radius
         .iter()
         .copied()
-        .chain(res.contact_radii.values().flatten().copied())
+        .chain(res.contacts.contact_radii.values().flatten().copied())
         .fold(0.0, f64::max);
     if r_max > 0.0 {
         res.params.materials.max_reach(r_max)
@@ -345,12 +345,12 @@ fn merge_pairs(new: Vec<(u32, u32)>, old: PairList, res: &Resources) -> PairList
         } else {
             Vec::new()
         },
-        bonded_trial: if res.bonds.is_empty() {
+        bonded_trial: if res.bonds.table.is_empty() {
             Vec::new()
         } else {
             vec![Default::default(); p]
         },
-        friction: if res.friction_orders {
+        friction: if res.contacts.friction_orders {
             vec![FrictionOrder::default(); p]
         } else {
             Vec::new()
@@ -360,8 +360,8 @@ fn merge_pairs(new: Vec<(u32, u32)>, old: PairList, res: &Resources) -> PairList
     };
     let mut o = 0usize;
     let mut b = 0usize;
-    let bonds = &res.bonds;
-    let mut radii_iter = res.contact_radii.iter().peekable();
+    let bonds = &res.bonds.table;
+    let mut radii_iter = res.contacts.contact_radii.iter().peekable();
     // Consecutive pairs mostly share materials and masses (a packing of one
     // bead size), and the coefficients of the previous pair are then reused:
     // computing them (divisions and square roots) was most of a rebuild.
@@ -465,7 +465,7 @@ fn merge_wall_pairs(new: Vec<(u32, u16)>, old: WallPairList, res: &Resources) ->
         c_n: Vec::with_capacity(p),
         hist: Vec::with_capacity(p),
         out: vec![PairOut::default(); p],
-        friction: if res.friction_orders {
+        friction: if res.contacts.friction_orders {
             vec![FrictionOrder::default(); p]
         } else {
             Vec::new()
@@ -527,7 +527,7 @@ mod tests {
         let ps = cloud(400);
         let mut world = testkit::world(&ps);
         let mut res = testkit::resources(testkit::glass(None), 1e-6);
-        res.h = 0.0;
+        res.clock.h = 0.0;
         Drift.run(&mut world, &mut res).unwrap();
         NeighbourSearch::new(true, false)
             .run(&mut world, &mut res)
@@ -542,7 +542,7 @@ mod tests {
             }
         }
         assert!(!want.is_empty());
-        assert_eq!(res.pairs.key, want);
+        assert_eq!(res.contacts.pairs.key, want);
     }
 
     #[test]
@@ -550,31 +550,33 @@ mod tests {
         let ps = cloud(200);
         let mut world = testkit::world(&ps);
         let mut res = testkit::resources(testkit::glass(None), 1e-6);
-        res.h = 0.0;
+        res.clock.h = 0.0;
         Drift.run(&mut world, &mut res).unwrap();
         let mut ns = NeighbourSearch::new(true, false);
         ns.run(&mut world, &mut res).unwrap();
-        for (k, h) in res.pairs.hist.iter_mut().enumerate() {
+        for (k, h) in res.contacts.pairs.hist.iter_mut().enumerate() {
             h.age = k as f64;
             h.active = true;
         }
         let before: Vec<(u64, f64)> = res
+            .contacts
             .pairs
             .key
             .iter()
-            .zip(&res.pairs.hist)
+            .zip(&res.contacts.pairs.hist)
             .map(|(k, h)| (*k, h.age))
             .collect();
-        res.rebuild_neighbours = true;
+        res.flags.rebuild_neighbours = true;
         ns.run(&mut world, &mut res).unwrap();
         let after: Vec<(u64, f64)> = res
+            .contacts
             .pairs
             .key
             .iter()
-            .zip(&res.pairs.hist)
+            .zip(&res.contacts.pairs.hist)
             .map(|(k, h)| (*k, h.age))
             .collect();
         assert_eq!(before, after);
-        assert_eq!(res.neighbour_rebuilds, 2);
+        assert_eq!(res.diag.neighbour_rebuilds, 2);
     }
 }

@@ -145,12 +145,12 @@ impl Output {
         if res.params.energy_ledger {
             self.last_ledger = crate::engine::ledger::report(res);
         }
-        let (t, step) = (res.time, res.step);
+        let (t, step) = (res.clock.time, res.clock.step);
         if let Some(e) = &mut self.energy {
             e.row(&energy_row(t, step, &self.last_ledger))?;
         }
         if let Some(bs) = &mut self.breaks {
-            for e in &res.breaks[res.breaks_unflushed..] {
+            for e in &res.bonds.breaks[res.bonds.breaks_unflushed..] {
                 bs.row(&format!(
                     "{},{},{},{},{:?},{},{},{},{}",
                     Num(e.time),
@@ -165,7 +165,7 @@ impl Output {
                 ))?;
             }
         }
-        res.breaks_unflushed = res.breaks.len();
+        res.bonds.breaks_unflushed = res.bonds.breaks.len();
         if let Some(w) = &mut self.walls {
             for k in 0..res.walls.len() {
                 let f = res.walls.force[k];
@@ -202,7 +202,7 @@ impl Output {
         }
         let counts = crate::engine::bonds::counts(res);
         // Labels only when they describe this very step.
-        let frag = res.fragments.as_ref().filter(|f| f.step == res.step);
+        let frag = res.fragments.as_ref().filter(|f| f.step == res.clock.step);
         let extra = ParticleExtras {
             bonds: Some(&counts),
             fragment: frag.map(|f| f.labels.as_slice()),
@@ -219,7 +219,7 @@ impl Output {
             .map_err(|e| e.into_io())?;
             self.owned.insert(name);
         }
-        if !res.bonds.is_empty() {
+        if !res.bonds.table.is_empty() {
             let text = crate::io::output::bonds_csv(res);
             self.put(format!("bonds{suffix}.csv"), text.as_bytes())?;
         }
@@ -245,7 +245,12 @@ impl Output {
                 }
             }
         }
-        text.push_str(&format!("{},{},{}\n", self.index, res.step, Num(res.time)));
+        text.push_str(&format!(
+            "{},{},{}\n",
+            self.index,
+            res.clock.step,
+            Num(res.clock.time)
+        ));
         self.put("snapshots.csv".into(), text.as_bytes())?;
         if let Some(hook) = &self.vtk {
             hook(&dir, res, self.index).map_err(|e| {
@@ -332,7 +337,7 @@ impl System for Output {
                 self.run_id = crate::io::run_dir::new_run_id(scene, &dir);
             }
             // The manifest names the run before any of its files exist.
-            self.write_manifest("running", res.step, &[])?;
+            self.write_manifest("running", res.clock.step, &[])?;
         }
         let mut streams = Vec::new();
         for (k, name) in STREAMS.iter().enumerate() {
@@ -385,13 +390,13 @@ impl System for Output {
         Ok(())
     }
     fn run(&mut self, _world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
-        let step = res.step;
-        if res.priming || self.log_every.due(step, res.time, res.h) {
+        let step = res.clock.step;
+        if res.clock.priming || self.log_every.due(step, res.clock.time, res.clock.h) {
             self.log(res)?;
         }
         if let Some(every) = self.output_every
             && self.keep.snapshots()
-            && (res.priming || every.due(step, res.time, res.h))
+            && (res.clock.priming || every.due(step, res.clock.time, res.clock.h))
         {
             let suffix = format!("-{:06}", self.index);
             self.snapshot(res, &suffix)?;
@@ -401,7 +406,10 @@ impl System for Output {
         Ok(())
     }
     fn finish(&mut self, world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
-        if !self.log_every.due(res.step, res.time, res.h) {
+        if !self
+            .log_every
+            .due(res.clock.step, res.clock.time, res.clock.h)
+        {
             self.log(res)?;
         }
         // Every snapshot series ends on the final state, even off an output
@@ -410,7 +418,7 @@ impl System for Output {
         if self.keep.snapshots()
             && self
                 .output_every
-                .is_some_and(|e| !e.due(res.step, res.time, res.h))
+                .is_some_and(|e| !e.due(res.clock.step, res.clock.time, res.clock.h))
         {
             let suffix = format!("-{:06}", self.index);
             self.snapshot(res, &suffix)?;
@@ -434,7 +442,7 @@ impl System for Output {
         if let Some(w) = &mut self.walls {
             w.sync()?;
         }
-        self.write_manifest("finished", res.step, &[])?;
+        self.write_manifest("finished", res.clock.step, &[])?;
         Ok(())
     }
     fn as_any(&self) -> Option<&dyn std::any::Any> {

@@ -204,7 +204,7 @@ impl System for SelfGravity {
         for k in 0..st.len() {
             st.dy[k].force += f.acc[k] * st.mass[k];
         }
-        res.elastic.gravity += f.potential_energy(&st.mass);
+        res.energy.elastic.gravity += f.potential_energy(&st.mass);
         if let Some(eta) = self.eta {
             // The minimum of ℓ/|a| (a min, so the same for any order of
             // evaluation); prescribed particles' steps are not integrated.
@@ -218,10 +218,10 @@ impl System for SelfGravity {
                 }
             }
             self.adapt.limit = eta * q.sqrt();
-            if !res.priming {
+            if !res.clock.priming {
                 let a = &mut self.adapt;
-                a.shortest = a.shortest.min(res.h);
-                if res.h < res.params.dt {
+                a.shortest = a.shortest.min(res.clock.h);
+                if res.clock.h < res.params.dt {
                     a.shortened += 1;
                 }
             }
@@ -331,7 +331,7 @@ mod tests {
             testkit::bead(1, DVec3::new(0.1, 0.0, 0.0), DVec3::ZERO),
         ]);
         let mut res = testkit::resources(testkit::glass(None), 1e-6);
-        res.h = 0.0;
+        res.clock.h = 0.0;
         Drift.run(&mut world, &mut res).unwrap();
         let m = res.state.mass[0];
         for method in [Method::Tree, Method::Direct] {
@@ -343,7 +343,7 @@ mod tests {
                 eta: None,
             };
             let mut s = SelfGravity::new(spec, None);
-            res.elastic = Default::default();
+            res.energy.elastic = Default::default();
             for d in &mut res.state.dy {
                 d.force = DVec3::ZERO;
             }
@@ -351,7 +351,7 @@ mod tests {
             let f = 2.0 * m * m / 0.01;
             assert!((res.state.dy[0].force.x - f).abs() < 1e-12 * f);
             assert_eq!(res.state.dy[1].force, -res.state.dy[0].force);
-            assert!((res.elastic.gravity + 2.0 * m * m / 0.1).abs() < 1e-12 * f);
+            assert!((res.energy.elastic.gravity + 2.0 * m * m / 0.1).abs() < 1e-12 * f);
         }
     }
 

@@ -172,7 +172,7 @@ impl System for SpinUp {
             .collect();
         // Touching anything? (Only pairs the contact law found overlapping.)
         let mut touching = vec![false; st.len()];
-        let pl = &res.pairs;
+        let pl = &res.contacts.pairs;
         for k in (0..pl.len()).filter(|&k| pl.hist[k].active) {
             touching[pl.i[k] as usize] = true;
             touching[pl.j[k] as usize] = true;
@@ -207,11 +207,11 @@ impl System for SpinUp {
                 i_a += st.mass[k] * arm.length_squared() + st.inertia[k];
             }
         }
-        res.powers.external += power;
+        res.energy.powers.external += power;
         let now = SpinAt {
-            time: res.time,
+            time: res.clock.time,
             omega: if i_a > 0.0 { l / i_a } else { 0.0 },
-            omega_ramp: alpha * res.time,
+            omega_ramp: alpha * res.clock.time,
             shed: (m_all - m + loose) / m_all,
         };
         let rec = &mut self.rec;
@@ -222,10 +222,10 @@ impl System for SpinUp {
         }
         if let Some(f) = self.spec.stop_at_shed
             && now.shed >= f
-            && !res.priming
+            && !res.clock.priming
         {
             rec.failure.get_or_insert(now);
-            res.stop_requested = true;
+            res.flags.stop_requested = true;
         }
         Ok(())
     }
@@ -287,13 +287,13 @@ mod tests {
             spec,
             rec: Record { radius: Some(1.0), ..Default::default() },
         };
-        res.priming = true;
-        res.h = 0.0;
+        res.clock.priming = true;
+        res.clock.h = 0.0;
         Drift.run(&mut world, &mut res).unwrap();
         s.run(&mut world, &mut res).unwrap();
         Kick.run(&mut world, &mut res).unwrap();
-        res.priming = false;
-        res.h = h;
+        res.clock.priming = false;
+        res.clock.h = h;
         for _ in 0..100 {
             Drift.run(&mut world, &mut res).unwrap();
             s.run(&mut world, &mut res).unwrap();
@@ -310,7 +310,7 @@ mod tests {
         let l = crate::engine::ledger::report(&mut res);
         assert!(l.work_external > 0.0);
         assert!(l.relative_residual.abs() < 1e-3, "{l:?}");
-        assert!(s.rec.failure.is_none() && !res.stop_requested);
+        assert!(s.rec.failure.is_none() && !res.flags.stop_requested);
         assert_eq!(s.rec.now.shed, 0.0);
         // Two opposite beads lifted well outside the initial extent (but
         // within `radius`) touch nothing: they are shed, a third of the mass.
@@ -322,12 +322,12 @@ mod tests {
         s.run(&mut world, &mut res).unwrap();
         Kick.run(&mut world, &mut res).unwrap();
         assert!((s.rec.now.shed - 1.0 / 3.0).abs() < 1e-12, "{:?}", s.rec.now);
-        assert!(s.rec.first_loss.is_some() && !res.stop_requested);
+        assert!(s.rec.first_loss.is_some() && !res.flags.stop_requested);
         // Shrink the body's sphere: every particle has left it; the run stops.
         s.rec.radius = Some(1e-3);
         Drift.run(&mut world, &mut res).unwrap();
         s.run(&mut world, &mut res).unwrap();
-        assert!(res.stop_requested);
+        assert!(res.flags.stop_requested);
         assert_eq!(s.rec.failure.unwrap().shed, 1.0);
         // The record survives a save/load round trip.
         let saved = s.save().unwrap();

@@ -48,8 +48,8 @@ impl StopWhen {
         let m = &mut self.memory;
         match &self.rule {
             StopRule::FragmentsSeparated { quiet, min_time } => {
-                res.time >= *min_time
-                    && res.time - m.last_break_time >= *quiet
+                res.clock.time >= *min_time
+                    && res.clock.time - m.last_break_time >= *quiet
                     && res.fragments.is_some()
                     && !crate::systems::fragment_label::fragments_touch(res)
             }
@@ -77,14 +77,18 @@ impl System for StopWhen {
         Stage::PostStep
     }
     fn run(&mut self, _world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
-        if res.breaks.len() > self.memory.seen_breaks {
-            self.memory.last_break_time = res.breaks.last().map_or(0.0, |b| b.time);
-            self.memory.seen_breaks = res.breaks.len();
+        if res.bonds.breaks.len() > self.memory.seen_breaks {
+            self.memory.last_break_time = res.bonds.breaks.last().map_or(0.0, |b| b.time);
+            self.memory.seen_breaks = res.bonds.breaks.len();
         }
-        if res.priming || self.log_every.due(res.step, res.time, res.h) {
+        if res.clock.priming
+            || self
+                .log_every
+                .due(res.clock.step, res.clock.time, res.clock.h)
+        {
             let fires = self.fires(res);
-            if fires && !res.priming {
-                res.stop_requested = true;
+            if fires && !res.clock.priming {
+                res.flags.stop_requested = true;
             }
         }
         Ok(())

@@ -13,14 +13,14 @@ pub fn run_between_drift_and_kick(
     n: usize,
     mut each: impl FnMut(&Resources),
 ) {
-    let h = res.h;
-    res.priming = true;
-    res.h = 0.0;
+    let h = res.clock.h;
+    res.clock.priming = true;
+    res.clock.h = 0.0;
     Drift.run(world, res).unwrap();
     sys.run(world, res).unwrap();
     Kick.run(world, res).unwrap();
-    res.priming = false;
-    res.h = h;
+    res.clock.priming = false;
+    res.clock.h = h;
     for _ in 0..n {
         Drift.run(world, res).unwrap();
         sys.run(world, res).unwrap();

@@ -195,7 +195,7 @@ impl System for Tether {
     }
     fn run(&mut self, _world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
         if self.anchors.is_none() {
-            if !res.priming {
+            if !res.clock.priming {
                 // Stepping without a priming pass only happens on resume, and
                 // `load` has restored the anchors then; anything else is a bug.
                 return Err(SimError::Other(
@@ -219,8 +219,8 @@ impl System for Tether {
             energy += 0.5 * k_s * stretch.length_squared();
             power += c * d.vel_pred.length_squared();
         }
-        res.elastic.other += energy;
-        res.powers.other_total += power;
+        res.energy.elastic.other += energy;
+        res.energy.powers.other_total += power;
         Ok(())
     }
     fn save(&self) -> Option<Vec<u8>> {
@@ -315,7 +315,7 @@ mod tests {
             let u = r.state.dy[0].pos.x - x0.x;
             amp = amp.max(u.abs());
             if prev != 0.0 && u.signum() != prev.signum() {
-                crossings.push(r.time - h * u / (u - prev));
+                crossings.push(r.clock.time - h * u / (u - prev));
             }
             prev = u;
         });
@@ -364,8 +364,8 @@ mod tests {
         let mut max_el = 0.0f64;
         run(&mut world, &mut res, t.as_mut(), 20_000, |r| {
             let (kt, _) = crate::engine::ledger::kinetic(r);
-            worst = worst.max((kt + r.elastic.other - e0).abs() / e0);
-            max_el = max_el.max(r.elastic.other);
+            worst = worst.max((kt + r.energy.elastic.other - e0).abs() / e0);
+            max_el = max_el.max(r.energy.elastic.other);
         });
         // Leapfrog: the energy error is bounded, O((ω h)²), never drifting.
         assert!(worst < 1e-4, "relative energy error {worst:e}");
@@ -489,8 +489,8 @@ mod tests {
             &sc,
             &res,
         );
-        res.priming = true;
-        res.h = 0.0;
+        res.clock.priming = true;
+        res.clock.h = 0.0;
         Drift.run(&mut world, &mut res).unwrap();
         let e = t.run(&mut world, &mut res).unwrap_err().to_string();
         assert!(e.contains("steps per period"), "{e}");

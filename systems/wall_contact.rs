@@ -69,16 +69,16 @@ impl System for WallContact {
 }
 
 fn run<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &mut Resources) -> Tally {
-    let h = res.h;
-    let mut hist = std::mem::take(&mut res.wall_pairs.hist);
-    let mut out = std::mem::take(&mut res.wall_pairs.out);
-    let mut friction = std::mem::take(&mut res.wall_pairs.friction);
-    let wl = &res.wall_pairs;
+    let h = res.clock.h;
+    let mut hist = std::mem::take(&mut res.contacts.wall_pairs.hist);
+    let mut out = std::mem::take(&mut res.contacts.wall_pairs.out);
+    let mut friction = std::mem::take(&mut res.contacts.wall_pairs.friction);
+    let wl = &res.contacts.wall_pairs;
     let st = &res.state;
     let ws = &res.walls;
     let materials = &res.params.materials;
     let guards = &res.params.guards;
-    let want_orders = res.friction_orders;
+    let want_orders = res.contacts.friction_orders;
     let exact = res.params.exact_onset;
     let eval = |k: usize, hist: &mut ContactHistory, t: &mut Tally| -> Option<(PairOut, FrictionOrder, DVec3)> {
         let s = wl.slot[k] as usize;
@@ -268,17 +268,17 @@ fn run<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &mut Resources
     };
     // Apply in (particle, wall) order on one thread: wall pairs are few, and
     // the wall sums then have one fixed order whatever the kernel path.
-    let slots = std::mem::take(&mut res.wall_pairs.slot);
+    let slots = std::mem::take(&mut res.contacts.wall_pairs.slot);
     for k in 0..n {
         let o = out[k];
         let s = slots[k] as usize;
         res.state.dy[s].force += o.f;
         res.state.dy[s].torque += o.m_i;
-        let w = res.wall_pairs.wall[k] as usize;
+        let w = res.contacts.wall_pairs.wall[k] as usize;
         res.walls.force[w] -= o.f;
         res.walls.torque[w] += (at[k] - res.walls.point[w]).cross(-o.f) + o.m_j;
     }
-    let wl = &mut res.wall_pairs;
+    let wl = &mut res.contacts.wall_pairs;
     wl.slot = slots;
     wl.hist = hist;
     wl.out = out;

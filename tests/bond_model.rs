@@ -47,7 +47,7 @@ fn shear_until_break(text: &str, d_max: f64) -> Option<(BreakMode, f64, f64)> {
     loop {
         s.step().unwrap();
         let d = s.res.state.dy[1].pos.y - s.res.state.dy[0].pos.y;
-        if let Some(e) = s.res.breaks.first() {
+        if let Some(e) = s.res.bonds.breaks.first() {
             return Some((e.mode, d, e.tangential_force));
         }
         if d > d_max {
@@ -209,10 +209,10 @@ fn release_turns_the_overlap_energy_into_motion_and_the_ledger_closes() {
             let (t, r) = sinter::engine::ledger::kinetic(&s.res);
             t + r
         };
-        while s.res.breaks.is_empty() {
+        while s.res.bonds.breaks.is_empty() {
             s.step().unwrap();
         }
-        let at_break = s.res.breaks[0].clone();
+        let at_break = s.res.bonds.breaks[0].clone();
         let x_break = 2.0 * R - (s.res.state.dy[1].pos - s.res.state.dy[0].pos).length();
         let k0 = kinetic(&mut s);
         for _ in 0..20000 {
@@ -221,7 +221,7 @@ fn release_turns_the_overlap_energy_into_motion_and_the_ledger_closes() {
         let gained = kinetic(&mut s) - k0;
         let l = sinter::engine::ledger::report(&mut s.res);
         let key = sinter::engine::resources::pair_key(s.res.state.id[0], s.res.state.id[1]);
-        let radii = s.res.contact_radii.contains_key(&key);
+        let radii = s.res.contacts.contact_radii.contains_key(&key);
         let spring = 0.5 * KN * x_break * x_break;
         // Scale: the energy that moved, kinetic plus the locked energy the
         // break set free (the bond's pre-stress, ~24 mJ, dwarfs the motion).
@@ -241,7 +241,7 @@ fn release_turns_the_overlap_energy_into_motion_and_the_ledger_closes() {
             l.residual
         );
         assert!(
-            s.res.contact_radii_pending.is_empty(),
+            s.res.contacts.contact_radii_pending.is_empty(),
             "{after}: the pair has separated"
         );
         out.push((gained / spring, radii, l.released_at_breaks));

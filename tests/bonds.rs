@@ -53,7 +53,7 @@ fn bonded_pair_oscillates_with_the_effective_stiffness() {
         ("Free", "Free"),
     ));
     s.prime().unwrap();
-    assert_eq!(s.res.bonds.len(), 1);
+    assert_eq!(s.res.bonds.table.len(), 1);
     // z from the equilibrium rule: the pair starts at rest at ρ₀ (zero net force).
     assert!(
         s.res.state.dy[0].force.length() < 1e-9,
@@ -63,11 +63,11 @@ fn bonded_pair_oscillates_with_the_effective_stiffness() {
     let mu = bead_mass() / 2.0;
     let want = 2.0 * std::f64::consts::PI * (mu / k_eff(rho0, y)).sqrt();
     let mut crossings = Vec::new();
-    let mut prev = (s.res.time, 2e-3);
+    let mut prev = (s.res.clock.time, 2e-3);
     while crossings.len() < 12 {
         s.step().unwrap();
         let now = (
-            s.res.time,
+            s.res.clock.time,
             s.res.state.dy[1].vel.x - s.res.state.dy[0].vel.x,
         );
         if prev.1 > 0.0 && now.1 <= 0.0 {
@@ -117,7 +117,7 @@ fn damped_bond_decays_like_the_damped_oscillator() {
     );
     let mut s = sim(&text);
     s.prime().unwrap();
-    assert!((s.res.bonds.damping[0] - gamma).abs() < 1e-12 * gamma);
+    assert!((s.res.bonds.table.damping[0] - gamma).abs() < 1e-12 * gamma);
     // Net: F = −k_eff δρ − (γ + C_n) u_n ⇒ α = (γ + C_n)/(2μ).
     let alpha = (gamma + c_n) / (2.0 * mu);
     let wd = (ke / mu - alpha * alpha).sqrt();
@@ -128,7 +128,7 @@ fn damped_bond_decays_like_the_damped_oscillator() {
         s.step().unwrap();
         let u = s.res.state.dy[1].vel.x - s.res.state.dy[0].vel.x;
         if a2 < a1 && a1 > u && a1 > 0.0 {
-            peaks.push((s.res.time, a1));
+            peaks.push((s.res.clock.time, a1));
         }
         a2 = a1;
         a1 = u;
@@ -164,7 +164,11 @@ fn bonded_ninety_bead_body_stays_at_rest() {
     let mut s = sim(&block_90(""));
     s.prime().unwrap();
     assert_eq!(s.res.state.len(), 90);
-    assert!(s.res.bonds.len() > 150, "{} bonds", s.res.bonds.len());
+    assert!(
+        s.res.bonds.table.len() > 150,
+        "{} bonds",
+        s.res.bonds.table.len()
+    );
     let mut vmax: f64 = 0.0;
     for _ in 0..10_000 {
         s.step().unwrap();
@@ -177,7 +181,7 @@ fn bonded_ninety_bead_body_stays_at_rest() {
     }
     eprintln!("max speed over 10^4 steps: {vmax:.3e} m/s");
     assert!(vmax < 1e-9, "{vmax}");
-    assert_eq!(s.res.breaks.len(), 0);
+    assert_eq!(s.res.bonds.breaks.len(), 0);
 }
 
 #[test]
@@ -214,11 +218,11 @@ fn pull_test_breaks_at_the_strain_and_stress_limits() {
         );
         let mut s = sim(&text);
         s.prime().unwrap();
-        while s.res.breaks.is_empty() {
+        while s.res.bonds.breaks.is_empty() {
             s.step().unwrap();
-            assert!(s.res.time < 1.0);
+            assert!(s.res.clock.time < 1.0);
         }
-        let e = &s.res.breaks[0];
+        let e = &s.res.bonds.breaks[0];
         let rho = (s.res.state.dy[1].pos - s.res.state.dy[0].pos).length();
         eprintln!(
             "{limit}: broke at ρ = {rho:.6e} (predicted {want_rho:.6e}), F = {:.4} N (predicted {want_f:.4} N)",
@@ -259,11 +263,11 @@ fn shear_test_breaks_at_the_predicted_tangential_displacement() {
     );
     let mut s = sim(&text);
     s.prime().unwrap();
-    while s.res.breaks.is_empty() {
+    while s.res.bonds.breaks.is_empty() {
         s.step().unwrap();
-        assert!(s.res.time < 1.0);
+        assert!(s.res.clock.time < 1.0);
     }
-    let e = &s.res.breaks[0];
+    let e = &s.res.bonds.breaks[0];
     assert_eq!(e.mode, BreakMode::Shear);
     // Predicted: the tangential displacement d solves k_t d + C_t u_t = μ_s k_n x(d),
     // with x(d) = 2R − sqrt(ρ₀² + d²) and u_t the tangential part of v at that geometry.
@@ -314,9 +318,9 @@ fn momentum_is_conserved_through_breaking() {
     eprintln!(
         "through a break: final |dP| / (2 m v) = {:.2e} (bound 1e-15 every step), breaks {}",
         (p(&s) - p0).length() / scale,
-        s.res.breaks.len()
+        s.res.bonds.breaks.len()
     );
-    assert_eq!(s.res.breaks.len(), 1, "the bond must break");
+    assert_eq!(s.res.bonds.breaks.len(), 1, "the bond must break");
 }
 
 #[test]
@@ -342,7 +346,7 @@ fn ledger_of_a_breaking_pull_test_closes() {
         let mut after = 0;
         while after < 200 {
             s.step().unwrap();
-            if !s.res.breaks.is_empty() {
+            if !s.res.bonds.breaks.is_empty() {
                 after += 1;
             }
         }
@@ -379,12 +383,12 @@ fn pre_stressed_body_ledger_closes_through_an_impact() {
     let l = sinter::engine::ledger::report(&mut s.res);
     eprintln!(
         "impact: {} breaks, initial {:.4e} J, released {:.4e} J, residual rel {:.3e}",
-        s.res.breaks.len(),
+        s.res.bonds.breaks.len(),
         l.initial_total,
         l.released_at_breaks,
         l.relative_residual
     );
-    assert!(!s.res.breaks.is_empty());
+    assert!(!s.res.bonds.breaks.is_empty());
     assert!(l.relative_residual.abs() < 1e-4, "{}", l.relative_residual);
 }
 
@@ -417,9 +421,9 @@ fn bond_draws_are_the_same_on_one_and_two_threads() {
             let mut s = sim(&block_90(""));
             s.prime().unwrap();
             (
-                s.res.bonds.key.clone(),
-                s.res.bonds.youngs.clone(),
-                s.res.bonds.z.clone(),
+                s.res.bonds.table.key.clone(),
+                s.res.bonds.table.youngs.clone(),
+                s.res.bonds.table.z.clone(),
             )
         })
         .unwrap()
@@ -467,7 +471,7 @@ fn bonded_block_sticks_below_and_slides_above_the_friction_angle() {
     let mut s = incline(theta, mu_s);
     s.prime().unwrap();
     let x0 = s.res.state.dy[4].pos.x;
-    while s.res.time < 0.05 {
+    while s.res.clock.time < 0.05 {
         s.step().unwrap();
     }
     let v = block_velocity(&s);
@@ -482,9 +486,9 @@ fn bonded_block_sticks_below_and_slides_above_the_friction_angle() {
     let mut s = incline(theta, mu_s);
     s.prime().unwrap();
     let mut samples = Vec::new();
-    while s.res.time < 0.05 {
+    while s.res.clock.time < 0.05 {
         s.step().unwrap();
-        samples.push((s.res.time, block_velocity(&s)));
+        samples.push((s.res.clock.time, block_velocity(&s)));
     }
     let at = |t: f64| *samples.iter().find(|p| p.0 >= t).unwrap();
     let (a, b) = (at(0.02), at(0.045));
@@ -492,7 +496,7 @@ fn bonded_block_sticks_below_and_slides_above_the_friction_angle() {
     let want = 9.81 * (theta.sin() - mu_s * theta.cos());
     eprintln!("tan θ = 1.1 μ_s: a = {accel:.5} m/s², closed form {want:.5}");
     assert!((accel / want - 1.0).abs() < 0.01, "{accel} vs {want}");
-    assert!(s.res.breaks.is_empty());
+    assert!(s.res.bonds.breaks.is_empty());
 }
 
 #[test]
@@ -513,13 +517,13 @@ fn a_bonded_body_round_trips_through_a_body_file() {
     )
     .unwrap();
     s.run(|_| {}).unwrap();
-    let written: Vec<(u64, u64, f64, f64)> = (0..s.res.bonds.len())
+    let written: Vec<(u64, u64, f64, f64)> = (0..s.res.bonds.table.len())
         .map(|k| {
             (
-                s.res.bonds.key[k] >> 32,
-                s.res.bonds.key[k] & 0xffff_ffff,
-                s.res.bonds.z[k],
-                s.res.bonds.youngs[k],
+                s.res.bonds.table.key[k] >> 32,
+                s.res.bonds.table.key[k] & 0xffff_ffff,
+                s.res.bonds.table.z[k],
+                s.res.bonds.table.youngs[k],
             )
         })
         .collect();

@@ -110,7 +110,7 @@ fn resumed_run_is_bit_identical(onset: &str) {
     sim.end_step = 1500;
     sim.run(|_| {}).unwrap();
     assert!(
-        !sim.res.breaks.is_empty(),
+        !sim.res.bonds.breaks.is_empty(),
         "the checkpoint should fall after bonds broke"
     );
     sinter::engine::checkpoint::write(&mut sim, &part.join("at1500.bin")).unwrap();
@@ -326,10 +326,13 @@ fn resumed_jkr_pair_mid_neck_is_bit_identical() {
     while !(touched && gap(&a) > 1e-9) {
         a.step().unwrap();
         touched |= gap(&a) < 0.0;
-        assert!(a.res.step < 200_000, "the pair never got past touching");
+        assert!(
+            a.res.clock.step < 200_000,
+            "the pair never got past touching"
+        );
     }
     assert!(
-        a.res.pairs.hist.iter().any(|h| h.active),
+        a.res.contacts.pairs.hist.iter().any(|h| h.active),
         "not held at the checkpoint"
     );
     assert!(a.res.state.dy[0].force.x > 0.0, "the neck does not pull");
@@ -367,7 +370,7 @@ fn resumed_jkr_pair_mid_neck_is_bit_identical() {
             .map(f64::to_bits)
             .collect()
     };
-    assert_eq!(a.res.step, b.res.step);
+    assert_eq!(a.res.clock.step, b.res.clock.step);
     assert_eq!(bits(&a), bits(&b), "the resumed pair moves differently");
     for ((n, x), (_, y)) in la.columns().iter().zip(lb.columns().iter()) {
         assert_eq!(

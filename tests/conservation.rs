@@ -109,7 +109,7 @@ fn linear_momentum_conserved_to_round_off_without_walls() {
     }
     eprintln!("worst |ΔP| / Σ m|v| = {worst:.3e}");
     assert!(worst < 1e-13, "{worst}");
-    assert!(s.res.neighbour_rebuilds > 1);
+    assert!(s.res.diag.neighbour_rebuilds > 1);
 }
 
 fn angular_momentum(s: &sinter::engine::sim::Simulation) -> DVec3 {
@@ -143,6 +143,7 @@ fn angular_momentum_conserved_in_oblique_frictional_collision() {
         s.step().unwrap();
         touched |= s
             .res
+            .contacts
             .pairs
             .hist
             .iter()

@@ -273,7 +273,14 @@ fn gas_energy(onset: &str) -> f64 {
     let mut contacts = 0;
     for k in 1..=6000 {
         s.step().unwrap();
-        contacts += s.res.pairs.hist.iter().filter(|h| h.active).count();
+        contacts += s
+            .res
+            .contacts
+            .pairs
+            .hist
+            .iter()
+            .filter(|h| h.active)
+            .count();
         if k % 2 == 0 {
             let l = sinter::engine::ledger::report(&mut s.res);
             worst = worst.max(((l.total() - l.initial_total) / l.initial_total).abs());

@@ -30,10 +30,17 @@ fn run_bed_with(
             s.step().unwrap();
         }
         assert!(
-            s.res.neighbour_rebuilds >= 2,
+            s.res.diag.neighbour_rebuilds >= 2,
             "the run must rebuild its lists"
         );
-        let active = s.res.pairs.hist.iter().filter(|h| h.active).count();
+        let active = s
+            .res
+            .contacts
+            .pairs
+            .hist
+            .iter()
+            .filter(|h| h.active)
+            .count();
         assert!(
             active > n as usize / 50,
             "contacts must exist, got {active}"
@@ -92,7 +99,7 @@ fn run_bed_jkr(n: u64, threads: usize, steps: u64, parallel: bool) -> (String, u
         let mut held = 0;
         for _ in 0..steps {
             s.step().unwrap();
-            let (st, pl) = (&s.res.state, &s.res.pairs);
+            let (st, pl) = (&s.res.state, &s.res.contacts.pairs);
             held += (0..pl.len())
                 .filter(|&k| {
                     let [ri, rj] = pl.radii[k];
@@ -146,10 +153,17 @@ fn run_block(threads: usize, parallel: Option<bool>) -> (String, String) {
         for _ in 0..600 {
             s.step().unwrap();
         }
-        let broken = s.res.bonds.intact.iter().filter(|b| !**b).count();
+        let broken = s.res.bonds.table.intact.iter().filter(|b| !**b).count();
         assert!(broken > 0, "the drop must break bonds");
         assert!(
-            s.res.wall_pairs.hist.iter().filter(|h| h.active).count() > 20,
+            s.res
+                .contacts
+                .wall_pairs
+                .hist
+                .iter()
+                .filter(|h| h.active)
+                .count()
+                > 20,
             "the block must rest on the floor"
         );
         let l = sinter::engine::ledger::report(&mut s.res);

@@ -82,16 +82,16 @@ fn counter_rotating_equal_spheres_roll_without_slip() {
     eprintln!(
         "counter-rotating: |dE|/E = {:.2e} (bound 1e-12), |S| = {:.2e} m (bound 1e-15)",
         ((e - e0) / e0).abs(),
-        s.res.pairs.hist[0].s.length()
+        s.res.contacts.pairs.hist[0].s.length()
     );
     assert!(
         ((e - e0) / e0).abs() < 1e-12,
         "rolling contact lost energy: {e0} → {e}"
     );
     assert!(
-        s.res.pairs.hist[0].s.length() < 1e-15,
+        s.res.contacts.pairs.hist[0].s.length() < 1e-15,
         "tangential spring loaded: {:?}",
-        s.res.pairs.hist[0].s
+        s.res.contacts.pairs.hist[0].s
     );
 }
 
@@ -121,13 +121,13 @@ fn sliding_sphere_decelerates_at_mu_g_and_rolls_at_five_sevenths() {
     let v_roll = v0 * ratio / (1.0 + ratio);
     let mut samples = Vec::new();
     let mut stuck_at = None;
-    while s.res.time < 0.12 {
+    while s.res.clock.time < 0.12 {
         s.step().unwrap();
         let d = s.res.state.dy[0];
-        samples.push((s.res.time, d.vel.x));
+        samples.push((s.res.clock.time, d.vel.x));
         let slip = d.vel.x - d.omega.y * l;
         if stuck_at.is_none() && slip.abs() < 1e-6 {
-            stuck_at = Some(s.res.time);
+            stuck_at = Some(s.res.clock.time);
         }
     }
     // Deceleration over the middle of the sliding phase.

@@ -34,10 +34,15 @@ fn the_78_m_per_s_impact_stays_finite_within_guards_and_closes_its_ledger_with(o
     let mut s = sinter::engine::sim::Simulation::new(loaded, &Default::default()).unwrap();
     s.run(|_| {}).expect("no numerical failure");
     let l = sinter::engine::ledger::report(&mut s.res);
-    let g = s.res.guards;
+    let g = s.res.diag.guards;
     eprintln!(
         "impact78: {} steps ({} fine), max overlap {:.3} of the smaller radius (severe events {}), ledger residual {:.2e} of {:.3} J",
-        s.res.step, s.fine_steps, g.max_fraction, g.severe_events, l.relative_residual, l.scale
+        s.res.clock.step,
+        s.fine_steps,
+        g.max_fraction,
+        g.severe_events,
+        l.relative_residual,
+        l.scale
     );
     assert!(
         s.res
@@ -68,7 +73,7 @@ fn the_78_m_per_s_impact_stays_finite_within_guards_and_closes_its_ledger_with(o
         "ledger residual {} J",
         l.residual
     );
-    assert!(!s.res.breaks.is_empty());
+    assert!(!s.res.bonds.breaks.is_empty());
 }
 
 #[test]
@@ -150,7 +155,7 @@ fn a_thousandfold_mass_ratio_and_tenfold_radius_ratio_collide_stably_with(onset:
     let mut touched = false;
     for _ in 0..200_000 {
         s.step().unwrap();
-        let active = s.res.pairs.hist.iter().any(|h| h.active);
+        let active = s.res.contacts.pairs.hist.iter().any(|h| h.active);
         touched |= active;
         if touched && !active {
             break;
@@ -213,7 +218,7 @@ fn stiff_bonds_get_a_stable_automatic_step_with(onset: &str) {
     while crossings.len() < 10 {
         s.step().unwrap();
         let now = (
-            s.res.time,
+            s.res.clock.time,
             s.res.state.dy[1].vel.x - s.res.state.dy[0].vel.x,
         );
         if prev.1 > 0.0 && now.1 <= 0.0 {

@@ -126,10 +126,10 @@ fn collide(v: f64, spc: f64, damping: &str) -> Outcome {
         2.0 * R - d.length()
     };
     let (mut t_on, mut t_off) = (None, None);
-    let mut prev = (s.res.time, overlap(&s));
+    let mut prev = (s.res.clock.time, overlap(&s));
     for _ in 0..(10.0 * spc) as usize {
         s.step().unwrap();
-        let now = (s.res.time, overlap(&s));
+        let now = (s.res.clock.time, overlap(&s));
         let cross = |a: (f64, f64), b: (f64, f64)| a.0 + (b.0 - a.0) * (0.0 - a.1) / (b.1 - a.1);
         if t_on.is_none() && prev.1 <= 0.0 && now.1 > 0.0 {
             t_on = Some(cross(prev, now));

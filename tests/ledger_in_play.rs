@@ -31,7 +31,7 @@ fn residual_after_collision(steps_per_collision: f64) -> (f64, f64) {
     let mut s = sim(&text);
     s.prime().unwrap();
     let t_end = 2.0 * (0.25 * R) / 1.0 + 2.0 * std::f64::consts::PI / w0;
-    while s.res.time < t_end {
+    while s.res.clock.time < t_end {
         s.step().unwrap();
     }
     let l = sinter::engine::ledger::report(&mut s.res);

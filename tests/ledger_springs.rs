@@ -56,7 +56,7 @@ fn cube(steps_per_collision: u32, damped: bool) -> String {
 fn run(steps_per_collision: u32, damped: bool) -> (f64, f64) {
     let mut s = sim(&cube(steps_per_collision, damped));
     s.prime().unwrap();
-    while s.res.time < 0.01 {
+    while s.res.clock.time < 0.01 {
         s.step().unwrap();
     }
     let l = sinter::engine::ledger::report(&mut s.res);
@@ -117,9 +117,9 @@ fn a_stuck_undamped_spring_books_no_slip() {
     let mut s = sim(&text);
     s.prime().unwrap();
     let mut max_t_energy = 0.0f64;
-    while s.res.time < 200.0 * period {
+    while s.res.clock.time < 200.0 * period {
         s.step().unwrap();
-        max_t_energy = max_t_energy.max(s.res.elastic.tangential);
+        max_t_energy = max_t_energy.max(s.res.energy.elastic.tangential);
     }
     let l = sinter::engine::ledger::report(&mut s.res);
     eprintln!(

@@ -51,10 +51,11 @@ fn run_collision(text: &str) -> sinter::engine::resources::EnergyLedger {
         s.step().unwrap();
         let active = s
             .res
+            .contacts
             .pairs
             .hist
             .iter()
-            .chain(&s.res.wall_pairs.hist)
+            .chain(&s.res.contacts.wall_pairs.hist)
             .any(|h| h.active);
         touched |= active;
         if touched && !active {
@@ -232,7 +233,7 @@ fn tangential_restitution_matches_the_damped_oscillator_closed_form() {
         let mut touched = false;
         loop {
             s.step().unwrap();
-            let active = s.res.pairs.hist.iter().any(|h| h.active);
+            let active = s.res.contacts.pairs.hist.iter().any(|h| h.active);
             touched |= active;
             if touched && !active {
                 break;
@@ -312,6 +313,7 @@ fn cluster_with_rolling_and_twisting_conserves_angular_momentum() {
             worst = worst.max((lmom(&s).0 - l0).length() / scale);
             roll_active = roll_active.max(
                 s.res
+                    .contacts
                     .pairs
                     .friction
                     .iter()

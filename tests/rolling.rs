@@ -56,10 +56,10 @@ fn rolling_sphere_slows_at_the_closed_form_rate_and_stays_stopped() {
     let t_stop = v0 / decel;
     let h = s.res.params.dt;
     let mut v = Vec::new();
-    while s.res.time < t_stop + (2000.0 + 10_000.0) * h {
+    while s.res.clock.time < t_stop + (2000.0 + 10_000.0) * h {
         s.step().unwrap();
         v.push((
-            s.res.time,
+            s.res.clock.time,
             s.res.state.dy[0].vel.x,
             s.res.state.dy[0].omega.length(),
         ));
@@ -164,17 +164,17 @@ fn twisting_friction_stops_a_spinning_sphere_in_the_implied_time() {
     let t_stop = 0.4 * m * R * R * w0 / torque;
     let h = s.res.params.dt;
     let mut stop = None;
-    while s.res.time < t_stop + 12_000.0 * h {
+    while s.res.clock.time < t_stop + 12_000.0 * h {
         s.step().unwrap();
         let w = s.res.state.dy[0].omega.z;
         if stop.is_none() && w.abs() < 1e-9 {
-            stop = Some(s.res.time);
+            stop = Some(s.res.clock.time);
         }
-        if s.res.time > t_stop + 2000.0 * h {
+        if s.res.clock.time > t_stop + 2000.0 * h {
             assert!(
                 w.abs() < 1e-9,
                 "spin {w} rad/s at {} s after stopping",
-                s.res.time
+                s.res.clock.time
             );
         }
     }
@@ -245,10 +245,10 @@ fn beta_rolling_oscillates_at_the_coupled_mode_frequencies_below_the_cap() {
         }
         // Period from upward zero crossings of the centre velocity.
         let mut crossings = Vec::new();
-        let mut prev = (s.res.time, f64::NAN);
+        let mut prev = (s.res.clock.time, f64::NAN);
         for _ in 0..40_000 {
             s.step().unwrap();
-            let now = (s.res.time, s.res.state.dy[0].vel.x);
+            let now = (s.res.clock.time, s.res.state.dy[0].vel.x);
             if prev.1 < 0.0 && now.1 >= 0.0 {
                 crossings.push(prev.0 + (now.0 - prev.0) * (-prev.1) / (now.1 - prev.1));
             }
@@ -290,9 +290,9 @@ fn beta_rolling_above_the_cap_slides_at_the_cap_torque() {
     let decel = cap * l / (0.4 * m * R * R + m * l * l);
     let t_stop = v0 / decel;
     let mut v = Vec::new();
-    while s.res.time < 0.8 * t_stop {
+    while s.res.clock.time < 0.8 * t_stop {
         s.step().unwrap();
-        v.push((s.res.time, s.res.state.dy[0].vel.x));
+        v.push((s.res.clock.time, s.res.state.dy[0].vel.x));
     }
     let at = |t: f64| v.iter().find(|p| p.0 >= t).unwrap();
     let (a, b) = (at(0.2 * t_stop), at(0.7 * t_stop));

@@ -84,15 +84,15 @@ fn a_kepler_orbit_keeps_its_period_energy_and_angular_momentum_over_100_orbits()
     let mut prev = rel(&sim);
     let (mut worst_e, mut worst_l) = (0.0f64, 0.0f64);
     while !sim.finished() {
-        let t0 = sim.res.time;
+        let t0 = sim.res.clock.time;
         sim.step().unwrap();
         let d = rel(&sim);
         if prev.y < 0.0 && d.y >= 0.0 && d.x > 0.0 {
             let f = -prev.y / (d.y - prev.y);
-            crossings.push(t0 + f * (sim.res.time - t0));
+            crossings.push(t0 + f * (sim.res.clock.time - t0));
         }
         prev = d;
-        if sim.res.step.is_multiple_of(997) {
+        if sim.res.clock.step.is_multiple_of(997) {
             let l = sinter::engine::ledger::report(&mut sim.res);
             worst_e = worst_e.max(((l.total() - energy0) / energy0).abs());
             worst_l = worst_l.max((angular_momentum(&sim) - l0).length() / l0.length());
@@ -615,17 +615,17 @@ fn run_collapse(sim: &mut sinter::engine::sim::Simulation) -> Collapse {
     let t0 = std::time::Instant::now();
     while !sim.finished() {
         sim.step().unwrap();
-        shortest = shortest.min(sim.res.h);
+        shortest = shortest.min(sim.res.clock.h);
         let l = sinter::engine::ledger::report(&mut sim.res);
         if l.potential_gravity < w_min {
-            (w_min, t_min, h_at_min) = (l.potential_gravity, sim.res.time, sim.res.h);
+            (w_min, t_min, h_at_min) = (l.potential_gravity, sim.res.clock.time, sim.res.clock.h);
         }
         worst = worst.max(((l.total() - l0.total()) / l0.total()).abs());
     }
     let l = sinter::engine::ledger::report(&mut sim.res);
     Collapse {
         dt: sim.res.params.dt,
-        steps: sim.res.step,
+        steps: sim.res.clock.step,
         worst,
         w0: l0.potential_gravity,
         w_min,
@@ -713,7 +713,7 @@ fn an_adaptive_collapse_is_bit_identical_on_one_and_two_threads() {
             let mut steps = Vec::new();
             while !sim.finished() {
                 sim.step().unwrap();
-                steps.push(sim.res.h.to_bits());
+                steps.push(sim.res.clock.h.to_bits());
             }
             let st: Vec<[u64; 6]> = sim
                 .res
@@ -873,10 +873,10 @@ fn verify_rubble_pile_virial() {
     sim.prime().unwrap();
     while !sim.finished() {
         sim.step().unwrap();
-        if sim.res.step.is_multiple_of(2000) || sim.finished() {
+        if sim.res.clock.step.is_multiple_of(2000) || sim.finished() {
             let l = sinter::engine::ledger::report(&mut sim.res);
             let st = &sim.res.state;
-            let pl = &sim.res.pairs;
+            let pl = &sim.res.contacts.pairs;
             let mut vc = 0.0;
             let mut contacts = 0;
             for k in 0..pl.len() {
@@ -891,7 +891,7 @@ fn verify_rubble_pile_virial() {
             // Spins do not enter the virial of the centres' motion.
             let k2 = 2.0 * l.kinetic_translational;
             let w = l.potential_gravity;
-            rows.push((sim.res.time, k2, w, vc, contacts, l.relative_residual));
+            rows.push((sim.res.clock.time, k2, w, vc, contacts, l.relative_residual));
         }
     }
     println!(

@@ -226,19 +226,19 @@ fn the_built_target_sits_at_rest_without_gravity() {
         let v = max_speed_over(&mut sim);
         eprintln!(
             "{file}: max speed over 10^4 steps {v:.2e} m/s (bound 1e-9), {} bonds, {} breaks",
-            sim.res.bonds.len(),
-            sim.res.breaks.len()
+            sim.res.bonds.table.len(),
+            sim.res.bonds.breaks.len()
         );
         assert!(
             v < 1e-9,
             "{file}: a bead reached {v:e} m/s; every bond should sit at equilibrium"
         );
         assert!(
-            sim.res.breaks.is_empty(),
+            sim.res.bonds.breaks.is_empty(),
             "{file}: {} bonds broke at rest",
-            sim.res.breaks.len()
+            sim.res.bonds.breaks.len()
         );
-        assert_eq!(sim.res.bonds.len(), target(file).bonds);
+        assert_eq!(sim.res.bonds.table.len(), target(file).bonds);
     }
 }
 
@@ -690,9 +690,9 @@ fn every_shipped_random_target_sits_at_rest_without_gravity() {
             v < 1e-9,
             "{f}: a bead reached {v:e} m/s; every bond should sit at equilibrium"
         );
-        assert!(sim.res.breaks.is_empty(), "{f}: bonds broke at rest");
+        assert!(sim.res.bonds.breaks.is_empty(), "{f}: bonds broke at rest");
         assert_eq!(
-            sim.res.bonds.len(),
+            sim.res.bonds.table.len(),
             read_body(&random_dir().join(f)).bonds.len()
         );
     }
@@ -777,7 +777,7 @@ fn the_mould_force_is_booked_so_the_energy_ledger_closes() {
     let mut outside = 0.0f64;
     while !sim.finished() {
         sim.step().unwrap();
-        max_other = max_other.max(sim.res.elastic.other);
+        max_other = max_other.max(sim.res.energy.elastic.other);
         let l = sinter::engine::ledger::report(&mut sim.res);
         worst = worst.max(l.relative_residual.abs());
         for k in 0..sim.res.state.len() {

@@ -35,8 +35,8 @@ fn one_sphere(pos: DVec3, walls: &str, g: DVec3, extra: &str) -> Simulation {
 }
 
 fn run_for(s: &mut Simulation, t: f64) {
-    let end = s.res.time + t;
-    while s.res.time < end {
+    let end = s.res.clock.time + t;
+    while s.res.clock.time < end {
         s.step().unwrap();
     }
 }
@@ -135,7 +135,7 @@ fn rolls_over_seam_smoothly(walls: &str, start: DVec3, seam_x: f64, what: &str) 
     for _ in 0..400_000 {
         s.step().unwrap();
         let x = s.res.state.dy[0].pos;
-        let wl = &s.res.wall_pairs;
+        let wl = &s.res.contacts.wall_pairs;
         let Some(k) = wl.hist.iter().position(|h| h.active) else {
             if x.x > seam_x {
                 break;
@@ -311,7 +311,7 @@ fn run_drum(threads: usize, parallel: Option<bool>) -> (String, Vec<DVec3>) {
                 w[k] += s.res.walls.force[k];
                 w[3 + k] += s.res.walls.torque[k];
             }
-            let wl = &s.res.wall_pairs;
+            let wl = &s.res.contacts.wall_pairs;
             for (k, h) in wl.hist.iter().enumerate() {
                 if h.active {
                     touched[wl.wall[k] as usize] += 1;

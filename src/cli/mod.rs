@@ -375,13 +375,13 @@ fn drive(mut sim: Simulation, dir: &RunDir, quiet: bool) -> ExitCode {
         sim.end_step
     };
     let pos = move |s: &Simulation| match end_time {
-        Some(t) => (1000.0 * s.res.time / t) as u64,
+        Some(t) => (1000.0 * s.res.clock.time / t) as u64,
         None => s.progress_steps(),
     };
-    let step0 = sim.res.step;
+    let step0 = sim.res.clock.step;
     let bar = crate::io::progress::StepBar::new(len, quiet, step0);
-    bar.update(pos(&sim), sim.res.step, sim.res.time);
-    let r = sim.run(|s| bar.update(pos(s), s.res.step, s.res.time));
+    bar.update(pos(&sim), sim.res.clock.step, sim.res.clock.time);
+    let r = sim.run(|s| bar.update(pos(s), s.res.clock.step, s.res.clock.time));
     bar.finish();
     let walls = sim.res.walls.name.clone();
     let (status, code) = match &r {
@@ -457,15 +457,15 @@ fn shell_word(word: &str) -> String {
 fn final_line(sim: &Simulation, out: &Path, step0: u64) -> String {
     use crate::io::num::Num;
     let res = &sim.res;
-    let g = &res.guards;
+    let g = &res.diag.guards;
     let walls = &res.walls.name;
     let mut s = format!(
         "{} steps, {} s simulated in {:.2} s wall ({})",
-        res.step,
-        Num(res.time),
+        res.clock.step,
+        Num(res.clock.time),
         sim.wall_seconds,
         crate::io::progress::rate(
-            res.step.saturating_sub(step0) as f64 / sim.wall_seconds.max(1e-12),
+            res.clock.step.saturating_sub(step0) as f64 / sim.wall_seconds.max(1e-12),
             "steps"
         )
     );
@@ -486,7 +486,7 @@ fn final_line(sim: &Simulation, out: &Path, step0: u64) -> String {
         ));
     }
     if let Some(rule) = &sim.loaded.scene.run.stop_when
-        && res.stop_requested
+        && res.flags.stop_requested
     {
         let planned = match sim.end_time {
             Some(t) => format!("{} s", Num(t)),
@@ -495,7 +495,7 @@ fn final_line(sim: &Simulation, out: &Path, step0: u64) -> String {
         s.push_str(&format!(
             "; ended early by run.stop_when ({}) at t = {} s (planned: {planned})",
             crate::io::summary::stop_rule_name(rule),
-            Num(res.time)
+            Num(res.clock.time)
         ));
     }
     s.push_str(&format!("; outputs in {}", out.display()));

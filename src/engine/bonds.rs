@@ -5,7 +5,7 @@
 use crate::engine::components::Bond;
 use crate::engine::resources::{BondTable, Incidence, Resources, pair_key};
 
-/// Rebuild `res.bonds` from the world. Bonds whose particles no longer exist are skipped.
+/// Rebuild `res.bonds.table` from the world. Bonds whose particles no longer exist are skipped.
 pub fn refresh(world: &hecs::World, res: &mut Resources) {
     let st = &res.state;
     let slot_of_id = |id: u64| st.id.binary_search(&id).ok();
@@ -21,7 +21,7 @@ pub fn refresh(world: &hecs::World, res: &mut Resources) {
     rows.sort_by_key(|r| r.0);
     let m = &res.params.materials;
     let mut t = BondTable {
-        generation: res.bonds.generation + 1,
+        generation: res.bonds.table.generation + 1,
         ..Default::default()
     };
     for (key, e, b, i, j) in rows {
@@ -48,16 +48,16 @@ pub fn refresh(world: &hecs::World, res: &mut Resources) {
     if res.params.parallel {
         t.incidence = Incidence::build(st.len(), &t.i, &t.j);
     }
-    res.bonds = t;
+    res.bonds.table = t;
 }
 
 /// Intact bonds per particle slot.
 pub fn counts(res: &Resources) -> Vec<u32> {
     let mut c = vec![0u32; res.state.len()];
-    for k in 0..res.bonds.len() {
-        if res.bonds.intact[k] {
-            c[res.bonds.i[k] as usize] += 1;
-            c[res.bonds.j[k] as usize] += 1;
+    for k in 0..res.bonds.table.len() {
+        if res.bonds.table.intact[k] {
+            c[res.bonds.table.i[k] as usize] += 1;
+            c[res.bonds.table.j[k] as usize] += 1;
         }
     }
     c

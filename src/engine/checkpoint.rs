@@ -191,23 +191,23 @@ pub fn capture(sim: &mut Simulation) -> Checkpoint {
             )
         })
         .collect();
-    let bonds = (0..res.bonds.len())
+    let bonds = (0..res.bonds.table.len())
         .map(|k| {
-            let (a, b) = crate::engine::resources::key_ids(res.bonds.key[k]);
-            (a, b, res.bonds.intact[k])
+            let (a, b) = crate::engine::resources::key_ids(res.bonds.table.key[k]);
+            (a, b, res.bonds.table.intact[k])
         })
         .collect();
-    let pair_history = (0..res.pairs.len())
-        .filter(|&k| res.pairs.hist[k].active)
-        .map(|k| (res.pairs.key[k], res.pairs.hist[k]))
+    let pair_history = (0..res.contacts.pairs.len())
+        .filter(|&k| res.contacts.pairs.hist[k].active)
+        .map(|k| (res.contacts.pairs.key[k], res.contacts.pairs.hist[k]))
         .collect();
-    let wall_history = (0..res.wall_pairs.len())
-        .filter(|&k| res.wall_pairs.hist[k].active)
+    let wall_history = (0..res.contacts.wall_pairs.len())
+        .filter(|&k| res.contacts.wall_pairs.hist[k].active)
         .map(|k| {
             (
-                res.wall_pairs.id[k],
-                res.wall_pairs.wall[k],
-                res.wall_pairs.hist[k],
+                res.contacts.wall_pairs.id[k],
+                res.contacts.wall_pairs.wall[k],
+                res.contacts.wall_pairs.hist[k],
             )
         })
         .collect();
@@ -220,8 +220,8 @@ pub fn capture(sim: &mut Simulation) -> Checkpoint {
         scene_sha256: crate::io::summary::content_hash(&sim.loaded.source.text),
         sets: sim.loaded.source.sets.clone(),
         built_hash: built_hash(&sim.loaded.built),
-        step: res.step,
-        time: res.time,
+        step: res.clock.step,
+        time: res.clock.time,
         dt: res.params.dt,
         ticks: sim.ticks,
         particles,
@@ -230,23 +230,29 @@ pub fn capture(sim: &mut Simulation) -> Checkpoint {
         bonds,
         pair_history,
         wall_history,
-        contact_radii: res.contact_radii.iter().map(|(k, v)| (*k, *v)).collect(),
+        contact_radii: res
+            .contacts
+            .contact_radii
+            .iter()
+            .map(|(k, v)| (*k, *v))
+            .collect(),
         contact_radii_pending: res
+            .contacts
             .contact_radii_pending
             .iter()
             .map(|(k, v)| (*k, *v))
             .collect(),
-        breaks: res.breaks.clone(),
-        ledger: res.ledger,
-        guards: res.guards,
-        neighbour_rebuilds: res.neighbour_rebuilds,
+        breaks: res.bonds.breaks.clone(),
+        ledger: res.energy.ledger,
+        guards: res.diag.guards,
+        neighbour_rebuilds: res.diag.neighbour_rebuilds,
         systems,
         streams: output.map_or(Vec::new(), |o| o.marks()),
-        bond_strains: (0..res.bonds.len())
-            .map(|k| (res.bonds.key[k], res.bonds.strain[k]))
+        bond_strains: (0..res.bonds.table.len())
+            .map(|k| (res.bonds.table.key[k], res.bonds.table.strain[k]))
             .collect(),
-        elastic: res.elastic,
-        powers: res.powers,
+        elastic: res.energy.elastic,
+        powers: res.energy.powers,
     }
 }
 
@@ -437,26 +443,26 @@ pub fn restore_from(
         }
     }
     let res = &mut sim.res;
-    res.step = c.step;
-    res.time = c.time;
-    res.h = c.dt;
+    res.clock.step = c.step;
+    res.clock.time = c.time;
+    res.clock.h = c.dt;
     sim.ticks = c.ticks;
-    res.structure_dirty = true;
-    res.bonds_dirty = true;
-    res.rebuild_neighbours = true;
+    res.flags.structure_dirty = true;
+    res.flags.bonds_dirty = true;
+    res.flags.rebuild_neighbours = true;
     // History enters through the neighbour rebuild's merge by key.
-    res.pairs.key = c.pair_history.iter().map(|p| p.0).collect();
-    res.pairs.hist = c.pair_history.iter().map(|p| p.1).collect();
-    res.wall_pairs.id = c.wall_history.iter().map(|p| p.0).collect();
-    res.wall_pairs.wall = c.wall_history.iter().map(|p| p.1).collect();
-    res.wall_pairs.hist = c.wall_history.iter().map(|p| p.2).collect();
-    res.contact_radii = c.contact_radii.iter().copied().collect();
-    res.contact_radii_pending = c.contact_radii_pending.iter().copied().collect();
-    res.breaks_unflushed = c.breaks.len();
-    res.breaks = c.breaks;
-    res.ledger = c.ledger;
-    res.guards = c.guards;
-    res.neighbour_rebuilds = c.neighbour_rebuilds;
+    res.contacts.pairs.key = c.pair_history.iter().map(|p| p.0).collect();
+    res.contacts.pairs.hist = c.pair_history.iter().map(|p| p.1).collect();
+    res.contacts.wall_pairs.id = c.wall_history.iter().map(|p| p.0).collect();
+    res.contacts.wall_pairs.wall = c.wall_history.iter().map(|p| p.1).collect();
+    res.contacts.wall_pairs.hist = c.wall_history.iter().map(|p| p.2).collect();
+    res.contacts.contact_radii = c.contact_radii.iter().copied().collect();
+    res.contacts.contact_radii_pending = c.contact_radii_pending.iter().copied().collect();
+    res.bonds.breaks_unflushed = c.breaks.len();
+    res.bonds.breaks = c.breaks;
+    res.energy.ledger = c.ledger;
+    res.diag.guards = c.guards;
+    res.diag.neighbour_rebuilds = c.neighbour_rebuilds;
     for (name, state) in &c.systems {
         if let Some(s) = sim.schedule.systems.iter_mut().find(|s| s.name() == name) {
             s.load(state)
@@ -470,14 +476,14 @@ pub fn restore_from(
     // resumed run follows the same path as before.
     fill_dense_state(&mut sim);
     let strain: std::collections::BTreeMap<u64, f64> = c.bond_strains.iter().copied().collect();
-    let b = &mut sim.res.bonds;
+    let b = &mut sim.res.bonds.table;
     for k in 0..b.len() {
         if let Some(v) = strain.get(&b.key[k]) {
             b.strain[k] = *v;
         }
     }
-    sim.res.elastic = c.elastic;
-    sim.res.powers = c.powers;
+    sim.res.energy.elastic = c.elastic;
+    sim.res.energy.powers = c.powers;
     sim.resumed = true;
     Ok(sim)
 }

@@ -47,8 +47,8 @@ pub fn kinetic(res: &Resources) -> (f64, f64) {
 /// Build the ledger for the current (synchronised) state.
 pub fn report(res: &mut Resources) -> EnergyLedger {
     let (kt, kr) = kinetic(res);
-    let l = &mut res.ledger;
-    let el = res.elastic;
+    let l = &mut res.energy.ledger;
+    let el = res.energy.elastic;
     let e0 = l.initial_elastic;
     let int = l.int;
     let rm = l.removed;
@@ -116,9 +116,9 @@ pub fn report(res: &mut Resources) -> EnergyLedger {
 /// Record the initial state after the priming pass.
 pub fn initialise(res: &mut Resources) {
     let (kt, kr) = kinetic(res);
-    let el = res.elastic;
-    res.ledger.initial_elastic = el;
-    res.ledger.initial_total = kt
+    let el = res.energy.elastic;
+    res.energy.ledger.initial_elastic = el;
+    res.energy.ledger.initial_total = kt
         + kr
         + el.normal
         + el.tangential
@@ -127,5 +127,5 @@ pub fn initialise(res: &mut Resources) {
         + el.bond
         + el.other
         + el.gravity;
-    res.ledger.max_kinetic = kt + kr;
+    res.energy.ledger.max_kinetic = kt + kr;
 }

@@ -600,13 +600,22 @@ pub struct FragmentState {
     pub summary: crate::analysis::FragmentSummary,
 }
 
-/// Everything systems share.
-#[derive(Debug, Clone)]
-pub struct Resources {
-    pub params: Params,
+/// Where the run is in time.
+#[derive(Debug, Clone, Default)]
+pub struct Clock {
+    /// Simulated time \[s\] at the end of the last completed step.
     pub time: f64,
     pub step: u64,
-    pub state: ParticleState,
+    /// Step size of the current step \[s\] (0 in the priming pass).
+    pub h: f64,
+    /// True during the priming pass that computes a_0 before the first step.
+    pub priming: bool,
+}
+
+/// Requests one system leaves for another (or for the sim loop): each is
+/// set by whoever caused the change and cleared by whoever acts on it.
+#[derive(Debug, Clone)]
+pub struct ChangeFlags {
     /// Set when particles were added or removed: the next `drift` rebuilds
     /// the dense arrays and the next `neighbour_search` rebuilds its lists.
     pub structure_dirty: bool,
@@ -615,67 +624,99 @@ pub struct Resources {
     pub world_dirty: bool,
     /// Force a neighbour rebuild at the next `neighbour_search` (structure change, restart, new bonds).
     pub rebuild_neighbours: bool,
+    /// The bond table must be rebuilt from the bond entities.
+    pub bonds_dirty: bool,
+    /// A stop rule was met: the run ends after this step.
+    pub stop_requested: bool,
+}
+
+impl Default for ChangeFlags {
+    /// Everything dirty: the first step builds every dense array from the world.
+    fn default() -> ChangeFlags {
+        ChangeFlags {
+            structure_dirty: true,
+            world_dirty: true,
+            rebuild_neighbours: true,
+            bonds_dirty: true,
+            stop_requested: false,
+        }
+    }
+}
+
+/// The contact pairs and what outlives a pair's presence in the lists.
+#[derive(Debug, Clone, Default)]
+pub struct Contacts {
     pub pairs: PairList,
     pub wall_pairs: WallPairList,
-    pub walls: WallState,
-    pub bonds: BondTable,
-    pub bonds_dirty: bool,
     /// Persistent post-break contact radii by pair key: outlives contact history.
     pub contact_radii: BTreeMap<u64, [f64; 2]>,
     /// Contact radii recorded at a break under `after_break: ContactRadiiLater`,
     /// taking effect once the pair has separated.
     pub contact_radii_pending: BTreeMap<u64, [f64; 2]>,
+    /// Rolling / twisting constant-torque orders are written by the contact kernels this step.
+    pub friction_orders: bool,
+}
+
+/// The bonds and the record of their failures.
+#[derive(Debug, Clone, Default)]
+pub struct Bonds {
+    pub table: BondTable,
     pub breaks: Vec<BreakEvent>,
     /// Breaks since the last output flush (for `bonds_broken.csv`).
     pub breaks_unflushed: usize,
+}
+
+/// What the energy ledger accumulates from the force evaluations.
+#[derive(Debug, Clone, Default)]
+pub struct Energy {
+    /// Powers of the current evaluation.
     pub powers: PowerSums,
+    /// Stored energies of the current evaluation.
     pub elastic: ElasticSums,
     pub ledger: LedgerIntegrals,
+}
+
+/// Counters that describe the run but never feed back into it.
+#[derive(Debug, Clone, Default)]
+pub struct Diagnostics {
     pub guards: GuardCounters,
     pub neighbour_rebuilds: u64,
     pub timers: Timers,
-    /// Rolling / twisting constant-torque orders are written by the contact kernels this step.
-    pub friction_orders: bool,
-    /// Step size of the current step \[s\] (0 in the priming pass).
-    pub h: f64,
-    /// True during the priming pass that computes a_0 before the first step.
-    pub priming: bool,
+}
+
+/// Everything systems share, in parts with one job each so a system can
+/// borrow the parts it writes apart from those it reads.
+#[derive(Debug, Clone)]
+pub struct Resources {
+    pub params: Params,
+    pub clock: Clock,
+    pub state: ParticleState,
+    pub walls: WallState,
+    pub flags: ChangeFlags,
+    pub contacts: Contacts,
+    pub bonds: Bonds,
+    pub energy: Energy,
+    pub diag: Diagnostics,
     pub fragments: Option<FragmentState>,
-    /// A stop rule was met: the run ends after this step.
-    pub stop_requested: bool,
 }
 
 impl Resources {
     /// Empty resources for `params`; the first `drift` fills them from the world.
     pub fn new(params: Params) -> Resources {
         Resources {
-            h: params.dt,
+            clock: Clock {
+                h: params.dt,
+                ..Clock::default()
+            },
             params,
-            time: 0.0,
-            step: 0,
             state: ParticleState::default(),
-            structure_dirty: true,
-            world_dirty: true,
-            rebuild_neighbours: true,
-            pairs: PairList::default(),
-            wall_pairs: WallPairList::default(),
             walls: WallState::default(),
-            bonds: BondTable::default(),
-            bonds_dirty: true,
-            contact_radii: BTreeMap::new(),
-            contact_radii_pending: BTreeMap::new(),
-            breaks: Vec::new(),
-            breaks_unflushed: 0,
-            powers: PowerSums::default(),
-            elastic: ElasticSums::default(),
-            ledger: LedgerIntegrals::default(),
-            guards: GuardCounters::default(),
-            neighbour_rebuilds: 0,
-            timers: Timers::default(),
-            friction_orders: false,
-            priming: false,
+            flags: ChangeFlags::default(),
+            contacts: Contacts::default(),
+            bonds: Bonds::default(),
+            energy: Energy::default(),
+            diag: Diagnostics::default(),
             fragments: None,
-            stop_requested: false,
         }
     }
 }

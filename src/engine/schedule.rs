@@ -134,8 +134,8 @@ impl Schedule {
     }
 
     pub fn init(&mut self, world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
-        res.timers.names = self.names();
-        res.timers.nanos = vec![0; self.systems.len()];
+        res.diag.timers.names = self.names();
+        res.diag.timers.nanos = vec![0; self.systems.len()];
         for s in &mut self.systems {
             s.init(world, res)?;
         }
@@ -147,7 +147,7 @@ impl Schedule {
         for (k, s) in self.systems.iter_mut().enumerate() {
             let t0 = Instant::now();
             let r = s.run(world, res);
-            res.timers.nanos[k] += t0.elapsed().as_nanos();
+            res.diag.timers.nanos[k] += t0.elapsed().as_nanos();
             r?;
         }
         Ok(())

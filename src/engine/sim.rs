@@ -219,11 +219,11 @@ impl Simulation {
             self.primed = true;
             return Ok(());
         }
-        self.res.priming = true;
-        self.res.h = 0.0;
+        self.res.clock.priming = true;
+        self.res.clock.h = 0.0;
         let r = self.schedule.step(&mut self.world, &mut self.res);
-        self.res.priming = false;
-        self.res.h = self.res.params.dt;
+        self.res.clock.priming = false;
+        self.res.clock.h = self.res.params.dt;
         r?;
         self.primed = true;
         Ok(())
@@ -251,8 +251,8 @@ impl Simulation {
             Some(_) => crate::engine::timestep::rung(base, self.schedule.max_step(), self.ticks),
             None => 0,
         };
-        self.res.h = crate::engine::timestep::rung_step(base, k);
-        let t = self.res.time;
+        self.res.clock.h = crate::engine::timestep::rung_step(base, k);
+        let t = self.res.clock.time;
         let r = self.schedule.step(&mut self.world, &mut self.res);
         if r.is_ok() {
             self.ticks += crate::engine::timestep::TICKS_PER_STEP >> k;
@@ -260,7 +260,7 @@ impl Simulation {
             // `drift` swapped the buffers: the previous one is the last good state.
             let st = &mut self.res.state;
             std::mem::swap(&mut st.dy, &mut st.dy_prev);
-            self.res.time = t;
+            self.res.clock.time = t;
             crate::engine::sync::write_back(&mut self.world, &self.res);
         }
         r
@@ -299,14 +299,14 @@ impl Simulation {
     pub fn progress_steps(&self) -> u64 {
         match self.dt.adaptive {
             Some(_) => self.ticks / crate::engine::timestep::TICKS_PER_STEP,
-            None => self.res.step,
+            None => self.res.clock.step,
         }
     }
 
     /// Whether the run has reached its end.
     pub fn finished(&self) -> bool {
         match self.end_time {
-            Some(t) => self.res.time >= t - 0.25 * self.res.params.dt,
+            Some(t) => self.res.clock.time >= t - 0.25 * self.res.params.dt,
             // `end_step` counts Auto steps; shorter ones are parts of them.
             None if self.dt.adaptive.is_some() => {
                 self.ticks
@@ -314,7 +314,7 @@ impl Simulation {
                         .end_step
                         .saturating_mul(crate::engine::timestep::TICKS_PER_STEP)
             }
-            None => self.res.step >= self.end_step,
+            None => self.res.clock.step >= self.end_step,
         }
     }
 
@@ -327,7 +327,7 @@ impl Simulation {
     /// The entities for editing; the next step re-reads particles and walls from them.
     pub fn world_mut(&mut self) -> &mut hecs::World {
         crate::engine::sync::write_back(&mut self.world, &self.res);
-        self.res.world_dirty = true;
+        self.res.flags.world_dirty = true;
         &mut self.world
     }
 
@@ -349,14 +349,14 @@ impl Simulation {
                 result = Err(e);
                 break;
             }
-            if self.res.step.is_multiple_of(256) {
+            if self.res.clock.step.is_multiple_of(256) {
                 progress(self);
             }
-            if self.res.stop_requested {
+            if self.res.flags.stop_requested {
                 break;
             }
             if let (Some(every), Some(path)) = (self.checkpoint_every, self.checkpoint_path())
-                && self.res.step.is_multiple_of(every)
+                && self.res.clock.step.is_multiple_of(every)
                 && let Err(e) = crate::engine::checkpoint::write(self, &path)
             {
                 result = Err(SimError::Io(e));
@@ -371,7 +371,7 @@ impl Simulation {
                     break;
                 }
                 result = Err(SimError::Interrupted {
-                    step: self.res.step,
+                    step: self.res.clock.step,
                 });
                 break;
             }

@@ -246,7 +246,7 @@ pub fn write_particles_csv(
 
 /// `bonds.csv` text: one row per bond in key order.
 pub fn bonds_csv(res: &Resources) -> String {
-    let b = &res.bonds;
+    let b = &res.bonds.table;
     let st = &res.state;
     let mut s = String::with_capacity(b.len() * 160 + 100);
     s.push_str("a,b,z,rho0,youngs,area,damping,limit_kind,limit,strain,intact\n");
@@ -293,7 +293,7 @@ pub fn body_file_text(world: &hecs::World, res: &Resources, name: &str) -> Strin
         })
         .collect();
     let _ = world;
-    let b = &res.bonds;
+    let b = &res.bonds.table;
     let bonds = (0..b.len())
         .map(|k| BodyBond {
             a: st.id[b.i[k] as usize],
@@ -317,8 +317,8 @@ pub fn body_file_text(world: &hecs::World, res: &Resources, name: &str) -> Strin
             "written by sinter {} (git {}) at step {}, t = {} s",
             env!("CARGO_PKG_VERSION"),
             crate::io::summary::GIT_COMMIT,
-            res.step,
-            Num(res.time)
+            res.clock.step,
+            Num(res.clock.time)
         ),
         include: Vec::new(),
         particles,

@@ -23,8 +23,8 @@ pub fn summary(sim: &mut Simulation, status: &str, threads: usize) -> Value {
         Default::default()
     };
     let mut systems = Vec::new();
-    for (k, name) in res.timers.names.iter().enumerate() {
-        systems.push(json!({"name": name, "seconds": res.timers.nanos[k] as f64 * 1e-9}));
+    for (k, name) in res.diag.timers.names.iter().enumerate() {
+        systems.push(json!({"name": name, "seconds": res.diag.timers.nanos[k] as f64 * 1e-9}));
     }
     let mut energy = serde_json::Map::new();
     for (n, v) in ledger.columns() {
@@ -35,23 +35,24 @@ pub fn summary(sim: &mut Simulation, status: &str, threads: usize) -> Value {
     let src = &sim.loaded.source;
     let walls = &res.walls.name;
     // Walls appear in id pairs as `u64::MAX - w`: name them instead.
-    let pair_ids =
-        [res.guards.max_ids.0, res.guards.max_ids.1].map(|id| match crate::engine::error::wall_of(
-            id,
-        ) {
+    let pair_ids = [res.diag.guards.max_ids.0, res.diag.guards.max_ids.1].map(|id| {
+        match crate::engine::error::wall_of(id) {
             Some(_) => json!(crate::engine::error::describe_id(id, walls)),
             None => json!(id),
-        });
-    let max_pair_words =
-        crate::engine::error::describe_ids(&[res.guards.max_ids.0, res.guards.max_ids.1], walls);
+        }
+    });
+    let max_pair_words = crate::engine::error::describe_ids(
+        &[res.diag.guards.max_ids.0, res.diag.guards.max_ids.1],
+        walls,
+    );
     let ended_by = match &sim.loaded.scene.run.stop_when {
-        Some(rule) if res.stop_requested => {
+        Some(rule) if res.flags.stop_requested => {
             json!(format!("run.stop_when: {}", stop_rule_name(rule)))
         }
         _ => Value::Null,
     };
     let projectiles = res.state.projectile.iter().filter(|p| **p).count();
-    let intact = res.bonds.intact.iter().filter(|b| **b).count();
+    let intact = res.bonds.table.intact.iter().filter(|b| **b).count();
     json!({
         "status": status,
         "provenance": {
@@ -65,15 +66,15 @@ pub fn summary(sim: &mut Simulation, status: &str, threads: usize) -> Value {
             "dt": res.params.dt,
         },
         "name": sim.loaded.scene.name,
-        "steps": res.step,
+        "steps": res.clock.step,
         "stopped_early_by": ended_by,
-        "simulated_time": res.time,
+        "simulated_time": res.clock.time,
         "wall_seconds": sim.wall_seconds,
-        "steps_per_second": if sim.wall_seconds > 0.0 { res.step as f64 / sim.wall_seconds } else { 0.0 },
+        "steps_per_second": if sim.wall_seconds > 0.0 { res.clock.step as f64 / sim.wall_seconds } else { 0.0 },
         "particles": res.state.len(),
         "projectiles": projectiles,
-        "bonds": {"total": res.bonds.len(), "intact": intact, "broken": res.breaks.len()},
-        "neighbour_rebuilds": res.neighbour_rebuilds,
+        "bonds": {"total": res.bonds.table.len(), "intact": intact, "broken": res.bonds.breaks.len()},
+        "neighbour_rebuilds": res.diag.neighbour_rebuilds,
         "fine_steps": sim.fine_steps,
         "coarse_steps": sim.coarse_steps,
         "systems": systems,
@@ -82,12 +83,12 @@ pub fn summary(sim: &mut Simulation, status: &str, threads: usize) -> Value {
             "warn_fraction": res.params.guards.warn,
             "severe_fraction": res.params.guards.severe,
             "stop_fraction": res.params.guards.stop,
-            "warn_events": res.guards.warn_events,
-            "severe_events": res.guards.severe_events,
-            "max_overlap_fraction": res.guards.max_fraction,
-            "max_overlap_step": res.guards.max_at_step,
+            "warn_events": res.diag.guards.warn_events,
+            "severe_events": res.diag.guards.severe_events,
+            "max_overlap_fraction": res.diag.guards.max_fraction,
+            "max_overlap_step": res.diag.guards.max_at_step,
             "max_overlap_pair": pair_ids,
-            "max_overlap_between": if res.guards.max_fraction > 0.0 { json!(max_pair_words) } else { Value::Null },
+            "max_overlap_between": if res.diag.guards.max_fraction > 0.0 { json!(max_pair_words) } else { Value::Null },
         },
         "time_step": serde_json::to_value(&sim.dt).unwrap_or(Value::Null),
         "spin_up": crate::systems::spin_up::summary(&sim.schedule),

@@ -70,7 +70,7 @@ pub fn write_snapshot(dir: &Path, res: &Resources, index: u64) -> io::Result<()>
         atomic_write(&vdir.join(walls_file(index)), &bytes)?;
     }
 
-    let times = snapshot_times(dir, index, res.time);
+    let times = snapshot_times(dir, index, res.clock.time);
     let entries = |name: fn(u64) -> String| -> Vec<(f64, String)> {
         times
             .iter()
@@ -118,7 +118,7 @@ pub fn particles_polydata(res: &Resources) -> PolyData {
     let labels = res
         .fragments
         .as_ref()
-        .filter(|f| f.step == res.step && f.labels.len() == n)
+        .filter(|f| f.step == res.clock.step && f.labels.len() == n)
         .map(|f| f.labels.as_slice());
 
     let mut points = Vec::with_capacity(n);
@@ -155,7 +155,7 @@ pub fn particles_polydata(res: &Resources) -> PolyData {
         ),
     ];
 
-    let b = &res.bonds;
+    let b = &res.bonds.table;
     let mut lines = Vec::new();
     let mut strain = Vec::new();
     for k in 0..b.len() {
@@ -259,9 +259,9 @@ fn particle_box(res: &Resources) -> Option<(DVec3, DVec3)> {
 
 fn time_fields(res: &Resources) -> Vec<(String, f64)> {
     vec![
-        ("TimeValue".to_string(), res.time),
+        ("TimeValue".to_string(), res.clock.time),
         // Exact as f64 for any step count sinter allows (at most 1e12).
-        ("step".to_string(), res.step as f64),
+        ("step".to_string(), res.clock.step as f64),
     ]
 }
 

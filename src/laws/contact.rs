@@ -632,22 +632,22 @@ impl Tally {
         res: &mut crate::engine::resources::Resources,
         what: &str,
     ) -> Result<(), crate::engine::error::SimError> {
-        res.powers.add(&self.powers);
-        res.elastic.add(&self.elastic);
-        res.ledger.snap_off += self.snap_off;
-        let gc = &mut res.guards;
+        res.energy.powers.add(&self.powers);
+        res.energy.elastic.add(&self.elastic);
+        res.energy.ledger.snap_off += self.snap_off;
+        let gc = &mut res.diag.guards;
         gc.warn_events += self.warn;
         gc.severe_events += self.severe;
         if self.max_frac > gc.max_fraction {
             gc.max_fraction = self.max_frac;
-            gc.max_at_step = res.step + 1;
+            gc.max_at_step = res.clock.step + 1;
             gc.max_ids = self.max_ids;
         }
         if let Some((frac, a, b)) = self.stop {
             return Err(crate::engine::error::SimError::Numerical {
-                step: res.step + 1,
-                time: res.time,
-                last_good_step: res.step,
+                step: res.clock.step + 1,
+                time: res.clock.time,
+                last_good_step: res.clock.step,
                 particles: vec![a, b],
                 cause: format!(
                     "{what} overlap reached {:.1} % of the smaller radius (stop guard {:.0} %)",

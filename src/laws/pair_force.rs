@@ -185,8 +185,16 @@ impl<L: PairLaw> System for PairForceSystem<L> {
             return Ok(());
         }
         let (is, js, inc): (&[u32], &[u32], &Incidence) = match source {
-            PairSource::Bonds => (&res.bonds.i, &res.bonds.j, &res.bonds.incidence),
-            PairSource::Neighbours { .. } => (&res.pairs.i, &res.pairs.j, &res.pairs.incidence),
+            PairSource::Bonds => (
+                &res.bonds.table.i,
+                &res.bonds.table.j,
+                &res.bonds.table.incidence,
+            ),
+            PairSource::Neighbours { .. } => (
+                &res.contacts.pairs.i,
+                &res.contacts.pairs.j,
+                &res.contacts.pairs.incidence,
+            ),
         };
         let st = &mut res.state;
         let env = Env {
@@ -196,10 +204,10 @@ impl<L: PairLaw> System for PairForceSystem<L> {
             radius: &st.radius,
             mat_of: &st.material,
             materials: &res.params.materials,
-            bonds: &res.bonds,
+            bonds: &res.bonds.table,
             law: &self.law,
             source,
-            h: res.h,
+            h: res.clock.h,
         };
         let mut energy = 0.0;
         let mut dissipation = 0.0;
@@ -255,19 +263,19 @@ impl<L: PairLaw> System for PairForceSystem<L> {
         }
         match L::LEDGER {
             LedgerKind::Bond => {
-                res.elastic.bond += energy;
-                res.powers.bond_damping += dissipation;
+                res.energy.elastic.bond += energy;
+                res.energy.powers.bond_damping += dissipation;
             }
             LedgerKind::Other => {
-                res.elastic.other += energy;
-                res.powers.other_total += dissipation;
+                res.energy.elastic.other += energy;
+                res.energy.powers.other_total += dissipation;
             }
         }
         if source == PairSource::Bonds {
             for (k, &(flag, value, aux)) in self.flags.iter().enumerate() {
-                res.bonds.tensile_break[k] = flag;
-                res.bonds.strain[k] = value;
-                res.bonds.force[k] = aux;
+                res.bonds.table.tensile_break[k] = flag;
+                res.bonds.table.strain[k] = value;
+                res.bonds.table.force[k] = aux;
             }
         }
         Ok(())
@@ -323,9 +331,9 @@ impl<L: PairLaw> Env<'_, L> {
 impl<L: PairLaw> PairForceSystem<L> {
     fn align_from(&mut self, res: &Resources, bonds: bool) {
         if bonds {
-            self.align(&res.bonds.key, res.bonds.generation);
+            self.align(&res.bonds.table.key, res.bonds.table.generation);
         } else {
-            self.align(&res.pairs.key, res.pairs.generation);
+            self.align(&res.contacts.pairs.key, res.contacts.pairs.generation);
         }
     }
 }

@@ -61,7 +61,7 @@ pub fn time_steps(sim: &mut Simulation, warmup: u64, steps: u64) -> (f64, Vec<(S
     for _ in 0..warmup {
         sim.step().expect("benchmark scene runs");
     }
-    let before = sim.res.timers.nanos.clone();
+    let before = sim.res.diag.timers.nanos.clone();
     let t0 = Instant::now();
     for _ in 0..steps {
         sim.step().expect("benchmark scene runs");
@@ -69,10 +69,11 @@ pub fn time_steps(sim: &mut Simulation, warmup: u64, steps: u64) -> (f64, Vec<(S
     let secs = t0.elapsed().as_secs_f64();
     let per = sim
         .res
+        .diag
         .timers
         .names
         .iter()
-        .zip(sim.res.timers.nanos.iter().zip(&before))
+        .zip(sim.res.diag.timers.nanos.iter().zip(&before))
         .map(|(n, (a, b))| (n.to_string(), (a - b) as f64 * 1e-9))
         .collect();
     (secs, per)

@@ -160,7 +160,7 @@ pub(super) fn run_impact(imp: &Impact, text: &str) -> Res<(ImpactRun, Vec<f64>)>
             break;
         }
         overlap = overlap.max(projectile_overlap(&sim, &proj));
-        if sim.res.stop_requested {
+        if sim.res.flags.stop_requested {
             break;
         }
     }
@@ -168,21 +168,21 @@ pub(super) fn run_impact(imp: &Impact, text: &str) -> Res<(ImpactRun, Vec<f64>)>
     let fractions = crate::analysis::mass_fractions(&frag.list);
     let a =
         crate::analysis::fidelity(&fractions, &imp.experiment).map_err(AccuracyError::Fidelity)?;
-    let broken = sim.res.breaks.len();
+    let broken = sim.res.bonds.breaks.len();
     let sizes: Vec<String> = frag.list.iter().map(|f| f.count.to_string()).collect();
     let v_out = proj
         .first()
         .map_or(0.0, |&p| sim.res.state.dy[p].vel.length());
     let run = ImpactRun {
         wall: times.iter().sum(),
-        steps: sim.res.step,
+        steps: sim.res.clock.step,
         fine: sim.fine_steps,
         coarse: sim.coarse_steps,
-        time: sim.res.time,
+        time: sim.res.clock.time,
         dt_fine: sim.res.params.dt,
         dt_coarse: sim.dt.coarse_dt,
         overlap,
-        guard: sim.res.guards.max_fraction,
+        guard: sim.res.diag.guards.max_fraction,
         lr: frag.summary.largest_fraction,
         count: frag.summary.fragment_count,
         a,
@@ -191,9 +191,9 @@ pub(super) fn run_impact(imp: &Impact, text: &str) -> Res<(ImpactRun, Vec<f64>)>
         stop,
         key: sizes.join("+"),
         bits: state_bits(&sim),
-        rebuilds: sim.res.neighbour_rebuilds,
+        rebuilds: sim.res.diag.neighbour_rebuilds,
         ns_seconds: neighbour_seconds(&sim),
-        pairs: sim.res.pairs.len(),
+        pairs: sim.res.contacts.pairs.len(),
         particles: sim.res.state.len(),
     };
     Ok((run, times))

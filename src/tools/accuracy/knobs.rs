@@ -196,7 +196,7 @@ pub(super) fn oblique(h: f64, gap: f64, method: &str) -> Res<(f64, f64, DVec3)> 
     let mut times = Vec::new();
     for _ in 0..1_000_000 {
         timed_step(&mut s, &mut times)?;
-        let active = s.res.pairs.hist.iter().any(|h| h.active);
+        let active = s.res.contacts.pairs.hist.iter().any(|h| h.active);
         touched |= active;
         if touched && !active {
             break;

@@ -129,13 +129,13 @@ pub(super) fn fastest_per_step(runs: &[Vec<f64>]) -> f64 {
 /// tell bit-identical runs from merely close ones.
 pub(super) fn state_bits(sim: &Simulation) -> Vec<u64> {
     let st = &sim.res.state;
-    let mut v = Vec::with_capacity(st.len() * 9 + sim.res.bonds.len());
+    let mut v = Vec::with_capacity(st.len() * 9 + sim.res.bonds.table.len());
     for d in &st.dy {
         for x in [d.pos, d.vel, d.omega] {
             v.extend(x.to_array().map(f64::to_bits));
         }
     }
-    v.extend(sim.res.bonds.intact.iter().map(|&b| b as u64));
+    v.extend(sim.res.bonds.table.intact.iter().map(|&b| b as u64));
     v
 }
 
@@ -160,7 +160,7 @@ pub(super) fn max_position_diff(a: &[u64], b: &[u64]) -> f64 {
 }
 
 pub(super) fn neighbour_seconds(sim: &Simulation) -> f64 {
-    let t = &sim.res.timers;
+    let t = &sim.res.diag.timers;
     t.names
         .iter()
         .zip(&t.nanos)
@@ -203,9 +203,9 @@ pub(super) fn gas_timing(
     Ok(Timing {
         wall: fastest_per_step(&all),
         steps,
-        rebuilds: s.res.neighbour_rebuilds,
+        rebuilds: s.res.diag.neighbour_rebuilds,
         ns_seconds: neighbour_seconds(&s),
-        pairs: s.res.pairs.len(),
+        pairs: s.res.contacts.pairs.len(),
         particles: s.res.state.len(),
         bits: state_bits(&s),
     })

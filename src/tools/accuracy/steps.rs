@@ -41,10 +41,10 @@ pub(super) fn collide(h: f64, gap: f64) -> Res<Collision> {
     let cross = |a: (f64, f64), b: (f64, f64)| a.0 + (b.0 - a.0) * (0.0 - a.1) / (b.1 - a.1);
     let (mut t_on, mut t_off) = (None, None);
     let mut times = Vec::new();
-    let mut prev = (s.res.time, overlap(&s));
+    let mut prev = (s.res.clock.time, overlap(&s));
     for _ in 0..1_000_000 {
         timed_step(&mut s, &mut times)?;
-        let now = (s.res.time, overlap(&s));
+        let now = (s.res.clock.time, overlap(&s));
         if t_on.is_none() && prev.1 <= 0.0 && now.1 > 0.0 {
             t_on = Some(cross(prev, now));
         }
@@ -65,7 +65,7 @@ pub(super) fn collide(h: f64, gap: f64) -> Res<Collision> {
         eps: s.res.state.dy[1].vel.x - s.res.state.dy[0].vel.x,
         duration: off - on,
         times,
-        time: s.res.time,
+        time: s.res.clock.time,
     })
 }
 
@@ -101,18 +101,18 @@ pub(super) fn bond_period(spc: f64) -> Res<(f64, f64, Vec<f64>, f64)> {
     let want = 2.0 * std::f64::consts::PI / omega;
     let mut crossings = Vec::new();
     let mut times = Vec::new();
-    let mut prev = (s.res.time, 2e-3);
+    let mut prev = (s.res.clock.time, 2e-3);
     while crossings.len() < 12 {
         timed_step(&mut s, &mut times)?;
         let now = (
-            s.res.time,
+            s.res.clock.time,
             s.res.state.dy[1].vel.x - s.res.state.dy[0].vel.x,
         );
         if prev.1 > 0.0 && now.1 <= 0.0 {
             crossings.push(prev.0 + (now.0 - prev.0) * prev.1 / (prev.1 - now.1));
         }
         prev = now;
-        if s.res.step > 100_000_000 {
+        if s.res.clock.step > 100_000_000 {
             return Err(AccuracyError::NoOutcome(
                 "the bonded pair does not oscillate",
             ));
@@ -122,7 +122,7 @@ pub(super) fn bond_period(spc: f64) -> Res<(f64, f64, Vec<f64>, f64)> {
     // Leapfrog on a harmonic oscillator: ω_num h = 2 asin(ω h / 2).
     let wh = omega * h;
     let predicted = wh / (2.0 * (wh / 2.0).asin()) - 1.0;
-    Ok((period / want - 1.0, predicted, times, s.res.time))
+    Ok((period / want - 1.0, predicted, times, s.res.clock.time))
 }
 
 /// A frictionless, undamped gas of `n` beads at 1 m/s in a walled box at 25 %
@@ -175,7 +175,7 @@ pub(super) fn gas_energy(n: usize, spc: f64, taus: f64) -> Res<GasEnergy> {
     Ok(GasEnergy {
         max_err: worst,
         times,
-        time: s.res.time,
+        time: s.res.clock.time,
         steps,
     })
 }

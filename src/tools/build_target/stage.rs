@@ -173,7 +173,7 @@ pub(super) fn run_stage(
         b.set_prefix(format!("[{}/{count}] {}", index + 1, st.stem));
         b
     };
-    let r = sim.run(|s| bar.set_position(s.res.step));
+    let r = sim.run(|s| bar.set_position(s.res.clock.step));
     bar.finish_and_clear();
     let status = match &r {
         Ok(()) => "completed".to_string(),
@@ -207,13 +207,13 @@ pub(super) fn run_stage(
         dir: dir.display().to_string(),
         product: st.product.clone(),
         particles: sim.res.state.len(),
-        bonds: sim.res.bonds.intact.iter().filter(|b| **b).count(),
-        steps: sim.res.step,
+        bonds: sim.res.bonds.table.intact.iter().filter(|b| **b).count(),
+        steps: sim.res.clock.step,
         dt: sim.res.params.dt,
-        simulated_seconds: sim.res.time,
+        simulated_seconds: sim.res.clock.time,
         wall_seconds: sim.wall_seconds,
         max_speed_at_end: max_speed(&product_path, &text)?,
-        max_overlap_fraction: sim.res.guards.max_fraction,
+        max_overlap_fraction: sim.res.diag.guards.max_fraction,
         fill,
     };
     if !quiet {
