@@ -14,6 +14,9 @@
 //! parameters) and `pub fn build(&Spec, &BuildCtx) -> Result<Box<dyn System>, String>`,
 //! plus one line in `registry!` below. Nothing else is edited: the RON
 //! variant, the schedule slot and the timer label all come from that line.
+//! A law that makes particles collide (with each other or with walls) says
+//! so on that line, `[Particles]` / `[Walls]`, so the time-step analysis
+//! resolves its collision time.
 
 // Engine systems, scheduled by the engine itself.
 pub mod assemble;
@@ -37,7 +40,7 @@ pub struct BuildCtx<'a> {
 }
 
 macro_rules! registry {
-    ( $( $variant:ident $( ( $spec:ty ) )? => $module:ident ),* $(,)? ) => {
+    ( $( $variant:ident $( ( $spec:ty ) )? => $module:ident $( [ $( $collides:ident ),* ] )? ),* $(,)? ) => {
         $( pub mod $module; )*
 
         /// The effects a scene can name (RON enum variants). Their order here
@@ -64,6 +67,18 @@ macro_rules! registry {
                 unreachable!("every effect variant is registered")
             }
 
+            /// The contacts whose collision times this effect brings into
+            /// play, which `Auto` and `Staged` steps must resolve: declared
+            /// on the effect's registry line, so the step never depends on
+            /// what a system is called.
+            pub fn collides(&self) -> &'static [crate::engine::schedule::Collides] {
+                let e = self;
+                $( if registry!(@is e, $variant $(, $spec)?) {
+                    return &[ $( $( crate::engine::schedule::Collides::$collides ),* )? ];
+                } )*
+                unreachable!("every effect variant is registered")
+            }
+
             /// The RON name of every registered effect.
             pub fn all_names() -> &'static [&'static str] {
                 &[ $( stringify!($variant) ),* ]
@@ -85,8 +100,8 @@ macro_rules! registry {
 }
 
 registry! {
-    Contact => contact,
-    WallContact => wall_contact,
+    Contact => contact [Particles],
+    WallContact => wall_contact [Walls],
     Cohesion => cohesion,
     VanDerWaals(van_der_waals::Spec) => van_der_waals,
     Tether(tether::Spec) => tether,

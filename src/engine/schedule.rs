@@ -44,6 +44,18 @@ pub enum Need {
     Bonds,
 }
 
+/// A kind of collision a force law resolves. The time-step analysis
+/// (`engine::timestep`) sizes `Auto` and `Staged` steps by the collision
+/// times of the kinds the scene's effects declare (the registry line in
+/// `systems/mod.rs`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Collides {
+    /// Particle–particle contacts.
+    Particles,
+    /// Particle–wall contacts.
+    Walls,
+}
+
 /// What a checkpoint needs of the system that writes the run's files.
 pub trait RunWriter {
     /// The run id the manifest and every stream carry.

@@ -4,6 +4,7 @@
 
 use serde::Serialize;
 
+use crate::engine::schedule::Collides;
 use crate::scene::Built;
 use crate::scene::schema::{DtSpec, Scene};
 
@@ -55,13 +56,9 @@ pub fn analyse(scene: &Scene, built: &Built) -> DtAnalysis {
 fn rows_for(scene: &Scene, built: &Built) -> Vec<PairReport> {
     let m = &built.materials;
     let nm = m.len();
-    let effects: Vec<&str> = scene
-        .effects
-        .iter()
-        .map(|e| crate::scene::schema::Effect::all_names()[e.order()])
-        .collect();
-    let contact = effects.contains(&"Contact");
-    let walls = effects.contains(&"WallContact");
+    let collides = |c: Collides| scene.effects.iter().any(|e| e.collides().contains(&c));
+    let contact = collides(Collides::Particles);
+    let walls = collides(Collides::Walls);
     let g = scene
         .effects
         .iter()
@@ -389,5 +386,36 @@ mod tests {
         assert_eq!(rung(1.0, 2.0, 3 * t / 4), 2);
         assert_eq!(rung(1.0, 0.1, 3 * t / 4), 4);
         assert_eq!(rung_step(0.75, 3), 0.75 / 8.0);
+    }
+
+    fn rows_with(effects: &str) -> Vec<String> {
+        let text = std::fs::read_to_string("scenes/two_beads.ron")
+            .unwrap()
+            .replace("effects: [Contact]", &format!("effects: [{effects}]"));
+        let loaded =
+            crate::scene::load_str(std::path::Path::new("two_beads.ron"), &text, &[]).unwrap();
+        analyse(&loaded.scene, &loaded.built)
+            .rows
+            .into_iter()
+            .map(|r| r.pair)
+            .collect()
+    }
+
+    /// The pair rows come from the effects' declared collisions, not from
+    /// any effect's name: an effect that declares none adds no row.
+    #[test]
+    fn only_effects_that_declare_particle_collisions_add_pair_rows() {
+        use crate::scene::schema::Effect;
+        assert_eq!(rows_with("Contact"), vec!["glass–glass"]);
+        assert!(rows_with("Gravity(g: (0.0, 0.0, -9.81))").is_empty());
+        let declaring: Vec<&str> = Effect::all_names()
+            .iter()
+            .copied()
+            .filter(|n| {
+                crate::scene::parse::<Effect>(std::path::Path::new("e.ron"), n)
+                    .is_ok_and(|e| e.collides().contains(&Collides::Particles))
+            })
+            .collect();
+        assert_eq!(declaring, vec!["Contact"]);
     }
 }
