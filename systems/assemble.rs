@@ -127,7 +127,7 @@ impl Simulation {
                         .unwrap_or(0);
                     issues.push(
                         crate::scene::Locator::new(&loaded.source)
-                            .issue(&format!("effects[{i}]"), msg),
+                            .issue(&format!("effects[{i}]"), msg.0),
                     );
                 }
             }
@@ -154,7 +154,7 @@ impl Simulation {
             crate::scene::memory::check_neighbours(built, res.params.skin + res.params.extra_range)
                 .map_err(|m| {
                     SceneError::single(
-                        crate::scene::Locator::new(&loaded.source).issue("effects", m),
+                        crate::scene::Locator::new(&loaded.source).issue("effects", m.to_string()),
                     )
                 })?;
         }

@@ -15,7 +15,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::BuildCtx;
+use super::{BuildCtx, BuildError};
 use crate::engine::components::TensileLimit;
 use crate::laws::pair_force::{LedgerKind, PairCtx, PairForceSystem, PairLaw, PairResult, PairSource};
 use crate::engine::schedule::System;
@@ -24,7 +24,7 @@ use crate::engine::schedule::System;
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct Spec;
 
-pub fn build(_: &Spec, _ctx: &BuildCtx) -> Result<Box<dyn System>, String> {
+pub fn build(_: &Spec, _ctx: &BuildCtx) -> Result<Box<dyn System>, BuildError> {
     Ok(Box::new(PairForceSystem::new(BondLaw)))
 }
 

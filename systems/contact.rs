@@ -14,7 +14,7 @@
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::BuildCtx;
+use super::{BuildCtx, BuildError};
 use crate::laws::bond_model::BondedTrial;
 use glam::DVec3;
 
@@ -30,7 +30,7 @@ use crate::engine::schedule::{Need, Stage, System};
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct Spec;
 
-pub fn build(_: &Spec, ctx: &BuildCtx) -> Result<Box<dyn System>, String> {
+pub fn build(_: &Spec, ctx: &BuildCtx) -> Result<Box<dyn System>, BuildError> {
     let rt = ctx
         .res
         .params

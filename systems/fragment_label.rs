@@ -16,7 +16,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::BuildCtx;
+use super::{BuildCtx, BuildError};
 use crate::analysis::{FragmentSummary, UnionFind, fragments_from_labels};
 use crate::engine::error::SimError;
 use crate::engine::resources::{FragmentState, Resources};
@@ -58,12 +58,12 @@ fn default_factor() -> f64 {
     1.1
 }
 
-pub fn build(spec: &Spec, ctx: &BuildCtx) -> Result<Box<dyn System>, String> {
+pub fn build(spec: &Spec, ctx: &BuildCtx) -> Result<Box<dyn System>, BuildError> {
     let mut link = spec.link;
     if let Link::BondsAndTouching { factor } | Link::Bound { factor, .. } = link
         && !(factor.is_finite() && (1.0..=3.0).contains(&factor))
     {
-        return Err(format!("`link.factor` must be in [1, 3], got {factor}"));
+        return Err(format!("`link.factor` must be in [1, 3], got {factor}").into());
     }
     if let Link::Bound { g_const, .. } = &mut link {
         let scene_g = ctx.scene.effects.iter().find_map(|e| match e {
@@ -72,7 +72,7 @@ pub fn build(spec: &Spec, ctx: &BuildCtx) -> Result<Box<dyn System>, String> {
         });
         match g_const.or(scene_g) {
             Some(g) if g.is_finite() && g > 0.0 => *g_const = Some(g),
-            Some(g) => return Err(format!("`link.g_const` must be finite and > 0, got {g}")),
+            Some(g) => return Err(format!("`link.g_const` must be finite and > 0, got {g}").into()),
             None => {
                 return Err(
                     "`link: Bound` needs G: name `SelfGravity` in `effects` or give `link.g_const`"

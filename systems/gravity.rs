@@ -4,7 +4,7 @@
 use glam::{DQuat, DVec3};
 use serde::{Deserialize, Serialize};
 
-use super::BuildCtx;
+use super::{BuildCtx, BuildError};
 use crate::engine::error::SimError;
 use crate::engine::resources::Resources;
 use crate::engine::schedule::{Stage, System};
@@ -45,7 +45,7 @@ impl Spec {
     }
 }
 
-pub fn build(spec: &Spec, _: &BuildCtx) -> Result<Box<dyn System>, String> {
+pub fn build(spec: &Spec, _: &BuildCtx) -> Result<Box<dyn System>, BuildError> {
     if !spec.g.is_finite() {
         return Err("`g` must be finite".into());
     }

@@ -11,7 +11,7 @@
 //! 6. `fragment_label` (when asked for), then `output`.
 //!
 //! **Adding a force law** = one file here with `pub struct Spec` (its RON
-//! parameters) and `pub fn build(&Spec, &BuildCtx) -> Result<Box<dyn System>, String>`,
+//! parameters) and `pub fn build(&Spec, &BuildCtx) -> Result<Box<dyn System>, BuildError>`,
 //! plus one line in `registry!` below. Nothing else is edited: the RON
 //! variant, the schedule slot and the timer label all come from that line.
 //! A law that makes particles collide (with each other or with walls) says
@@ -30,6 +30,26 @@ pub mod stop_when;
 pub(crate) mod testkit;
 
 use crate::engine::schedule::System;
+
+/// Why an effect of the scene cannot be built: the message names the
+/// effect's field and what would be valid; the assembly puts the effect's
+/// place (`effects[k]`) and the file's line:column in front. Callers only
+/// report it, so it carries the sentence and nothing to match on.
+#[derive(Debug, Clone, thiserror::Error)]
+#[error("{0}")]
+pub struct BuildError(pub String);
+
+impl From<String> for BuildError {
+    fn from(m: String) -> BuildError {
+        BuildError(m)
+    }
+}
+
+impl From<&str> for BuildError {
+    fn from(m: &str) -> BuildError {
+        BuildError(m.to_owned())
+    }
+}
 
 /// What a system builder may look at.
 pub struct BuildCtx<'a> {
@@ -52,7 +72,7 @@ macro_rules! registry {
 
         impl Effect {
             /// Build the system for this effect.
-            pub fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn System>, String> {
+            pub fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn System>, BuildError> {
                 let e = self;
                 $( registry!(@try e, ctx, $variant, $module $(, $spec)?); )*
                 unreachable!("every effect variant is registered")

@@ -18,7 +18,7 @@
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
-use super::BuildCtx;
+use super::{BuildCtx, BuildError};
 use crate::engine::error::SimError;
 use crate::engine::resources::Resources;
 use crate::engine::schedule::{Stage, System};
@@ -66,30 +66,30 @@ impl Spec {
 /// spring's frequency error under 1 %).
 const MIN_STEPS_PER_PERIOD: f64 = 20.0;
 
-pub fn build(spec: &Spec, ctx: &BuildCtx) -> Result<Box<dyn System>, String> {
+pub fn build(spec: &Spec, ctx: &BuildCtx) -> Result<Box<dyn System>, BuildError> {
     if !(spec.radius.is_finite() && spec.radius > 0.0) {
         return Err(format!(
             "`radius` must be the mould's inner radius, finite and > 0 m, got {}",
             spec.radius
-        ));
+        ).into());
     }
     if !(spec.k_n.is_finite() && spec.k_n > 0.0) {
         return Err(format!(
             "`k_n` must be a finite stiffness > 0 N/m, got {}",
             spec.k_n
-        ));
+        ).into());
     }
     if !(spec.axis.is_finite() && spec.axis.length() > 0.0) {
         return Err(format!(
             "`axis` must be a non-zero finite direction such as (0.0, 0.0, 1.0), got {:?}",
             spec.axis
-        ));
+        ).into());
     }
     if !spec.centre.is_finite() {
         return Err(format!(
             "`centre` must be a finite point on the axis, got {:?}",
             spec.centre
-        ));
+        ).into());
     }
     let h_max = ctx.dt.coarse_dt.unwrap_or(0.0).max(ctx.dt.dt);
     Ok(Box::new(Mould {
@@ -200,7 +200,7 @@ mod tests {
         }
     }
 
-    fn try_mould(spec: &Spec, h: f64) -> Result<Box<dyn System>, String> {
+    fn try_mould(spec: &Spec, h: f64) -> Result<Box<dyn System>, BuildError> {
         let sc = scene();
         let res = testkit::resources(testkit::glass(None), h);
         build(
@@ -312,7 +312,7 @@ mod tests {
 
     #[test]
     fn bad_parameters_are_refused_with_a_reason() {
-        let err = |s: Spec| try_mould(&s, 1e-6).err().unwrap_or_default();
+        let err = |s: Spec| try_mould(&s, 1e-6).err().map(|e| e.0).unwrap_or_default();
         assert!(err(spec(0.0)).contains("`radius`"));
         assert!(err(spec(f64::NAN)).contains("`radius`"));
         assert!(

@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 
 use crate::engine::error::SimError;
 use crate::engine::resources::{EnergyLedger, Resources};
-use crate::engine::schedule::{Stage, System};
+use crate::engine::schedule::{Stage, StateError, System};
 use crate::io::num::Num;
 use crate::io::output::{ParticleExtras, Stream, StreamMark, energy_header, energy_row};
 use crate::io::run_dir::{MANIFEST_FORMAT, Manifest, SceneId};
@@ -381,8 +381,8 @@ impl System for Output {
         };
         Some(postcard::to_stdvec(&st).expect("serialises"))
     }
-    fn load(&mut self, state: &[u8]) -> Result<(), String> {
-        let st: OutputState = postcard::from_bytes(state).map_err(|e| e.to_string())?;
+    fn load(&mut self, state: &[u8]) -> Result<(), StateError> {
+        let st: OutputState = postcard::from_bytes(state).map_err(StateError::decode(""))?;
         self.index = st.index;
         self.run_id = st.run_id.clone();
         self.owned = st.owned.clone();

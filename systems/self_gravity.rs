@@ -25,10 +25,10 @@
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
-use super::BuildCtx;
+use super::{BuildCtx, BuildError};
 use crate::engine::error::SimError;
 use crate::engine::resources::Resources;
-use crate::engine::schedule::{Stage, System};
+use crate::engine::schedule::{Stage, StateError, System};
 use crate::engine::timestep::PairReport;
 use crate::laws::gravity::{self, Field, Kernel, Octree};
 
@@ -124,10 +124,10 @@ pub fn check(spec: &Spec) -> Result<(), SpecError> {
     Ok(())
 }
 
-pub fn build(spec: &Spec, ctx: &BuildCtx) -> Result<Box<dyn System>, String> {
+pub fn build(spec: &Spec, ctx: &BuildCtx) -> Result<Box<dyn System>, BuildError> {
     check(spec).map_err(|e| e.to_string())?;
     if spec.eta.is_some() && ctx.dt.adaptive.is_none() {
-        return Err(SpecError::EtaWithFixed.to_string());
+        return Err(SpecError::EtaWithFixed.to_string().into());
     }
     Ok(Box::new(SelfGravity::new(spec.clone(), ctx.dt.adaptive)))
 }
@@ -235,8 +235,8 @@ impl System for SelfGravity {
         self.eta
             .map(|_| postcard::to_stdvec(&self.adapt).expect("a record serialises"))
     }
-    fn load(&mut self, state: &[u8]) -> Result<(), String> {
-        self.adapt = postcard::from_bytes(state).map_err(|e| e.to_string())?;
+    fn load(&mut self, state: &[u8]) -> Result<(), StateError> {
+        self.adapt = postcard::from_bytes(state).map_err(StateError::decode(""))?;
         Ok(())
     }
     fn as_any(&self) -> Option<&dyn std::any::Any> {

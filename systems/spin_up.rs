@@ -24,10 +24,10 @@
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
-use super::BuildCtx;
+use super::{BuildCtx, BuildError};
 use crate::engine::error::SimError;
 use crate::engine::resources::Resources;
-use crate::engine::schedule::{Stage, System};
+use crate::engine::schedule::{Stage, StateError, System};
 
 /// `SpinUp(rate: 1e-3, axis: (0, 0, 1))`, optionally `radius: 0.5, stop_at_shed: 0.01`.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -89,7 +89,7 @@ pub fn check(spec: &Spec) -> Result<(), SpecError> {
     Ok(())
 }
 
-pub fn build(spec: &Spec, _: &BuildCtx) -> Result<Box<dyn System>, String> {
+pub fn build(spec: &Spec, _: &BuildCtx) -> Result<Box<dyn System>, BuildError> {
     check(spec).map_err(|e| e.to_string())?;
     Ok(Box::new(SpinUp {
         axis: spec.axis.normalize(),
@@ -232,8 +232,8 @@ impl System for SpinUp {
     fn save(&self) -> Option<Vec<u8>> {
         Some(postcard::to_stdvec(&self.rec).expect("a record serialises"))
     }
-    fn load(&mut self, state: &[u8]) -> Result<(), String> {
-        self.rec = postcard::from_bytes(state).map_err(|e| e.to_string())?;
+    fn load(&mut self, state: &[u8]) -> Result<(), StateError> {
+        self.rec = postcard::from_bytes(state).map_err(StateError::decode(""))?;
         Ok(())
     }
     fn as_any(&self) -> Option<&dyn std::any::Any> {

@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::engine::error::SimError;
 use crate::engine::resources::Resources;
-use crate::engine::schedule::{Stage, System};
+use crate::engine::schedule::{Stage, StateError, System};
 use crate::engine::sim::Cadence;
 use crate::scene::schema::StopRule;
 
@@ -96,8 +96,9 @@ impl System for StopWhen {
     fn save(&self) -> Option<Vec<u8>> {
         postcard::to_allocvec(&self.memory).ok()
     }
-    fn load(&mut self, state: &[u8]) -> Result<(), String> {
-        self.memory = postcard::from_bytes(state).map_err(|e| format!("stop rule state: {e}"))?;
+    fn load(&mut self, state: &[u8]) -> Result<(), StateError> {
+        self.memory =
+            postcard::from_bytes(state).map_err(StateError::decode("stop rule state: "))?;
         Ok(())
     }
 }

@@ -23,10 +23,10 @@
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
-use super::BuildCtx;
+use super::{BuildCtx, BuildError};
 use crate::engine::error::SimError;
 use crate::engine::resources::Resources;
-use crate::engine::schedule::{Stage, System};
+use crate::engine::schedule::{Stage, StateError, System};
 
 /// `Tether(stiffness: 20.0, damping: 0.02, bodies: ["layer1", "ring2"])`.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -46,18 +46,18 @@ pub struct Spec {
 /// and far from the leapfrog's stability limit ω h = 2.
 const MIN_STEPS_PER_PERIOD: f64 = 20.0;
 
-pub fn build(spec: &Spec, ctx: &BuildCtx) -> Result<Box<dyn System>, String> {
+pub fn build(spec: &Spec, ctx: &BuildCtx) -> Result<Box<dyn System>, BuildError> {
     if !(spec.stiffness.is_finite() && spec.stiffness >= 0.0) {
         return Err(format!(
             "`stiffness` must be a finite spring constant ≥ 0 N/m, got {}",
             spec.stiffness
-        ));
+        ).into());
     }
     if !(spec.damping.is_finite() && spec.damping >= 0.0) {
         return Err(format!(
             "`damping` must be a finite dashpot coefficient ≥ 0 kg/s, got {}",
             spec.damping
-        ));
+        ).into());
     }
     if spec.stiffness == 0.0 && spec.damping == 0.0 {
         return Err(
@@ -77,7 +77,7 @@ pub fn build(spec: &Spec, ctx: &BuildCtx) -> Result<Box<dyn System>, String> {
     let mut members = Vec::new();
     for (k, want) in spec.bodies.iter().enumerate() {
         if spec.bodies[..k].contains(want) {
-            return Err(format!("`bodies[{k}]`: body \"{want}\" is named twice"));
+            return Err(format!("`bodies[{k}]`: body \"{want}\" is named twice").into());
         }
         match names.iter().position(|n| n == want) {
             Some(i) => members.push(i as u32),
@@ -89,7 +89,7 @@ pub fn build(spec: &Spec, ctx: &BuildCtx) -> Result<Box<dyn System>, String> {
                     } else {
                         names.join(", ")
                     }
-                ));
+                ).into());
             }
         }
     }
@@ -226,8 +226,8 @@ impl System for Tether {
     fn save(&self) -> Option<Vec<u8>> {
         Some(postcard::to_stdvec(&self.anchors).expect("anchors serialise"))
     }
-    fn load(&mut self, state: &[u8]) -> Result<(), String> {
-        self.anchors = postcard::from_bytes(state).map_err(|e| format!("tether anchors: {e}"))?;
+    fn load(&mut self, state: &[u8]) -> Result<(), StateError> {
+        self.anchors = postcard::from_bytes(state).map_err(StateError::decode("tether anchors: "))?;
         self.slots.clear();
         Ok(())
     }
@@ -457,7 +457,7 @@ mod tests {
                 },
             ) {
                 Ok(_) => String::new(),
-                Err(e) => e,
+                Err(e) => e.0,
             }
         };
         assert!(err(-1.0, 0.0, &["held"]).contains("`stiffness`"));

@@ -12,7 +12,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::BuildCtx;
+use super::{BuildCtx, BuildError};
 use crate::laws::pair_force::{LedgerKind, PairCtx, PairForceSystem, PairLaw, PairResult, PairSource};
 use crate::engine::schedule::System;
 
@@ -33,12 +33,12 @@ fn d_min() -> f64 {
     4e-10
 }
 
-pub fn build(spec: &Spec, _ctx: &BuildCtx) -> Result<Box<dyn System>, String> {
+pub fn build(spec: &Spec, _ctx: &BuildCtx) -> Result<Box<dyn System>, BuildError> {
     if !(spec.hamaker.is_finite() && spec.hamaker >= 0.0) {
-        return Err(format!("`hamaker` must be ≥ 0 J, got {}", spec.hamaker));
+        return Err(format!("`hamaker` must be ≥ 0 J, got {}", spec.hamaker).into());
     }
     if !(spec.d_min.is_finite() && spec.d_min > 0.0 && spec.d_max.is_finite() && spec.d_max > spec.d_min) {
-        return Err(format!("need 0 < d_min < d_max (finite, metres), got d_min = {}, d_max = {}", spec.d_min, spec.d_max));
+        return Err(format!("need 0 < d_min < d_max (finite, metres), got d_min = {}, d_max = {}", spec.d_min, spec.d_max).into());
     }
     Ok(Box::new(PairForceSystem::new(VanDerWaals { spec: spec.clone() })))
 }

@@ -13,7 +13,7 @@ use glam::DVec3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::BuildCtx;
+use super::{BuildCtx, BuildError};
 use crate::laws::contact::{
     Coeffs, Geom, Kin, Tally, evaluate, evaluate_apart, exact_applies, release_work,
 };
@@ -27,7 +27,7 @@ use crate::engine::walls::WallShape;
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct Spec;
 
-pub fn build(_: &Spec, ctx: &BuildCtx) -> Result<Box<dyn System>, String> {
+pub fn build(_: &Spec, ctx: &BuildCtx) -> Result<Box<dyn System>, BuildError> {
     let rt = ctx
         .res
         .params

@@ -56,6 +56,30 @@ pub enum Collides {
     Walls,
 }
 
+/// Why a system's checkpointed state does not restore.
+#[derive(Debug, thiserror::Error)]
+pub enum StateError {
+    /// The bytes do not decode as the system's state; `what` names the
+    /// state in front of the decoder's message.
+    #[error("{what}{source}")]
+    Decode {
+        what: String,
+        source: postcard::Error,
+    },
+    /// They decode, but their parts do not fit together.
+    #[error("{0}")]
+    Inconsistent(String),
+}
+
+impl StateError {
+    /// `map_err` adapter for a postcard decode of the state `what` names
+    /// (`""`: the decoder's message alone).
+    pub fn decode(what: impl Into<String>) -> impl FnOnce(postcard::Error) -> StateError {
+        let what = what.into();
+        move |source| StateError::Decode { what, source }
+    }
+}
+
 /// What a checkpoint needs of the system that writes the run's files.
 pub trait RunWriter {
     /// The run id the manifest and every stream carry.
@@ -110,7 +134,7 @@ pub trait System: Send {
         None
     }
     /// Restore what `save` returned, before `init` runs.
-    fn load(&mut self, _state: &[u8]) -> Result<(), String> {
+    fn load(&mut self, _state: &[u8]) -> Result<(), StateError> {
         Ok(())
     }
     /// The run's writer, for the system that is one (`output`): checkpoints

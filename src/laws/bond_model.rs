@@ -206,7 +206,7 @@ impl BondModel {
     /// yields to the other (a projectile material never bonds, so its
     /// default must not veto the target's reading); two different non-default
     /// slots need an explicit `pairs` entry.
-    pub fn mix(a: &BondModel, b: &BondModel) -> Result<BondModel, String> {
+    pub fn mix(a: &BondModel, b: &BondModel) -> Result<BondModel, crate::laws::slot::MixError> {
         let d = BondModel::default();
         if a == b || *b == d {
             Ok(*a)
@@ -309,6 +309,11 @@ mod tests {
         assert_eq!(BondModel::mix(&d, &r), Ok(r));
         assert_eq!(BondModel::mix(&r, &d), Ok(r));
         assert_eq!(BondModel::mix(&r, &r), Ok(r));
-        assert!(BondModel::mix(&r, &o).unwrap_err().contains("pairs"));
+        assert!(
+            BondModel::mix(&r, &o)
+                .unwrap_err()
+                .to_string()
+                .contains("pairs")
+        );
     }
 }

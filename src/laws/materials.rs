@@ -234,7 +234,7 @@ impl MaterialTable {
     }
 }
 
-type SlotError = (&'static str, String);
+type SlotError = (&'static str, crate::laws::slot::MixError);
 
 fn mix(
     a: &MaterialSpec,

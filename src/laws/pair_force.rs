@@ -157,16 +157,17 @@ impl<L: PairLaw> System for PairForceSystem<L> {
     fn save(&self) -> Option<Vec<u8>> {
         postcard::to_allocvec(&(&self.keys, &self.states)).ok()
     }
-    fn load(&mut self, state: &[u8]) -> Result<(), String> {
-        let (keys, states): (Vec<u64>, Vec<L::State>) =
-            postcard::from_bytes(state).map_err(|e| format!("`{}` pair state: {e}", L::NAME))?;
+    fn load(&mut self, state: &[u8]) -> Result<(), crate::engine::schedule::StateError> {
+        let (keys, states): (Vec<u64>, Vec<L::State>) = postcard::from_bytes(state).map_err(
+            crate::engine::schedule::StateError::decode(format!("`{}` pair state: ", L::NAME)),
+        )?;
         if keys.len() != states.len() {
-            return Err(format!(
+            return Err(crate::engine::schedule::StateError::Inconsistent(format!(
                 "`{}` pair state: {} keys but {} states",
                 L::NAME,
                 keys.len(),
                 states.len()
-            ));
+            )));
         }
         self.keys = keys;
         self.states = states;

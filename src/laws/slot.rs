@@ -5,9 +5,9 @@
 //! - `Spec`: the law's RON parameters for one material (serde,
 //!   `deny_unknown_fields`, every field documented with its unit),
 //! - `Law`: the law as resolved for one material pair,
-//! - `fn mix(a: &Spec, b: &Spec, ctx: &MixCtx) -> Result<Law, String>`: the
+//! - `fn mix(a: &Spec, b: &Spec, ctx: &MixCtx) -> Result<Law, MixError>`: the
 //!   mixing rule for unlike materials (like pairs call it with `a == b`),
-//! - `fn pair(s: &Spec, ctx: &MixCtx) -> Result<Law, String>`: the law of an
+//! - `fn pair(s: &Spec, ctx: &MixCtx) -> Result<Law, MixError>`: the law of an
 //!   explicit `pairs` entry,
 //! - `fn problems(s: &Spec) -> Vec<(&'static str, String)>`: parameter
 //!   validation, as (field relative to the slot, message) so the loader can
@@ -20,6 +20,34 @@
 //! virtual call per pair: each arm is a direct, inlinable call), and the
 //! dispatch of every trait method. Adding a law is its file plus one line in
 //! the slot's `slot!` list.
+
+/// Why a slot gives no law for a material pair (the material table puts
+/// the slot's path in front of the message).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MixError {
+    /// The two materials name different laws in the slot (or, in a strict
+    /// slot, one names none).
+    #[error(
+        "the two materials use different laws ({a} and {b}); add a `pairs` entry that gives this slot"
+    )]
+    DifferentLaws { a: &'static str, b: &'static str },
+    /// The law cannot be formed for this pair: it needs a law another slot
+    /// does not give, or the materials set one of its options differently.
+    #[error("{0}")]
+    Law(std::borrow::Cow<'static, str>),
+}
+
+impl From<&'static str> for MixError {
+    fn from(m: &'static str) -> MixError {
+        MixError::Law(m.into())
+    }
+}
+
+impl From<String> for MixError {
+    fn from(m: String) -> MixError {
+        MixError::Law(m.into())
+    }
+}
 
 /// Per-slot context for mixing: the two materials' full specs (a law may
 /// read another slot's parameters, e.g. Mindlin reads Hertz's moduli) and the
@@ -120,29 +148,23 @@ macro_rules! slot {
             /// (a frictionless side, a side without rolling resistance) unless
             /// the slot is `strict` (damping: undamped with damped is an error).
             #[allow(unreachable_patterns)]
-            pub fn mix(a: &$Spec, b: &$Spec, ctx: &$crate::laws::slot::MixCtx) -> Result<Option<$Law>, String> {
+            pub fn mix(a: &$Spec, b: &$Spec, ctx: &$crate::laws::slot::MixCtx) -> Result<Option<$Law>, $crate::laws::slot::MixError> {
                 let (an, bn) = (a.is_none(), b.is_none());
                 if an || bn {
                     return if (an && bn) || !$strict {
                         Ok(None)
                     } else {
-                        Err(format!(
-                            "the two materials use different laws ({} and {}); add a `pairs` entry that gives this slot",
-                            a.name(), b.name()
-                        ))
+                        Err($crate::laws::slot::MixError::DifferentLaws { a: a.name(), b: b.name() })
                     };
                 }
                 match (a, b) {
                     $( ($Spec::$variant(x), $Spec::$variant(y)) => $module::mix(x, y, ctx).map(|l| Some($Law::$variant(l))), )*
-                    _ => Err(format!(
-                        "the two materials use different laws ({} and {}); add a `pairs` entry that gives this slot",
-                        a.name(), b.name()
-                    )),
+                    _ => Err($crate::laws::slot::MixError::DifferentLaws { a: a.name(), b: b.name() }),
                 }
             }
 
             /// The law of an explicit `pairs` entry.
-            pub fn pair(&self, ctx: &$crate::laws::slot::MixCtx) -> Result<Option<$Law>, String> {
+            pub fn pair(&self, ctx: &$crate::laws::slot::MixCtx) -> Result<Option<$Law>, $crate::laws::slot::MixError> {
                 match self {
                     $( $Spec::$none => Ok(None), )?
                     $( $Spec::$variant(s) => $module::pair(s, ctx).map(|l| Some($Law::$variant(l))), )*

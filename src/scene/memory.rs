@@ -87,19 +87,35 @@ pub fn gib(b: u128) -> f64 {
     b as f64 / (1u64 << 30) as f64
 }
 
-/// Ok if `need` bytes fit the budget; otherwise the sentence to report.
-pub fn fits(need: u128, what: &str) -> Result<(), String> {
+/// A scene that would need more memory than a scene may have.
+#[derive(Debug, Clone, thiserror::Error)]
+#[error(
+    "{what} would need about {:.1} GiB; {:.1} GiB is available to a scene ({:.0} % of {limited_by})",
+    gib(*.need),
+    gib(*.available as u128),
+    USABLE * 100.0
+)]
+pub struct TooLarge {
+    /// What needs it, phrased to precede "would need".
+    pub what: String,
+    /// Bytes needed and bytes available.
+    pub need: u128,
+    pub available: u64,
+    pub limited_by: &'static str,
+}
+
+/// Ok if `need` bytes fit the budget.
+pub fn fits(need: u128, what: &str) -> Result<(), TooLarge> {
     let b = budget();
     if need <= b.bytes as u128 {
         return Ok(());
     }
-    Err(format!(
-        "{what} would need about {:.1} GiB; {:.1} GiB is available to a scene ({:.0} % of {})",
-        gib(need),
-        gib(b.bytes as u128),
-        USABLE * 100.0,
-        b.limited_by
-    ))
+    Err(TooLarge {
+        what: what.to_owned(),
+        need,
+        available: b.bytes,
+        limited_by: b.limited_by,
+    })
 }
 
 /// An upper bound on the pairs (i < j) closer than r_i + r_j + gap, from a
@@ -145,7 +161,7 @@ pub fn pair_bound(pos: &[DVec3], radius: &[f64], gap: f64) -> u128 {
 
 /// Refuse a pair law whose range would list more neighbour pairs at the
 /// initial state than fit (e.g. van der Waals with `d_max: 1e300`).
-pub fn check_neighbours(built: &super::Built, range: f64) -> Result<(), String> {
+pub fn check_neighbours(built: &super::Built, range: f64) -> Result<(), TooLarge> {
     let pos: Vec<DVec3> = built.particles.iter().map(|p| p.position).collect();
     let rad: Vec<f64> = built.particles.iter().map(|p| p.radius).collect();
     let n = pair_bound(&pos, &rad, range);

@@ -268,7 +268,7 @@ pub fn apply_sets_noting(
                     file: PathBuf::from("--set"),
                     at: None,
                     field: Some(p.trim().to_string()),
-                    message: e,
+                    message: e.to_string(),
                 });
                 continue;
             }

@@ -13,13 +13,13 @@ pub struct Law {
 }
 
 /// Unlike materials: the arithmetic mean.
-pub fn mix(a: &Spec, b: &Spec, _: &MixCtx) -> Result<Law, String> {
+pub fn mix(a: &Spec, b: &Spec, _: &MixCtx) -> Result<Law, crate::laws::slot::MixError> {
     Ok(Law {
         c_n: if a == b { *a } else { 0.5 * (a + b) },
     })
 }
 
-pub fn pair(s: &Spec, _: &MixCtx) -> Result<Law, String> {
+pub fn pair(s: &Spec, _: &MixCtx) -> Result<Law, crate::laws::slot::MixError> {
     Ok(Law { c_n: *s })
 }
 

@@ -21,7 +21,7 @@ pub struct Law {
     pub beta: f64,
 }
 
-fn law(e: f64, ctx: &MixCtx) -> Result<Law, String> {
+fn law(e: f64, ctx: &MixCtx) -> Result<Law, crate::laws::slot::MixError> {
     let normal = ctx
         .normal
         .ok_or("the restitution damping needs the pair's normal law")?;
@@ -32,11 +32,11 @@ fn law(e: f64, ctx: &MixCtx) -> Result<Law, String> {
 }
 
 /// Unlike materials: the geometric mean of the restitutions.
-pub fn mix(a: &Spec, b: &Spec, ctx: &MixCtx) -> Result<Law, String> {
+pub fn mix(a: &Spec, b: &Spec, ctx: &MixCtx) -> Result<Law, crate::laws::slot::MixError> {
     law(if a == b { *a } else { (a * b).sqrt() }, ctx)
 }
 
-pub fn pair(s: &Spec, ctx: &MixCtx) -> Result<Law, String> {
+pub fn pair(s: &Spec, ctx: &MixCtx) -> Result<Law, crate::laws::slot::MixError> {
     law(*s, ctx)
 }
 

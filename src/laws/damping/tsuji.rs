@@ -16,7 +16,7 @@ pub struct Law {
     pub alpha: f64,
 }
 
-fn law(alpha: f64, ctx: &MixCtx) -> Result<Law, String> {
+fn law(alpha: f64, ctx: &MixCtx) -> Result<Law, crate::laws::slot::MixError> {
     match ctx.normal {
         Some(n) if n.constant_stiffness().is_none() => Ok(Law { alpha }),
         _ => Err("`Tsuji` damping is written for a Hertz-family normal law (Hertz, Jkr, Dmt); use `Restitution` or `Coefficient` with a linear law".into()),
@@ -24,11 +24,11 @@ fn law(alpha: f64, ctx: &MixCtx) -> Result<Law, String> {
 }
 
 /// Unlike materials: the arithmetic mean.
-pub fn mix(a: &Spec, b: &Spec, ctx: &MixCtx) -> Result<Law, String> {
+pub fn mix(a: &Spec, b: &Spec, ctx: &MixCtx) -> Result<Law, crate::laws::slot::MixError> {
     law(if a == b { *a } else { 0.5 * (a + b) }, ctx)
 }
 
-pub fn pair(s: &Spec, ctx: &MixCtx) -> Result<Law, String> {
+pub fn pair(s: &Spec, ctx: &MixCtx) -> Result<Law, crate::laws::slot::MixError> {
     law(*s, ctx)
 }
 

@@ -32,7 +32,7 @@ pub struct Law {
 
 /// Unlike materials: E* by the Hertz rule, w as the geometric mean (the
 /// Berthelot rule for the work of adhesion between unlike surfaces).
-pub fn mix(a: &Spec, b: &Spec, _: &MixCtx) -> Result<Law, String> {
+pub fn mix(a: &Spec, b: &Spec, _: &MixCtx) -> Result<Law, crate::laws::slot::MixError> {
     Ok(Law {
         e_star: e_star(a.youngs, a.poisson, b.youngs, b.poisson),
         w: if a.work_of_adhesion == b.work_of_adhesion {
@@ -43,7 +43,7 @@ pub fn mix(a: &Spec, b: &Spec, _: &MixCtx) -> Result<Law, String> {
     })
 }
 
-pub fn pair(s: &Spec, ctx: &MixCtx) -> Result<Law, String> {
+pub fn pair(s: &Spec, ctx: &MixCtx) -> Result<Law, crate::laws::slot::MixError> {
     mix(s, s, ctx)
 }
 

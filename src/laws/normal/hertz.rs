@@ -38,13 +38,13 @@ pub struct Law {
     pub e_star: f64,
 }
 
-pub fn mix(a: &Spec, b: &Spec, _: &MixCtx) -> Result<Law, String> {
+pub fn mix(a: &Spec, b: &Spec, _: &MixCtx) -> Result<Law, crate::laws::slot::MixError> {
     Ok(Law {
         e_star: e_star(a.youngs, a.poisson, b.youngs, b.poisson),
     })
 }
 
-pub fn pair(s: &Spec, ctx: &MixCtx) -> Result<Law, String> {
+pub fn pair(s: &Spec, ctx: &MixCtx) -> Result<Law, crate::laws::slot::MixError> {
     mix(s, s, ctx)
 }
 

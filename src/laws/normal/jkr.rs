@@ -26,7 +26,7 @@ pub struct Law {
     pub w: f64,
 }
 
-pub fn mix(a: &Spec, b: &Spec, ctx: &MixCtx) -> Result<Law, String> {
+pub fn mix(a: &Spec, b: &Spec, ctx: &MixCtx) -> Result<Law, crate::laws::slot::MixError> {
     let l = super::dmt::mix(a, b, ctx)?;
     Ok(Law {
         e_star: l.e_star,
@@ -34,7 +34,7 @@ pub fn mix(a: &Spec, b: &Spec, ctx: &MixCtx) -> Result<Law, String> {
     })
 }
 
-pub fn pair(s: &Spec, ctx: &MixCtx) -> Result<Law, String> {
+pub fn pair(s: &Spec, ctx: &MixCtx) -> Result<Law, crate::laws::slot::MixError> {
     mix(s, s, ctx)
 }
 

@@ -23,13 +23,13 @@ pub struct Law {
 }
 
 /// Unlike materials: two half-contacts in series (harmonic mean).
-pub fn mix(a: &Spec, b: &Spec, _: &MixCtx) -> Result<Law, String> {
+pub fn mix(a: &Spec, b: &Spec, _: &MixCtx) -> Result<Law, crate::laws::slot::MixError> {
     Ok(Law {
         k_n: harmonic(a.k_n, b.k_n),
     })
 }
 
-pub fn pair(s: &Spec, _: &MixCtx) -> Result<Law, String> {
+pub fn pair(s: &Spec, _: &MixCtx) -> Result<Law, crate::laws::slot::MixError> {
     Ok(Law { k_n: s.k_n })
 }
 

@@ -12,11 +12,11 @@ pub use super::linear::Spec;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Law(pub super::linear::Law);
 
-pub fn mix(a: &Spec, b: &Spec, ctx: &MixCtx) -> Result<Law, String> {
+pub fn mix(a: &Spec, b: &Spec, ctx: &MixCtx) -> Result<Law, crate::laws::slot::MixError> {
     super::linear::mix(a, b, ctx).map(Law)
 }
 
-pub fn pair(s: &Spec, ctx: &MixCtx) -> Result<Law, String> {
+pub fn pair(s: &Spec, ctx: &MixCtx) -> Result<Law, crate::laws::slot::MixError> {
     super::linear::pair(s, ctx).map(Law)
 }
 

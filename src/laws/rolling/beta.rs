@@ -32,14 +32,14 @@ pub struct Law {
     pub beta: f64,
 }
 
-pub fn mix(a: &Spec, b: &Spec, _: &MixCtx) -> Result<Law, String> {
+pub fn mix(a: &Spec, b: &Spec, _: &MixCtx) -> Result<Law, crate::laws::slot::MixError> {
     Ok(Law {
         mu_r: geometric(a.mu_r, b.mu_r),
         beta: arithmetic(a.beta, b.beta),
     })
 }
 
-pub fn pair(s: &Spec, _: &MixCtx) -> Result<Law, String> {
+pub fn pair(s: &Spec, _: &MixCtx) -> Result<Law, crate::laws::slot::MixError> {
     Ok(Law {
         mu_r: s.mu_r,
         beta: s.beta,

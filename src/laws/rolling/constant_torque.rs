@@ -23,13 +23,13 @@ pub struct Law {
     pub mu_r: f64,
 }
 
-pub fn mix(a: &Spec, b: &Spec, _: &MixCtx) -> Result<Law, String> {
+pub fn mix(a: &Spec, b: &Spec, _: &MixCtx) -> Result<Law, crate::laws::slot::MixError> {
     Ok(Law {
         mu_r: geometric(a.mu_r, b.mu_r),
     })
 }
 
-pub fn pair(s: &Spec, _: &MixCtx) -> Result<Law, String> {
+pub fn pair(s: &Spec, _: &MixCtx) -> Result<Law, crate::laws::slot::MixError> {
     Ok(Law { mu_r: s.mu_r })
 }
 

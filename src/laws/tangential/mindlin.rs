@@ -40,7 +40,7 @@ pub struct Law {
     pub frame: FrameMethod,
 }
 
-fn g_star(ctx: &MixCtx) -> Result<f64, String> {
+fn g_star(ctx: &MixCtx) -> Result<f64, crate::laws::slot::MixError> {
     let (na, nb) = ctx.normal_specs;
     let (Some((ea, va)), Some((eb, vb))) = (na.moduli(), nb.moduli()) else {
         return Err("`Mindlin` needs Young's modulus and Poisson's ratio from a Hertz-family normal law (Hertz, Jkr, Dmt)".into());
@@ -49,7 +49,7 @@ fn g_star(ctx: &MixCtx) -> Result<f64, String> {
     Ok(1.0 / ((2.0 - va) / ga + (2.0 - vb) / gb))
 }
 
-pub fn mix(a: &Spec, b: &Spec, ctx: &MixCtx) -> Result<Law, String> {
+pub fn mix(a: &Spec, b: &Spec, ctx: &MixCtx) -> Result<Law, crate::laws::slot::MixError> {
     if a.frame != b.frame {
         return Err("the two materials keep the tangential spring in the tangent plane differently (`frame`); add a `pairs` entry".into());
     }
@@ -66,7 +66,7 @@ pub fn mix(a: &Spec, b: &Spec, ctx: &MixCtx) -> Result<Law, String> {
     })
 }
 
-pub fn pair(s: &Spec, ctx: &MixCtx) -> Result<Law, String> {
+pub fn pair(s: &Spec, ctx: &MixCtx) -> Result<Law, crate::laws::slot::MixError> {
     mix(s, s, ctx)
 }
 

@@ -38,19 +38,20 @@ pub struct Law {
 }
 
 /// The (2/7) k_n default needs a linear normal law to read k_n from.
-fn default_k_t(n: &NormalSpec) -> Result<f64, String> {
+fn default_k_t(n: &NormalSpec) -> Result<f64, crate::laws::slot::MixError> {
     match n {
         NormalSpec::Linear(s) | NormalSpec::LinearClamped(s) => Ok(2.0 / 7.0 * s.k_n),
         _ => Err(format!(
             "`Spring` needs `k_t` with a `{}` normal law (its stiffness changes with the overlap); give k_t, or use `Mindlin`",
             n.name()
-        )),
+        )
+        .into()),
     }
 }
 
 /// Unlike materials: μ_s geometric, k_t harmonic (each side's default
 /// (2/7) of its own k_n), C_t and b arithmetic.
-pub fn mix(a: &Spec, b: &Spec, ctx: &MixCtx) -> Result<Law, String> {
+pub fn mix(a: &Spec, b: &Spec, ctx: &MixCtx) -> Result<Law, crate::laws::slot::MixError> {
     if a.frame != b.frame {
         return Err("the two materials keep the tangential spring in the tangent plane differently (`frame`); add a `pairs` entry".into());
     }
@@ -76,7 +77,7 @@ pub fn mix(a: &Spec, b: &Spec, ctx: &MixCtx) -> Result<Law, String> {
 }
 
 /// An explicit pair: its k_t, or (2/7) of the pair's own k_n.
-pub fn pair(s: &Spec, ctx: &MixCtx) -> Result<Law, String> {
+pub fn pair(s: &Spec, ctx: &MixCtx) -> Result<Law, crate::laws::slot::MixError> {
     let k_t = match s.k_t {
         Some(k) => k,
         None => match ctx.normal.and_then(|n| n.constant_stiffness()) {

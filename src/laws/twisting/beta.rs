@@ -30,14 +30,14 @@ pub struct Law {
     pub beta: f64,
 }
 
-fn needs_tangential(ctx: &MixCtx) -> Result<(), String> {
+fn needs_tangential(ctx: &MixCtx) -> Result<(), crate::laws::slot::MixError> {
     if ctx.tangential.is_none() {
         return Err("the β twisting law scales with k_t, C_t and μ_s, so it needs a tangential law (this pair is frictionless)".into());
     }
     Ok(())
 }
 
-pub fn mix(a: &Spec, b: &Spec, ctx: &MixCtx) -> Result<Law, String> {
+pub fn mix(a: &Spec, b: &Spec, ctx: &MixCtx) -> Result<Law, crate::laws::slot::MixError> {
     needs_tangential(ctx)?;
     Ok(Law {
         mu_t: geometric(a.mu_t, b.mu_t),
@@ -45,7 +45,7 @@ pub fn mix(a: &Spec, b: &Spec, ctx: &MixCtx) -> Result<Law, String> {
     })
 }
 
-pub fn pair(s: &Spec, ctx: &MixCtx) -> Result<Law, String> {
+pub fn pair(s: &Spec, ctx: &MixCtx) -> Result<Law, crate::laws::slot::MixError> {
     needs_tangential(ctx)?;
     Ok(Law {
         mu_t: s.mu_t,

@@ -21,13 +21,13 @@ pub struct Law {
     pub mu_t: f64,
 }
 
-pub fn mix(a: &Spec, b: &Spec, _: &MixCtx) -> Result<Law, String> {
+pub fn mix(a: &Spec, b: &Spec, _: &MixCtx) -> Result<Law, crate::laws::slot::MixError> {
     Ok(Law {
         mu_t: geometric(a.mu_t, b.mu_t),
     })
 }
 
-pub fn pair(s: &Spec, _: &MixCtx) -> Result<Law, String> {
+pub fn pair(s: &Spec, _: &MixCtx) -> Result<Law, crate::laws::slot::MixError> {
     Ok(Law { mu_t: s.mu_t })
 }
 

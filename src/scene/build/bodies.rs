@@ -16,6 +16,7 @@ pub(super) fn check_memory(count: u64, loc: &Locator, path: &str) -> Result<(), 
         need,
         &format!("{count} particles ({BYTES_PER_PARTICLE} bytes per particle with its pairs)"),
     )
+    .map_err(|e| e.to_string())
     .and_then(|()| {
         if count > (u32::MAX as u64) / 2 {
             Err(format!(

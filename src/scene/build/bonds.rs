@@ -29,7 +29,8 @@ pub fn make_bonds(
             "this bonding rule could bond up to {bound} pairs of the body's {} particles, which",
             members.len()
         ),
-    )?;
+    )
+    .map_err(|e| e.to_string())?;
     let mut out = Vec::new();
     for (i, j) in crate::engine::geom::pairs_within(&pos, &rad, gap) {
         let (a, b) = (&members[i], &members[j]);

@@ -88,7 +88,7 @@ pub(super) fn check_built(
             ps.len()
         ),
     ) {
-        issues.push(loc.issue("bodies", m));
+        issues.push(loc.issue("bodies", m.to_string()));
         return;
     }
     let bonded: std::collections::BTreeSet<(u64, u64)> = bonds.iter().map(|b| (b.a, b.b)).collect();

@@ -31,7 +31,7 @@ mod parser;
 mod path;
 
 pub use edit::{dropped_fields, set_value, set_value_with};
-pub use path::{display_path, locate, parse_path};
+pub use path::{PathError, display_path, locate, parse_path};
 
 use edit::{Resolved, resolve};
 use parser::parse_document;

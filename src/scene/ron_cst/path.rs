@@ -4,12 +4,40 @@ use super::lex::{ident_len, is_ident, quote, raw_ident_len};
 use super::parser::Parser;
 use super::{LineCol, PathSeg, line_col, parse};
 
+/// Why a field path does not parse; columns count characters from 1.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PathError {
+    #[error("empty path")]
+    Empty,
+    #[error("path `{path}` ends with `.`")]
+    TrailingDot { path: String },
+    #[error("empty segment in path `{path}` at column {col}")]
+    EmptySegment { path: String, col: usize },
+    #[error("unexpected {c:?} in path `{path}` at column {col}")]
+    Unexpected { path: String, c: char, col: usize },
+    #[error("index {index} in path `{path}` is too large")]
+    IndexTooLarge { index: String, path: String },
+    /// A `["quoted key"]` that is not a valid RON string.
+    #[error("in path `{path}` at column {col}: {message}")]
+    BadKey {
+        path: String,
+        col: usize,
+        message: String,
+    },
+    #[error(
+        "expected an index, a \"quoted key\" or a name after `[` in path `{path}` at column {col}"
+    )]
+    BadBracket { path: String, col: usize },
+    #[error("expected `]` in path `{path}` at column {col}")]
+    Unclosed { path: String, col: usize },
+}
+
 /// Parses `run.dt`, `bodies[0].radius`, `bodies.0.radius`, `materials.glass.mu_s` or
 /// `materials["glass beads"].mu_s`. Dotted segments may hold any char but `.[]"'=` and
 /// whitespace, so `materials.glass-beads` works for map keys without quoting.
-pub fn parse_path(s: &str) -> Result<Vec<PathSeg>, String> {
+pub fn parse_path(s: &str) -> Result<Vec<PathSeg>, PathError> {
     if s.is_empty() {
-        return Err("empty path".to_owned());
+        return Err(PathError::Empty);
     }
     let col = |i: usize| s[..i].chars().count() + 1;
     let mut segs = Vec::new();
@@ -25,17 +53,22 @@ pub fn parse_path(s: &str) -> Result<Vec<PathSeg>, String> {
                 .unwrap_or(s.len() - i);
             let name = &s[i..i + len];
             if name.is_empty() {
+                let path = s.to_owned();
                 return Err(match s[i..].chars().next() {
-                    None => format!("path `{s}` ends with `.`"),
-                    Some('.') => format!("empty segment in path `{s}` at column {}", col(i)),
-                    Some(c) => format!("unexpected {c:?} in path `{s}` at column {}", col(i)),
+                    None => PathError::TrailingDot { path },
+                    Some('.') => PathError::EmptySegment { path, col: col(i) },
+                    Some(c) => PathError::Unexpected {
+                        path,
+                        c,
+                        col: col(i),
+                    },
                 });
             }
             segs.push(if name.bytes().all(|b| b.is_ascii_digit()) {
-                PathSeg::Index(
-                    name.parse()
-                        .map_err(|_| format!("index {name} in path `{s}` is too large"))?,
-                )
+                PathSeg::Index(name.parse().map_err(|_| PathError::IndexTooLarge {
+                    index: name.to_owned(),
+                    path: s.to_owned(),
+                })?)
             } else {
                 let raw = name
                     .strip_prefix("r#")
@@ -49,10 +82,11 @@ pub fn parse_path(s: &str) -> Result<Vec<PathSeg>, String> {
             Some('.') => i += 1,
             Some('[') => {}
             Some(c) => {
-                return Err(format!(
-                    "unexpected {c:?} in path `{s}` at column {}",
-                    col(i)
-                ));
+                return Err(PathError::Unexpected {
+                    path: s.to_owned(),
+                    c,
+                    col: col(i),
+                });
             }
         }
     }
@@ -64,7 +98,7 @@ pub(super) fn parse_bracket(
     s: &str,
     start: usize,
     segs: &mut Vec<PathSeg>,
-) -> Result<usize, String> {
+) -> Result<usize, PathError> {
     let col = |i: usize| s[..i].chars().count() + 1;
     let bytes = s.as_bytes();
     let skip_spaces = |mut i: usize| {
@@ -78,18 +112,21 @@ pub(super) fn parse_bracket(
         Some(b'"') => {
             let mut p = Parser::new(s);
             p.pos = i;
-            let key = p
-                .string(false)
-                .map_err(|e| format!("in path `{s}` at column {}: {}", e.at.col, e.message))?;
+            let key = p.string(false).map_err(|e| PathError::BadKey {
+                path: s.to_owned(),
+                col: e.at.col,
+                message: e.message,
+            })?;
             segs.push(PathSeg::Key(key));
             i = p.pos;
         }
         Some(b) if b.is_ascii_digit() => {
             let len = bytes[i..].iter().take_while(|b| b.is_ascii_digit()).count();
             let digits = &s[i..i + len];
-            let index = digits
-                .parse()
-                .map_err(|_| format!("index {digits} in path `{s}` is too large"))?;
+            let index = digits.parse().map_err(|_| PathError::IndexTooLarge {
+                index: digits.to_owned(),
+                path: s.to_owned(),
+            })?;
             segs.push(PathSeg::Index(index));
             i += len;
         }
@@ -99,15 +136,18 @@ pub(super) fn parse_bracket(
             i += len;
         }
         _ => {
-            return Err(format!(
-                "expected an index, a \"quoted key\" or a name after `[` in path `{s}` at column {}",
-                col(i)
-            ));
+            return Err(PathError::BadBracket {
+                path: s.to_owned(),
+                col: col(i),
+            });
         }
     }
     i = skip_spaces(i);
     if bytes.get(i) != Some(&b']') {
-        return Err(format!("expected `]` in path `{s}` at column {}", col(i)));
+        return Err(PathError::Unclosed {
+            path: s.to_owned(),
+            col: col(i),
+        });
     }
     Ok(i + 1)
 }

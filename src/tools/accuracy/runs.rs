@@ -20,7 +20,7 @@ use crate::scene::ron_cst::{self, NodeKind, PathSeg};
 pub(super) fn set_path(text: &str, path: &str, value: &str) -> Res<String> {
     let segs = ron_cst::parse_path(path).map_err(|message| AccuracyError::EditPath {
         path: path.to_string(),
-        message,
+        message: message.to_string(),
     })?;
     set_segs(text, &segs, value).map_err(|source| AccuracyError::Edit {
         path: path.to_string(),

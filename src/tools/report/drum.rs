@@ -18,7 +18,7 @@ use glam::DVec3;
 use super::repose::{AngleError, Bead, angle_series, mean_sd, run_params, slope_angle};
 use super::repose::{run_table, write_md, write_plot};
 use super::sweep::status_problem;
-use super::{Csv, ReportError, SweepDir, input};
+use super::{Csv, GeometryError, ReportError, SweepDir, input, run_scene};
 use crate::engine::walls::WallShape;
 
 #[derive(Debug, Clone, Copy)]
@@ -123,13 +123,12 @@ pub struct DrumReport {
 }
 
 /// The drum: (axis point, unit axis, radius, length, |ω|).
-fn drum_geometry(sweep: &SweepDir, index: usize) -> Result<(DVec3, DVec3, f64, f64, f64), String> {
-    let base = sweep
-        .base_scene()
-        .ok_or("the sweep's base scene cannot be found (sweep.json names it)")?;
-    let mut sets = sweep.fixed_sets();
-    sets.extend(sweep.sets_of(index).unwrap_or_default());
-    let loaded = crate::scene::load(&base, &sets).map_err(|e| e.to_string())?;
+fn drum_geometry(
+    sweep: &SweepDir,
+    index: usize,
+) -> Result<(DVec3, DVec3, f64, f64, f64), GeometryError> {
+    let base = sweep.base_scene().ok_or(GeometryError::NoBaseScene)?;
+    let loaded = run_scene(sweep, &base, index)?;
     let cyl = |turning: bool| {
         loaded.built.walls.iter().find_map(|w| match &w.shape {
             WallShape::Revolved {
@@ -146,7 +145,9 @@ fn drum_geometry(sweep: &SweepDir, index: usize) -> Result<(DVec3, DVec3, f64, f
     };
     cyl(true)
         .or_else(|| cyl(false))
-        .ok_or_else(|| "the scene has no drum: a `Cylinder` wall, turning about its axis".into())
+        .ok_or(GeometryError::NoWall(
+            "drum: a `Cylinder` wall, turning about its axis",
+        ))
 }
 
 pub fn drum(sweep_dir: &Path, opts: &DrumOpts) -> Result<DrumReport, ReportError> {
@@ -159,7 +160,7 @@ pub fn drum(sweep_dir: &Path, opts: &DrumOpts) -> Result<DrumReport, ReportError
         }
         let dir = sweep.dir.join("runs").join(&run.folder);
         let (c, a, radius, len, omega) = drum_geometry(&sweep, run.index)
-            .map_err(|m| input(&dir.join("summary.json"), None, m))?;
+            .map_err(|m| input(&dir.join("summary.json"), None, m.to_string()))?;
         let snaps_path = dir.join("snapshots.csv");
         let snaps = super::snapshots_of(&dir)?;
         let (ci, ct) = (snaps.require("index")?, snaps.require("time")?);

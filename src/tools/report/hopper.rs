@@ -16,7 +16,7 @@
 
 use std::path::{Path, PathBuf};
 
-use super::{Csv, ReportError, SweepDir, input};
+use super::{Csv, GeometryError, ReportError, SweepDir, input, run_scene};
 use crate::engine::walls::WallShape;
 use crate::tools::plot::{AxisOpts, Series, Style, plot_xy};
 
@@ -113,13 +113,9 @@ pub(super) fn line_fit(
 }
 
 /// Orifice diameter, floor height and silo radius from a run's scene.
-fn geometry(sweep: &SweepDir, index: usize) -> Result<(f64, f64, Option<f64>), String> {
-    let base = sweep
-        .base_scene()
-        .ok_or("the sweep's base scene cannot be found (sweep.json names it)")?;
-    let mut sets = sweep.fixed_sets();
-    sets.extend(sweep.sets_of(index).unwrap_or_default());
-    let loaded = crate::scene::load(&base, &sets).map_err(|e| e.to_string())?;
+fn geometry(sweep: &SweepDir, index: usize) -> Result<(f64, f64, Option<f64>), GeometryError> {
+    let base = sweep.base_scene().ok_or(GeometryError::NoBaseScene)?;
+    let loaded = run_scene(sweep, &base, index)?;
     let (mut orifice, mut silo) = (None, None);
     for w in &loaded.built.walls {
         match &w.shape {
@@ -130,9 +126,9 @@ fn geometry(sweep: &SweepDir, index: usize) -> Result<(f64, f64, Option<f64>), S
             _ => {}
         }
     }
-    let (d, floor) = orifice.ok_or(
-        "the scene has no orifice: a `Disk` wall with `inner_radius` > 0, the silo's floor",
-    )?;
+    let (d, floor) = orifice.ok_or(GeometryError::NoWall(
+        "orifice: a `Disk` wall with `inner_radius` > 0, the silo's floor",
+    ))?;
     Ok((d, floor, silo))
 }
 
@@ -212,8 +208,8 @@ pub fn hopper(sweep_dir: &Path, opts: &HopperOpts) -> Result<HopperReport, Repor
             continue;
         }
         let dir = sweep.dir.join("runs").join(&run.folder);
-        let (d_orifice, floor, silo) =
-            geometry(&sweep, run.index).map_err(|m| input(&dir.join("summary.json"), None, m))?;
+        let (d_orifice, floor, silo) = geometry(&sweep, run.index)
+            .map_err(|m| input(&dir.join("summary.json"), None, m.to_string()))?;
         let Discharge {
             series,
             d_bead,

@@ -330,6 +330,30 @@ fn snapshots_of(dir: &Path) -> Result<Csv, ReportError> {
     Ok(Csv::read(&path)?)
 }
 
+/// Why a run's scene does not give the geometry a report measures.
+#[derive(Debug, thiserror::Error)]
+pub(super) enum GeometryError {
+    #[error("the sweep's base scene cannot be found (sweep.json names it)")]
+    NoBaseScene,
+    #[error(transparent)]
+    Scene(#[from] crate::engine::error::SceneError),
+    /// The scene lacks the wall the report measures; the text says which.
+    #[error("the scene has no {0}")]
+    NoWall(&'static str),
+}
+
+/// Run `index`'s scene as the sweep ran it: the base scene with the fixed
+/// and the run's own `--set`s.
+pub(super) fn run_scene(
+    sweep: &SweepDir,
+    base: &Path,
+    index: usize,
+) -> Result<crate::scene::Loaded, GeometryError> {
+    let mut sets = sweep.fixed_sets();
+    sets.extend(sweep.sets_of(index).unwrap_or_default());
+    Ok(crate::scene::load(base, &sets)?)
+}
+
 fn input(path: &Path, line: Option<usize>, message: impl Into<String>) -> ReportError {
     ReportError::Input {
         path: path.to_path_buf(),

@@ -22,7 +22,7 @@ use std::path::{Path, PathBuf};
 
 use super::hopper::line_fit;
 use super::sweep::{short_names, status_problem};
-use super::{Csv, ReportError, SweepDir, input};
+use super::{Csv, GeometryError, ReportError, SweepDir, input, run_scene};
 use crate::engine::walls::WallShape;
 use crate::tools::plot::{AxisOpts, Series, Style, plot_xy};
 
@@ -260,13 +260,11 @@ pub(super) fn last_particles(dir: &Path) -> Result<Csv, ReportError> {
 }
 
 /// The funnel's throat: the lower end of the scene's first cone wall.
-fn throat(sweep: &SweepDir, index: usize) -> Result<Option<f64>, String> {
+fn throat(sweep: &SweepDir, index: usize) -> Result<Option<f64>, GeometryError> {
     let Some(base) = sweep.base_scene() else {
         return Ok(None);
     };
-    let mut sets = sweep.fixed_sets();
-    sets.extend(sweep.sets_of(index).unwrap_or_default());
-    let loaded = crate::scene::load(&base, &sets).map_err(|e| e.to_string())?;
+    let loaded = run_scene(sweep, &base, index)?;
     Ok(loaded.built.walls.iter().find_map(|w| match &w.shape {
         WallShape::Revolved {
             b, a, r0, r1, len, ..
@@ -300,8 +298,8 @@ pub fn repose(sweep_dir: &Path, opts: &PileOpts) -> Result<ReposeReport, ReportE
             continue;
         }
         let dir = sweep.dir.join("runs").join(&run.folder);
-        let throat =
-            throat(&sweep, run.index).map_err(|m| input(&dir.join("summary.json"), None, m))?;
+        let throat = throat(&sweep, run.index)
+            .map_err(|m| input(&dir.join("summary.json"), None, m.to_string()))?;
         let p = last_particles(&dir)?;
         let (x, y, z, r, m, body) = (
             p.f64_column("x")?,

@@ -239,14 +239,14 @@ pub fn plan_str(path: &Path, text: &str) -> Result<Plan, SceneError> {
                 Ok(c) => {
                     seen.insert(c, at);
                 }
-                Err(m) => issues.push(loc.issue(&at, m)),
+                Err(m) => issues.push(loc.issue(&at, m.to_string())),
             },
         }
     }
     if let Some(t) = &table {
         for col in t.columns.iter().filter(|c| c.set) {
             match canonical(&col.name) {
-                Err(m) => issues.push(loc.issue(&col.origin, m)),
+                Err(m) => issues.push(loc.issue(&col.origin, m.to_string())),
                 Ok(c) => {
                     if let Some(first) = seen.get(&c) {
                         issues.push(loc.issue(
@@ -309,10 +309,21 @@ pub fn plan_str(path: &Path, text: &str) -> Result<Plan, SceneError> {
     })
 }
 
-pub(super) fn canonical(p: &str) -> Result<String, String> {
+/// A sweep's `set` or column name that is not a field path.
+#[derive(Debug, thiserror::Error)]
+#[error("`{path}` is not a field path: {source}")]
+pub(super) struct NotAPath {
+    path: String,
+    source: ron_cst::PathError,
+}
+
+pub(super) fn canonical(p: &str) -> Result<String, NotAPath> {
     ron_cst::parse_path(p.trim())
         .map(|s| ron_cst::display_path(&s))
-        .map_err(|e| format!("`{}` is not a field path: {e}", p.trim()))
+        .map_err(|source| NotAPath {
+            path: p.trim().to_owned(),
+            source,
+        })
 }
 
 pub(super) fn capped(mut issues: Vec<SceneIssue>) -> SceneError {
