@@ -219,18 +219,30 @@ fn scene_error(e: &SceneError) -> ExitCode {
     ExitCode::from(2)
 }
 
+/// Why a thread pool of the asked size cannot be had.
+#[derive(Debug, thiserror::Error)]
+pub enum ThreadsError {
+    #[error("--threads must be at least 1")]
+    Zero,
+    #[error("cannot start {n} threads: {source}")]
+    Pool {
+        n: usize,
+        source: rayon::ThreadPoolBuildError,
+    },
+}
+
 /// Run `f` inside a pool of `threads` workers (or the default pool).
 pub fn with_threads<T: Send>(
     threads: Option<usize>,
     f: impl FnOnce() -> T + Send,
-) -> Result<T, String> {
+) -> Result<T, ThreadsError> {
     match threads {
         None => Ok(f()),
-        Some(0) => Err("--threads must be at least 1".into()),
+        Some(0) => Err(ThreadsError::Zero),
         Some(n) => rayon::ThreadPoolBuilder::new()
             .num_threads(n)
             .build()
-            .map_err(|e| format!("cannot start {n} threads: {e}"))
+            .map_err(|source| ThreadsError::Pool { n, source })
             .map(|p| p.install(f)),
     }
 }

@@ -52,14 +52,19 @@ impl Keep {
     }
 }
 
+/// A `--keep` value that names no level.
+#[derive(Debug, Clone, thiserror::Error)]
+#[error("`{0}` is not a keep level: use {names}", names = Keep::NAMES)]
+pub struct UnknownKeep(pub String);
+
 impl std::str::FromStr for Keep {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Keep, String> {
+    type Err = UnknownKeep;
+    fn from_str(s: &str) -> Result<Keep, UnknownKeep> {
         match s.to_ascii_lowercase().as_str() {
             "all" => Ok(Keep::All),
             "snapshots" => Ok(Keep::Snapshots),
             "final" => Ok(Keep::Final),
-            _ => Err(format!("`{s}` is not a keep level: use {}", Keep::NAMES)),
+            _ => Err(UnknownKeep(s.to_owned())),
         }
     }
 }
