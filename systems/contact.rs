@@ -14,7 +14,7 @@
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::BuildCtx;
+use super::{BuildCtx, BuildError};
 use crate::laws::bond_model::BondedTrial;
 use glam::DVec3;
 
@@ -30,7 +30,7 @@ use crate::engine::schedule::{Need, Stage, System};
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct Spec;
 
-pub fn build(_: &Spec, ctx: &BuildCtx) -> Result<Box<dyn System>, String> {
+pub fn build(_: &Spec, ctx: &BuildCtx) -> Result<Box<dyn System>, BuildError> {
     let rt = ctx
         .res
         .params
@@ -337,7 +337,7 @@ impl Ctx<'_> {
 
 macro_rules! split_ctx {
     ($res:ident) => {{
-        let pl = &mut $res.pairs;
+        let pl = &mut $res.contacts.pairs;
         (
             Ctx {
                 i: &pl.i,
@@ -347,12 +347,12 @@ macro_rules! split_ctx {
                 c_n: &pl.c_n,
                 mu: &pl.mu,
                 bond: &pl.bond,
-                rho0: &$res.bonds.rho0,
+                rho0: &$res.bonds.table.rho0,
                 radius: &$res.state.radius,
                 id: &$res.state.id,
                 materials: &$res.params.materials,
                 guards: &$res.params.guards,
-                h: $res.h,
+                h: $res.clock.h,
                 exact: $res.params.exact_onset,
             },
             &mut pl.hist,
@@ -360,7 +360,7 @@ macro_rules! split_ctx {
             &mut pl.bonded_trial,
             &mut pl.friction,
             &mut $res.state.dy,
-            $res.friction_orders,
+            $res.contacts.friction_orders,
         )
     }};
 }
@@ -461,7 +461,7 @@ fn parallel_kernel<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &m
             })
             .collect()
     };
-    crate::engine::par::gather(&mut res.state.dy, &res.pairs.incidence, &res.pairs.out);
+    crate::engine::par::gather(&mut res.state.dy, &res.contacts.pairs.incidence, &res.contacts.pairs.out);
     tallies.into_iter().fold(Tally::default(), Tally::merge)
 }
 
@@ -480,7 +480,7 @@ mod tests {
             testkit::bead(1, DVec3::new(d, 0.0, 0.0), DVec3::ZERO),
         ]);
         let mut res = testkit::resources(testkit::glass(None), 1e-6);
-        res.h = 0.0; // evaluate forces at the current state
+        res.clock.h = 0.0; // evaluate forces at the current state
         Drift.run(&mut world, &mut res).unwrap();
         NeighbourSearch::new(true, false).run(&mut world, &mut res).unwrap();
         Contact { rt: false, hold: false }.run(&mut world, &mut res).unwrap();
@@ -492,7 +492,7 @@ mod tests {
         assert_eq!(f0 + f1, DVec3::ZERO, "Newton's third law, exactly");
         assert_eq!(res.state.dy[0].torque, DVec3::ZERO);
         let e = 0.5 * 5.91e4 * x * x;
-        assert!((res.elastic.normal - e).abs() < 1e-9 * e, "{} vs {e}", res.elastic.normal);
+        assert!((res.energy.elastic.normal - e).abs() < 1e-9 * e, "{} vs {e}", res.energy.elastic.normal);
     }
 
     #[test]
@@ -502,16 +502,16 @@ mod tests {
             testkit::bead(1, DVec3::new(2.3e-3, 0.0, 0.0), DVec3::new(0.0, 5.0, 0.0)),
         ]);
         let mut res = testkit::resources(testkit::glass(Some(0.1)), 1e-6);
-        res.h = 0.0;
+        res.clock.h = 0.0;
         Drift.run(&mut world, &mut res).unwrap();
         NeighbourSearch::new(true, false).run(&mut world, &mut res).unwrap();
         // Mark the pair bonded: C_t u_t = 1.3 × 10 N ≫ μ_s k_n x = 0.1 × 5.91e4 × 2e-4 N.
-        res.bonds.rho0 = vec![4.6e-3];
-        res.pairs.bond[0] = 0;
-        res.pairs.bonded_trial = vec![Default::default(); res.pairs.len()];
+        res.bonds.table.rho0 = vec![4.6e-3];
+        res.contacts.pairs.bond[0] = 0;
+        res.contacts.pairs.bonded_trial = vec![Default::default(); res.contacts.pairs.len()];
         Contact { rt: false, hold: false }.run(&mut world, &mut res).unwrap();
         // The bond slot's default reading: |k_t S + C_t u_t| against μ_s k_n x.
-        let t = res.pairs.bonded_trial[0];
+        let t = res.contacts.pairs.bonded_trial[0];
         assert!(t.both > 10.0 && t.dashpot > 10.0, "{t:?}");
         assert!((t.kx - 5.91e4 * 2e-4).abs() < 1e-9);
         let mu_s = res.params.materials.by_index(0).mu_s();

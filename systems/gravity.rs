@@ -4,7 +4,7 @@
 use glam::{DQuat, DVec3};
 use serde::{Deserialize, Serialize};
 
-use super::BuildCtx;
+use super::{BuildCtx, BuildError};
 use crate::engine::error::SimError;
 use crate::engine::resources::Resources;
 use crate::engine::schedule::{Stage, System};
@@ -45,7 +45,7 @@ impl Spec {
     }
 }
 
-pub fn build(spec: &Spec, _: &BuildCtx) -> Result<Box<dyn System>, String> {
+pub fn build(spec: &Spec, _: &BuildCtx) -> Result<Box<dyn System>, BuildError> {
     if !spec.g.is_finite() {
         return Err("`g` must be finite".into());
     }
@@ -72,7 +72,7 @@ impl System for Gravity {
         Stage::Force
     }
     fn run(&mut self, _world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
-        let g = self.spec.at(res.time);
+        let g = self.spec.at(res.clock.time);
         let st = &mut res.state;
         let mut power = 0.0;
         for k in 0..st.len() {
@@ -84,7 +84,7 @@ impl System for Gravity {
                 power += f.dot(st.dy[k].vel_pred);
             }
         }
-        res.powers.gravity += power;
+        res.energy.powers.gravity += power;
         Ok(())
     }
 }

@@ -11,9 +11,12 @@
 //! 6. `fragment_label` (when asked for), then `output`.
 //!
 //! **Adding a force law** = one file here with `pub struct Spec` (its RON
-//! parameters) and `pub fn build(&Spec, &BuildCtx) -> Result<Box<dyn System>, String>`,
+//! parameters) and `pub fn build(&Spec, &BuildCtx) -> Result<Box<dyn System>, BuildError>`,
 //! plus one line in `registry!` below. Nothing else is edited: the RON
 //! variant, the schedule slot and the timer label all come from that line.
+//! A law that makes particles collide (with each other or with walls) says
+//! so on that line, `[Particles]` / `[Walls]`, so the time-step analysis
+//! resolves its collision time.
 
 // Engine systems, scheduled by the engine itself.
 pub mod assemble;
@@ -28,6 +31,26 @@ pub(crate) mod testkit;
 
 use crate::engine::schedule::System;
 
+/// Why an effect of the scene cannot be built: the message names the
+/// effect's field and what would be valid; the assembly puts the effect's
+/// place (`effects[k]`) and the file's line:column in front. Callers only
+/// report it, so it carries the sentence and nothing to match on.
+#[derive(Debug, Clone, thiserror::Error)]
+#[error("{0}")]
+pub struct BuildError(pub String);
+
+impl From<String> for BuildError {
+    fn from(m: String) -> BuildError {
+        BuildError(m)
+    }
+}
+
+impl From<&str> for BuildError {
+    fn from(m: &str) -> BuildError {
+        BuildError(m.to_owned())
+    }
+}
+
 /// What a system builder may look at.
 pub struct BuildCtx<'a> {
     pub scene: &'a crate::scene::schema::Scene,
@@ -37,7 +60,7 @@ pub struct BuildCtx<'a> {
 }
 
 macro_rules! registry {
-    ( $( $variant:ident $( ( $spec:ty ) )? => $module:ident ),* $(,)? ) => {
+    ( $( $variant:ident $( ( $spec:ty ) )? => $module:ident $( [ $( $collides:ident ),* ] )? ),* $(,)? ) => {
         $( pub mod $module; )*
 
         /// The effects a scene can name (RON enum variants). Their order here
@@ -49,7 +72,7 @@ macro_rules! registry {
 
         impl Effect {
             /// Build the system for this effect.
-            pub fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn System>, String> {
+            pub fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn System>, BuildError> {
                 let e = self;
                 $( registry!(@try e, ctx, $variant, $module $(, $spec)?); )*
                 unreachable!("every effect variant is registered")
@@ -61,6 +84,18 @@ macro_rules! registry {
                 let mut k = 0usize;
                 $( if registry!(@is e, $variant $(, $spec)?) { return k; } k += 1; )*
                 let _ = k;
+                unreachable!("every effect variant is registered")
+            }
+
+            /// The contacts whose collision times this effect brings into
+            /// play, which `Auto` and `Staged` steps must resolve: declared
+            /// on the effect's registry line, so the step never depends on
+            /// what a system is called.
+            pub fn collides(&self) -> &'static [crate::engine::schedule::Collides] {
+                let e = self;
+                $( if registry!(@is e, $variant $(, $spec)?) {
+                    return &[ $( $( crate::engine::schedule::Collides::$collides ),* )? ];
+                } )*
                 unreachable!("every effect variant is registered")
             }
 
@@ -85,8 +120,8 @@ macro_rules! registry {
 }
 
 registry! {
-    Contact => contact,
-    WallContact => wall_contact,
+    Contact => contact [Particles],
+    WallContact => wall_contact [Walls],
     Cohesion => cohesion,
     VanDerWaals(van_der_waals::Spec) => van_der_waals,
     Tether(tether::Spec) => tether,

@@ -18,7 +18,7 @@
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
-use super::BuildCtx;
+use super::{BuildCtx, BuildError};
 use crate::engine::error::SimError;
 use crate::engine::resources::Resources;
 use crate::engine::schedule::{Stage, System};
@@ -66,30 +66,30 @@ impl Spec {
 /// spring's frequency error under 1 %).
 const MIN_STEPS_PER_PERIOD: f64 = 20.0;
 
-pub fn build(spec: &Spec, ctx: &BuildCtx) -> Result<Box<dyn System>, String> {
+pub fn build(spec: &Spec, ctx: &BuildCtx) -> Result<Box<dyn System>, BuildError> {
     if !(spec.radius.is_finite() && spec.radius > 0.0) {
         return Err(format!(
             "`radius` must be the mould's inner radius, finite and > 0 m, got {}",
             spec.radius
-        ));
+        ).into());
     }
     if !(spec.k_n.is_finite() && spec.k_n > 0.0) {
         return Err(format!(
             "`k_n` must be a finite stiffness > 0 N/m, got {}",
             spec.k_n
-        ));
+        ).into());
     }
     if !(spec.axis.is_finite() && spec.axis.length() > 0.0) {
         return Err(format!(
             "`axis` must be a non-zero finite direction such as (0.0, 0.0, 1.0), got {:?}",
             spec.axis
-        ));
+        ).into());
     }
     if !spec.centre.is_finite() {
         return Err(format!(
             "`centre` must be a finite point on the axis, got {:?}",
             spec.centre
-        ));
+        ).into());
     }
     let h_max = ctx.dt.coarse_dt.unwrap_or(0.0).max(ctx.dt.dt);
     Ok(Box::new(Mould {
@@ -168,7 +168,7 @@ impl System for Mould {
                 energy += 0.5 * k * pen * pen;
             }
         }
-        res.elastic.other += energy;
+        res.energy.elastic.other += energy;
         Ok(())
     }
 }
@@ -200,7 +200,7 @@ mod tests {
         }
     }
 
-    fn try_mould(spec: &Spec, h: f64) -> Result<Box<dyn System>, String> {
+    fn try_mould(spec: &Spec, h: f64) -> Result<Box<dyn System>, BuildError> {
         let sc = scene();
         let res = testkit::resources(testkit::glass(None), h);
         build(
@@ -251,9 +251,9 @@ mod tests {
         run(&mut world, &mut res, m.as_mut(), 8000, |r| {
             let (pen, _) = m_spec.penetration(r.state.dy[0].pos, 2.4e-3);
             max_pen = max_pen.max(pen);
-            max_el = max_el.max(r.elastic.other);
+            max_el = max_el.max(r.energy.elastic.other);
             let (kt, _) = crate::engine::ledger::kinetic(r);
-            worst = worst.max((kt + r.elastic.other - e0).abs() / e0);
+            worst = worst.max((kt + r.energy.elastic.other - e0).abs() / e0);
         });
         let v = res.state.dy[0].vel;
         // Leapfrog through a contact of ~150 steps: exit speed within O((ω h)²).
@@ -273,7 +273,7 @@ mod tests {
         assert!(worst < 1e-4, "energy error {worst:e}");
         let l = crate::engine::ledger::report(&mut res);
         assert!(l.relative_residual.abs() < 1e-4, "{l:?}");
-        assert!(res.elastic.other == 0.0, "off the wall again: nothing stored");
+        assert!(res.energy.elastic.other == 0.0, "off the wall again: nothing stored");
     }
 
     #[test]
@@ -286,7 +286,7 @@ mod tests {
         let mut res = testkit::resources(testkit::glass(None), 1e-6);
         let mut m = try_mould(&spec(7.4e-3 + 1e-9), 1e-6).unwrap();
         run(&mut world, &mut res, m.as_mut(), 100, |r| {
-            assert_eq!(r.elastic.other, 0.0)
+            assert_eq!(r.energy.elastic.other, 0.0)
         });
         assert_eq!(res.state.dy[0].pos, DVec3::new(5e-3, 0.0, 0.0));
         assert_eq!(res.state.dy[1].pos, DVec3::new(0.0, 0.0, 9.0));
@@ -300,19 +300,19 @@ mod tests {
         let mut world = testkit::world(&[testkit::bead(0, x, DVec3::ZERO)]);
         let mut res = testkit::resources(testkit::glass(None), 1e-6);
         let mut m = try_mould(&spec(r0), 1e-6).unwrap();
-        res.priming = true;
-        res.h = 0.0;
+        res.clock.priming = true;
+        res.clock.h = 0.0;
         Drift.run(&mut world, &mut res).unwrap();
         m.run(&mut world, &mut res).unwrap();
         let f = res.state.dy[0].force;
         let want = -5.91e4 * pen * DVec3::new(0.6, 0.8, 0.0);
         assert!((f - want).length() < 1e-9 * want.length(), "{f:?}");
-        assert!((res.elastic.other - 0.5 * 5.91e4 * pen * pen).abs() < 1e-18);
+        assert!((res.energy.elastic.other - 0.5 * 5.91e4 * pen * pen).abs() < 1e-18);
     }
 
     #[test]
     fn bad_parameters_are_refused_with_a_reason() {
-        let err = |s: Spec| try_mould(&s, 1e-6).err().unwrap_or_default();
+        let err = |s: Spec| try_mould(&s, 1e-6).err().map(|e| e.0).unwrap_or_default();
         assert!(err(spec(0.0)).contains("`radius`"));
         assert!(err(spec(f64::NAN)).contains("`radius`"));
         assert!(
@@ -345,8 +345,8 @@ mod tests {
             let mut world = testkit::world(&[testkit::bead(0, DVec3::ZERO, DVec3::ZERO)]);
             let mut res = testkit::resources(testkit::glass(None), h);
             let mut m = try_mould(&s, h).unwrap();
-            res.priming = true;
-            res.h = 0.0;
+            res.clock.priming = true;
+            res.clock.h = 0.0;
             Drift.run(&mut world, &mut res).unwrap();
             m.run(&mut world, &mut res)
                 .err()

@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::engine::error::SimError;
 use crate::engine::resources::Resources;
-use crate::engine::schedule::{Stage, System};
+use crate::engine::schedule::{Stage, StateError, System};
 use crate::engine::sim::Cadence;
 use crate::scene::schema::StopRule;
 
@@ -48,8 +48,8 @@ impl StopWhen {
         let m = &mut self.memory;
         match &self.rule {
             StopRule::FragmentsSeparated { quiet, min_time } => {
-                res.time >= *min_time
-                    && res.time - m.last_break_time >= *quiet
+                res.clock.time >= *min_time
+                    && res.clock.time - m.last_break_time >= *quiet
                     && res.fragments.is_some()
                     && !crate::systems::fragment_label::fragments_touch(res)
             }
@@ -77,14 +77,18 @@ impl System for StopWhen {
         Stage::PostStep
     }
     fn run(&mut self, _world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
-        if res.breaks.len() > self.memory.seen_breaks {
-            self.memory.last_break_time = res.breaks.last().map_or(0.0, |b| b.time);
-            self.memory.seen_breaks = res.breaks.len();
+        if res.bonds.breaks.len() > self.memory.seen_breaks {
+            self.memory.last_break_time = res.bonds.breaks.last().map_or(0.0, |b| b.time);
+            self.memory.seen_breaks = res.bonds.breaks.len();
         }
-        if res.priming || self.log_every.due(res.step, res.time, res.h) {
+        if res.clock.priming
+            || self
+                .log_every
+                .due(res.clock.step, res.clock.time, res.clock.h)
+        {
             let fires = self.fires(res);
-            if fires && !res.priming {
-                res.stop_requested = true;
+            if fires && !res.clock.priming {
+                res.flags.stop_requested = true;
             }
         }
         Ok(())
@@ -92,8 +96,9 @@ impl System for StopWhen {
     fn save(&self) -> Option<Vec<u8>> {
         postcard::to_allocvec(&self.memory).ok()
     }
-    fn load(&mut self, state: &[u8]) -> Result<(), String> {
-        self.memory = postcard::from_bytes(state).map_err(|e| format!("stop rule state: {e}"))?;
+    fn load(&mut self, state: &[u8]) -> Result<(), StateError> {
+        self.memory =
+            postcard::from_bytes(state).map_err(StateError::decode("stop rule state: "))?;
         Ok(())
     }
 }

@@ -23,10 +23,10 @@
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
-use super::BuildCtx;
+use super::{BuildCtx, BuildError};
 use crate::engine::error::SimError;
 use crate::engine::resources::Resources;
-use crate::engine::schedule::{Stage, System};
+use crate::engine::schedule::{Stage, StateError, System};
 
 /// `Tether(stiffness: 20.0, damping: 0.02, bodies: ["layer1", "ring2"])`.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -46,18 +46,18 @@ pub struct Spec {
 /// and far from the leapfrog's stability limit ω h = 2.
 const MIN_STEPS_PER_PERIOD: f64 = 20.0;
 
-pub fn build(spec: &Spec, ctx: &BuildCtx) -> Result<Box<dyn System>, String> {
+pub fn build(spec: &Spec, ctx: &BuildCtx) -> Result<Box<dyn System>, BuildError> {
     if !(spec.stiffness.is_finite() && spec.stiffness >= 0.0) {
         return Err(format!(
             "`stiffness` must be a finite spring constant ≥ 0 N/m, got {}",
             spec.stiffness
-        ));
+        ).into());
     }
     if !(spec.damping.is_finite() && spec.damping >= 0.0) {
         return Err(format!(
             "`damping` must be a finite dashpot coefficient ≥ 0 kg/s, got {}",
             spec.damping
-        ));
+        ).into());
     }
     if spec.stiffness == 0.0 && spec.damping == 0.0 {
         return Err(
@@ -77,7 +77,7 @@ pub fn build(spec: &Spec, ctx: &BuildCtx) -> Result<Box<dyn System>, String> {
     let mut members = Vec::new();
     for (k, want) in spec.bodies.iter().enumerate() {
         if spec.bodies[..k].contains(want) {
-            return Err(format!("`bodies[{k}]`: body \"{want}\" is named twice"));
+            return Err(format!("`bodies[{k}]`: body \"{want}\" is named twice").into());
         }
         match names.iter().position(|n| n == want) {
             Some(i) => members.push(i as u32),
@@ -89,7 +89,7 @@ pub fn build(spec: &Spec, ctx: &BuildCtx) -> Result<Box<dyn System>, String> {
                     } else {
                         names.join(", ")
                     }
-                ));
+                ).into());
             }
         }
     }
@@ -195,7 +195,7 @@ impl System for Tether {
     }
     fn run(&mut self, _world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
         if self.anchors.is_none() {
-            if !res.priming {
+            if !res.clock.priming {
                 // Stepping without a priming pass only happens on resume, and
                 // `load` has restored the anchors then; anything else is a bug.
                 return Err(SimError::Other(
@@ -219,15 +219,15 @@ impl System for Tether {
             energy += 0.5 * k_s * stretch.length_squared();
             power += c * d.vel_pred.length_squared();
         }
-        res.elastic.other += energy;
-        res.powers.other_total += power;
+        res.energy.elastic.other += energy;
+        res.energy.powers.other_total += power;
         Ok(())
     }
     fn save(&self) -> Option<Vec<u8>> {
         Some(postcard::to_stdvec(&self.anchors).expect("anchors serialise"))
     }
-    fn load(&mut self, state: &[u8]) -> Result<(), String> {
-        self.anchors = postcard::from_bytes(state).map_err(|e| format!("tether anchors: {e}"))?;
+    fn load(&mut self, state: &[u8]) -> Result<(), StateError> {
+        self.anchors = postcard::from_bytes(state).map_err(StateError::decode("tether anchors: "))?;
         self.slots.clear();
         Ok(())
     }
@@ -315,7 +315,7 @@ mod tests {
             let u = r.state.dy[0].pos.x - x0.x;
             amp = amp.max(u.abs());
             if prev != 0.0 && u.signum() != prev.signum() {
-                crossings.push(r.time - h * u / (u - prev));
+                crossings.push(r.clock.time - h * u / (u - prev));
             }
             prev = u;
         });
@@ -364,8 +364,8 @@ mod tests {
         let mut max_el = 0.0f64;
         run(&mut world, &mut res, t.as_mut(), 20_000, |r| {
             let (kt, _) = crate::engine::ledger::kinetic(r);
-            worst = worst.max((kt + r.elastic.other - e0).abs() / e0);
-            max_el = max_el.max(r.elastic.other);
+            worst = worst.max((kt + r.energy.elastic.other - e0).abs() / e0);
+            max_el = max_el.max(r.energy.elastic.other);
         });
         // Leapfrog: the energy error is bounded, O((ω h)²), never drifting.
         assert!(worst < 1e-4, "relative energy error {worst:e}");
@@ -457,7 +457,7 @@ mod tests {
                 },
             ) {
                 Ok(_) => String::new(),
-                Err(e) => e,
+                Err(e) => e.0,
             }
         };
         assert!(err(-1.0, 0.0, &["held"]).contains("`stiffness`"));
@@ -489,8 +489,8 @@ mod tests {
             &sc,
             &res,
         );
-        res.priming = true;
-        res.h = 0.0;
+        res.clock.priming = true;
+        res.clock.h = 0.0;
         Drift.run(&mut world, &mut res).unwrap();
         let e = t.run(&mut world, &mut res).unwrap_err().to_string();
         assert!(e.contains("steps per period"), "{e}");

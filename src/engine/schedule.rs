@@ -44,6 +44,42 @@ pub enum Need {
     Bonds,
 }
 
+/// A kind of collision a force law resolves. The time-step analysis
+/// (`engine::timestep`) sizes `Auto` and `Staged` steps by the collision
+/// times of the kinds the scene's effects declare (the registry line in
+/// `systems/mod.rs`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Collides {
+    /// Particle–particle contacts.
+    Particles,
+    /// Particle–wall contacts.
+    Walls,
+}
+
+/// Why a system's checkpointed state does not restore.
+#[derive(Debug, thiserror::Error)]
+pub enum StateError {
+    /// The bytes do not decode as the system's state; `what` names the
+    /// state in front of the decoder's message.
+    #[error("{what}{source}")]
+    Decode {
+        what: String,
+        source: postcard::Error,
+    },
+    /// They decode, but their parts do not fit together.
+    #[error("{0}")]
+    Inconsistent(String),
+}
+
+impl StateError {
+    /// `map_err` adapter for a postcard decode of the state `what` names
+    /// (`""`: the decoder's message alone).
+    pub fn decode(what: impl Into<String>) -> impl FnOnce(postcard::Error) -> StateError {
+        let what = what.into();
+        move |source| StateError::Decode { what, source }
+    }
+}
+
 /// What a checkpoint needs of the system that writes the run's files.
 pub trait RunWriter {
     /// The run id the manifest and every stream carry.
@@ -98,7 +134,7 @@ pub trait System: Send {
         None
     }
     /// Restore what `save` returned, before `init` runs.
-    fn load(&mut self, _state: &[u8]) -> Result<(), String> {
+    fn load(&mut self, _state: &[u8]) -> Result<(), StateError> {
         Ok(())
     }
     /// The run's writer, for the system that is one (`output`): checkpoints
@@ -134,8 +170,8 @@ impl Schedule {
     }
 
     pub fn init(&mut self, world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
-        res.timers.names = self.names();
-        res.timers.nanos = vec![0; self.systems.len()];
+        res.diag.timers.names = self.names();
+        res.diag.timers.nanos = vec![0; self.systems.len()];
         for s in &mut self.systems {
             s.init(world, res)?;
         }
@@ -147,7 +183,7 @@ impl Schedule {
         for (k, s) in self.systems.iter_mut().enumerate() {
             let t0 = Instant::now();
             let r = s.run(world, res);
-            res.timers.nanos[k] += t0.elapsed().as_nanos();
+            res.diag.timers.nanos[k] += t0.elapsed().as_nanos();
             r?;
         }
         Ok(())
