@@ -13,7 +13,7 @@ pub fn make_bonds(
     members: &[BuiltParticle],
     materials: &MaterialTable,
     seed: u64,
-) -> Result<Vec<BuiltBond>, String> {
+) -> Result<Vec<BuiltBond>, crate::scene::memory::TooLarge> {
     let gap = match spec.rule {
         BondRule::Overlapping => 0.0,
         BondRule::WithinGap(g) => g,
@@ -29,8 +29,7 @@ pub fn make_bonds(
             "this bonding rule could bond up to {bound} pairs of the body's {} particles, which",
             members.len()
         ),
-    )
-    .map_err(|e| e.to_string())?;
+    )?;
     let mut out = Vec::new();
     for (i, j) in crate::engine::geom::pairs_within(&pos, &rad, gap) {
         let (a, b) = (&members[i], &members[j]);

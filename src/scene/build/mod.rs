@@ -272,7 +272,7 @@ pub fn build(s: &Scene, src: &SceneSource, loc: &Locator) -> Result<Built, Scene
                             });
                         }
                     }
-                    Err(msg) => issues.push(loc.issue(&format!("{p}.source"), msg)),
+                    Err(e) => issues.push(loc.issue(&format!("{p}.source"), e.to_string())),
                 }
             }
             BodySource::Csv(f) => {
@@ -455,7 +455,7 @@ pub fn build(s: &Scene, src: &SceneSource, loc: &Locator) -> Result<Built, Scene
                     bonds.retain(|b| !keys.contains(&(b.a, b.b)));
                     bonds.append(&mut v);
                 }
-                Err(msg) => issues.push(loc.issue(&format!("{p}.bonds"), msg)),
+                Err(e) => issues.push(loc.issue(&format!("{p}.bonds"), e.to_string())),
             }
         }
     }

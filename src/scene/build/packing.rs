@@ -10,13 +10,26 @@ pub fn sphere_mass(density: f64, r: f64) -> f64 {
     density * 4.0 / 3.0 * std::f64::consts::PI * r * r * r
 }
 
+/// Why a random packing could not be placed.
+#[derive(Debug, thiserror::Error)]
+pub enum PackError {
+    #[error("the box is smaller than one sphere")]
+    BoxTooSmall,
+    #[error(
+        "{count} spheres fill {percent:.0} % of the box; random sequential placement cannot exceed ~35 %: enlarge the box or place fewer"
+    )]
+    TooDense { count: usize, percent: f64 },
+    #[error("placed only {placed} of {count} spheres: the box is too crowded")]
+    Crowded { placed: usize, count: usize },
+}
+
 /// Sequential random placement with rejection on a cell grid. Positions are
 /// generated in cell order afterwards so ids start spatially coherent.
 pub(super) fn pack(
     pk: &PackingSpec,
     seed: u64,
     body: u64,
-) -> Result<Vec<(DVec3, f64, DVec3)>, String> {
+) -> Result<Vec<(DVec3, f64, DVec3)>, PackError> {
     let mut rng = keyed_rng(seed, 2, body);
     let n = pk.count as usize;
     let (rmin, rmax) = match pk.radius {
@@ -26,16 +39,15 @@ pub(super) fn pack(
     let lo = pk.min + DVec3::splat(rmax);
     let hi = pk.max - DVec3::splat(rmax);
     if lo.x > hi.x || lo.y > hi.y || lo.z > hi.z {
-        return Err("the box is smaller than one sphere".into());
+        return Err(PackError::BoxTooSmall);
     }
     let vol = (pk.max - pk.min).element_product();
     let sphere_vol = 4.0 / 3.0 * std::f64::consts::PI * ((rmin + rmax) / 2.0).powi(3) * n as f64;
     if sphere_vol > 0.5 * vol {
-        return Err(format!(
-            "{} spheres fill {:.0} % of the box; random sequential placement cannot exceed ~35 %: enlarge the box or place fewer",
-            n,
-            100.0 * sphere_vol / vol
-        ));
+        return Err(PackError::TooDense {
+            count: n,
+            percent: 100.0 * sphere_vol / vol,
+        });
     }
     // Occupied cells only (a sparse map): a tiny sphere in a huge box must
     // not allocate a cell per unit of volume.
@@ -52,11 +64,10 @@ pub(super) fn pack(
     while out.len() < n {
         tries += 1;
         if tries > max_tries {
-            return Err(format!(
-                "placed only {} of {} spheres: the box is too crowded",
-                out.len(),
-                n
-            ));
+            return Err(PackError::Crowded {
+                placed: out.len(),
+                count: n,
+            });
         }
         let r = if rmax > rmin {
             rng.random_range(rmin..=rmax)

@@ -42,22 +42,28 @@ struct Cols {
     material: Option<usize>,
 }
 
-fn trio(h: &Header, names: [&str; 3]) -> Result<Option<[usize; 3]>, String> {
+/// A trio of columns (vx, vy, vz or wx, wy, wz) given in part.
+#[derive(Debug, thiserror::Error)]
+#[error("columns {} come together: this header has only {}", .names.join(", "), .present.join(", "))]
+struct PartialTrio {
+    names: [&'static str; 3],
+    present: Vec<&'static str>,
+}
+
+fn trio(h: &Header, names: [&'static str; 3]) -> Result<Option<[usize; 3]>, PartialTrio> {
     let found = names.map(|n| h.col(n));
     match found {
         [Some(a), Some(b), Some(c)] => Ok(Some([a, b, c])),
         [None, None, None] => Ok(None),
-        _ => Err(format!(
-            "columns {} come together: this header has only {}",
-            names.join(", "),
-            names
+        _ => Err(PartialTrio {
+            names,
+            present: names
                 .iter()
                 .zip(found)
                 .filter(|(_, f)| f.is_some())
                 .map(|(n, _)| *n)
-                .collect::<Vec<_>>()
-                .join(", ")
-        )),
+                .collect(),
+        }),
     }
 }
 
@@ -126,7 +132,7 @@ pub(super) fn read(
                             None
                         }
                     }
-                    (Err(m), _) | (_, Err(m)) => Some(m),
+                    (Err(m), _) | (_, Err(m)) => Some(m.to_string()),
                 }
             };
             if let Some(m) = problem {
