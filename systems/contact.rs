@@ -304,7 +304,8 @@ impl Ctx<'_> {
     }
 
     /// `contact_onset: Exact` for pair k whose surfaces are apart: the part
-    /// of the kick in which they overlap, if any (the pair's normal force only).
+    /// of the kick in which they overlap, if any (the normal force and the
+    /// tangential dashpot; no spring history is kept).
     #[inline(never)]
     fn apart<const LEDGER: bool>(&self, k: usize, di: &Dyn, dj: &Dyn, tally: &mut Tally) -> Option<Hit> {
         let [ri, rj] = self.radii[k];

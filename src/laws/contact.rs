@@ -568,6 +568,8 @@ pub fn evaluate_apart(
             e.f += f_t;
             e.m_i = g.l_i * n.cross(f_t);
             e.m_j = g.l_j * n.cross(f_t);
+            // Booked as dashpot loss even when the cap binds: a pair apart
+            // has no spring whose slip could carry it.
             e.p_tangential_damping = f_t.dot(u_t);
         }
     }

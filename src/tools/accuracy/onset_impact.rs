@@ -16,15 +16,15 @@ use super::*;
 const AIM_SPREAD: f64 = 1e-4;
 
 /// How far apart two ensemble means may be, in standard errors of their
-/// difference, and still count as the same: |z| > 3 happens by chance in
-/// 0.3 % of comparisons of one quantity.
+/// difference, and still count as the same: for normally distributed means
+/// |z| > 3 happens by chance in 0.3 % of comparisons of one quantity.
 pub(super) const SAME_WITHIN_SE: f64 = 3.0;
 
 pub(super) fn part_onset_impact(ctx: &mut Ctx) -> Res<PartOut> {
     let readings: [(&str, Option<(&str, &str)>); 2] = [
         ("the scene's bond reading", None),
         (
-            "`after_break: ContactRadiiLater` (a reading that shatters the target)",
+            "`after_break: ContactRadiiLater` (on the shipped impact it shatters the target)",
             Some(("materials.glass.bond", "(after_break: ContactRadiiLater)")),
         ),
     ];
@@ -32,7 +32,7 @@ pub(super) fn part_onset_impact(ctx: &mut Ctx) -> Res<PartOut> {
     let _ = writeln!(
         md,
         "`Step` (the old default) against `Exact` (the default) on `{}` as shipped, \
-         and with a broken pair's contact radii applied only after it separates, which shatters the target and so spreads the outcome. \
+         and with a broken pair's contact radii applied only after it separates (which shatters the shipped target and so spreads the outcome). \
          The aim is jittered by ±{} on each axis, the same draws for both schemes. \
          The schemes count as the same when every mean (M_lr/M_t, fragments, A) differs by at most {SAME_WITHIN_SE} standard errors of the difference.\n",
         ctx.imp.path.display(),

@@ -189,16 +189,22 @@ pub(super) fn recommend(stored: &BTreeMap<String, Value>) -> String {
                 }
             }
             // The floor follows from the measured errors, whichever onset scheme the part ran.
-            let floor = rows
-                .iter()
-                .filter(|r| f(&r["eps_worst"]) <= 0.1)
-                .map(|r| f(&r["nominal"]))
-                .fold(f64::INFINITY, f64::min);
-            if floor.is_finite() {
-                let _ = write!(
-                    md,
-                    " {floor:.0} steps per collision is the floor for a 10 % per-collision restitution budget."
-                );
+            // The smallest setting from which every finer one stays within 10 %.
+            let within: Vec<bool> = rows.iter().map(|r| f(&r["eps_worst"]) <= 0.1).collect();
+            let from = (0..rows.len()).find(|&k| within[k..].iter().all(|&w| w));
+            if let Some(k) = from {
+                let n = f(&rows[k]["nominal"]);
+                if k == 0 {
+                    let _ = write!(
+                        md,
+                        " Every tested setting, down to {n:.0} steps per collision, keeps the worst restitution error within 10 %."
+                    );
+                } else {
+                    let _ = write!(
+                        md,
+                        " {n:.0} steps per collision is the floor for a 10 % per-collision restitution budget."
+                    );
+                }
             }
             md.push('\n');
         }
@@ -254,7 +260,7 @@ pub(super) fn recommend(stored: &BTreeMap<String, Value>) -> String {
                 md,
                 "- **{}**: over ±{} aim ensembles, {same} of {} bond readings give the same M_lr/M_t, fragment and A distributions with `Step` and `Exact` (means within {} standard errors); `Exact` costs {} of `Step` per impact run.",
                 if same == readings.len() {
-                    "The impact outcome does not depend on the onset scheme"
+                    "No effect of the onset scheme on the impact outcome was detected"
                 } else {
                     "The impact outcome depends on the onset scheme for some readings"
                 },
@@ -263,7 +269,14 @@ pub(super) fn recommend(stored: &BTreeMap<String, Value>) -> String {
                 super::onset_impact::SAME_WITHIN_SE,
                 readings
                     .iter()
-                    .map(|r| format!("{:.2}×", f(&r["cost_ratio"])))
+                    .map(|r| {
+                        let c = f(&r["cost_ratio"]);
+                        if c.is_finite() {
+                            format!("{c:.2}×")
+                        } else {
+                            "—".to_string()
+                        }
+                    })
                     .collect::<Vec<_>>()
                     .join(" and "),
             );

@@ -423,15 +423,11 @@ pub(super) fn part_steps(ctx: &mut Ctx) -> Res<PartOut> {
     {
         let order = |e1: f64, e2: f64| (e1 / e2).ln() / (b.spc / a.spc).ln();
         let eps_order = order(a.eps_worst, b.eps_worst);
-        // The scheme in play decides the order, so the text reads it off the measurement.
-        let why = if eps_order < 1.5 {
-            "first order, set by the dashpot switching on and off between steps, as with `contact_onset: Step`"
-        } else {
-            "second order: the default `contact_onset: Exact` integrates onset and release, and what is left is the leapfrog's own error"
-        };
+        // Every run here takes the default onset; the order is read off the measurement.
+        let why = "with the default `contact_onset: Exact`; part 1b sets `Step` beside it";
         let _ = writeln!(
             md,
-            "- From {:.0} to {:.0} steps per collision the worst ε_n error falls {:.0}× (observed order {eps_order:.2}: {why}), \
+            "- From {:.0} to {:.0} steps per collision the worst ε_n error falls {:.0}× (observed order {eps_order:.2}, {why}), \
              the bond period error {:.0}× (order {:.2}), the gas energy error {:.0}× (order {:.2}); the cost grows {:.0}× (gas).",
             a.spc,
             b.spc,
@@ -453,10 +449,12 @@ pub(super) fn part_steps(ctx: &mut Ctx) -> Res<PartOut> {
         md,
         "- The worst ε_n error is within ±2αh (the bound of a first-order onset) at {within} of {} settings. {}",
         rows.len(),
-        if spread > 2.0 {
-            "The mean error is far smaller than the worst case, because onset and release errors of opposite sign average out over phases."
+        if spread > 5.0 {
+            "The mean error is far smaller than the worst case, because onset and release errors of opposite sign average out over phases.".to_string()
+        } else if spread < 1.5 {
+            "The worst and mean errors nearly coincide at every setting (worst/mean < 1.5): the error hardly depends on where in a step the contact starts.".to_string()
         } else {
-            "The worst and mean errors nearly coincide at every setting (worst/mean ≤ 2): the error no longer depends on where in a step the contact starts."
+            format!("The worst error is at most {spread:.1}× the mean.")
         }
     );
     let bond_fit = rows
