@@ -336,37 +336,38 @@ fn discrimination_report_sets_the_readings_side_by_side() {
         ),
     )
     .unwrap();
-    let plates = dir.join("plates.ron");
-    std::fs::write(
-        &plates,
-        format!(
-            r#"Sweep(
-    name: "discrimination plates test",
+    // Brazilian sweeps share the fast plate settings; `set` adds to them.
+    let plate_sweep = |file: &str, name: &str, set: &str, params: &str| {
+        let path = dir.join(file);
+        std::fs::write(
+            &path,
+            format!(
+                r#"Sweep(
+    name: "{name}",
     base: "{base}",
-    set: ["walls[0].velocity=(0.0, 0.0, -2e-2)", "walls[1].velocity=(0.0, 0.0, 2e-2)",
+    set: [{set}"walls[0].velocity=(0.0, 0.0, -2e-2)", "walls[1].velocity=(0.0, 0.0, 2e-2)",
           "run.duration=Time(0.025)", "run.log_interval=Time(2.5e-5)"],
-    params: Product([{readings}]),
+    params: {params},
 )"#,
-            base = scenes().join("brazilian/brazilian.ron").display(),
-        ),
-    )
-    .unwrap();
+                base = scenes().join("brazilian/brazilian.ron").display(),
+            ),
+        )
+        .unwrap();
+        path
+    };
+    let plates = plate_sweep(
+        "plates.ron",
+        "discrimination plates test",
+        "",
+        &format!("Product([{readings}])"),
+    );
     // A sweep of one reading that names it in `set`, not as a parameter.
-    let solo = dir.join("solo.ron");
-    std::fs::write(
-        &solo,
-        format!(
-            r#"Sweep(
-    name: "discrimination one named reading",
-    base: "{base}",
-    set: ["name=\"solo\"", "walls[0].velocity=(0.0, 0.0, -2e-2)", "walls[1].velocity=(0.0, 0.0, 2e-2)",
-          "run.duration=Time(0.025)", "run.log_interval=Time(2.5e-5)"],
-    params: Param(path: "run.seed", values: [7]),
-)"#,
-            base = scenes().join("brazilian/brazilian.ron").display(),
-        ),
-    )
-    .unwrap();
+    let solo = plate_sweep(
+        "solo.ron",
+        "discrimination one named reading",
+        r#""name=\"solo\"", "#,
+        r#"Param(path: "run.seed", values: [7])"#,
+    );
     let study = dir.join("study");
     for (file, sub) in [
         (&impact, "impact1"),

@@ -53,7 +53,8 @@ pub(super) fn part_onset_impact(ctx: &mut Ctx) -> Res<PartOut> {
         };
         let mut cases = Vec::new();
         for scheme in ["Step", "Exact"] {
-            let text = set_onset(&base, scheme)?;
+            // Named explicitly, so the comparison does not depend on the default.
+            let text = super::runs::set_path(&base, "run.contact_onset", scheme)?;
             let runs = ctx.ensemble_jittered(&text, AIM_SPREAD)?;
             cases.push(Case::new(format!("`{scheme}`"), runs));
         }
@@ -91,9 +92,4 @@ pub(super) fn part_onset_impact(ctx: &mut Ctx) -> Res<PartOut> {
         markdown: md,
         facts: json!({ "jitter": AIM_SPREAD, "readings": facts }),
     })
-}
-
-/// `run.contact_onset` set explicitly, so the comparison does not depend on the default.
-fn set_onset(text: &str, scheme: &str) -> Res<String> {
-    super::runs::set_path(text, "run.contact_onset", scheme)
 }
