@@ -73,29 +73,53 @@ impl System for Drift {
                 torque: DVec3::ZERO,
             };
         };
-        if res.params.parallel {
+        // The neighbour lists' rebuild test, measured here while the new
+        // positions are in registers.
+        let refs = &res.contacts.ref_pos;
+        let measure = refs.len() == st.dy.len();
+        let chunk = |d: &mut [Dyn], old: &[Dyn], im: &[f64], ii: &[f64], first: usize| -> f64 {
+            let mut moved = 0.0;
+            for k in 0..d.len() {
+                step(&mut d[k], &old[k], im[k], ii[k]);
+                if measure {
+                    moved = max_nan(moved, (d[k].pos - refs[first + k]).length_squared());
+                }
+            }
+            moved
+        };
+        let moved = if res.params.parallel {
             st.dy
                 .par_chunks_mut(CHUNK)
                 .zip(st.dy_prev.par_chunks(CHUNK))
                 .zip(st.inv_mass.par_chunks(CHUNK))
                 .zip(st.inv_inertia.par_chunks(CHUNK))
-                .for_each(|(((d, old), im), ii)| {
-                    for k in 0..d.len() {
-                        step(&mut d[k], &old[k], im[k], ii[k]);
-                    }
-                });
+                .enumerate()
+                .map(|(c, (((d, old), im), ii))| chunk(d, old, im, ii, c * CHUNK))
+                .reduce(|| 0.0, max_nan)
         } else {
-            for k in 0..st.dy.len() {
-                step(
-                    &mut st.dy[k],
-                    &st.dy_prev[k],
-                    st.inv_mass[k],
-                    st.inv_inertia[k],
-                );
-            }
-        }
+            let n = st.dy.len();
+            chunk(
+                &mut st.dy,
+                &st.dy_prev[..n],
+                &st.inv_mass[..n],
+                &st.inv_inertia[..n],
+                0,
+            )
+        };
+        res.contacts.moved_sq = if measure { moved } else { f64::INFINITY };
         res.walls.advance(h);
         res.clock.time += h;
         Ok(())
+    }
+}
+
+/// The larger of two non-negative numbers, NaN if either is: unlike
+/// `f64::max` it keeps a NaN, and like it the result does not depend on the
+/// order of a reduction, so threads cannot change the rebuild schedule.
+fn max_nan(a: f64, b: f64) -> f64 {
+    if a.is_nan() || b.is_nan() {
+        f64::NAN
+    } else {
+        a.max(b)
     }
 }

@@ -2,11 +2,13 @@
 //! optionally turning about an axis over time (a tilt ramp, for incline tests).
 
 use glam::{DQuat, DVec3};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::{BuildCtx, BuildError};
 use crate::engine::error::SimError;
-use crate::engine::resources::Resources;
+use crate::engine::par::CHUNK;
+use crate::engine::resources::{Dyn, Resources};
 use crate::engine::schedule::{Stage, System};
 
 /// `Gravity(g: (0.0, 0.0, -9.81))`, optionally `tilt: (axis: (0, 1, 0), angle: 0.3, duration: 0.01)`.
@@ -74,16 +76,37 @@ impl System for Gravity {
     fn run(&mut self, _world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
         let g = self.spec.at(res.clock.time);
         let st = &mut res.state;
-        let mut power = 0.0;
-        for k in 0..st.len() {
-            // Driven particles absorb any force; gravity on them would only
-            // pollute the work they do on the others.
-            if st.inv_mass[k] > 0.0 {
-                let f = g * st.mass[k];
-                st.dy[k].force += f;
-                power += f.dot(st.dy[k].vel_pred);
+        let chunk = |d: &mut [Dyn], m: &[f64], im: &[f64]| -> f64 {
+            let mut power = 0.0;
+            for k in 0..d.len() {
+                // Driven particles absorb any force; gravity on them would only
+                // pollute the work they do on the others.
+                if im[k] > 0.0 {
+                    let f = g * m[k];
+                    d[k].force += f;
+                    power += f.dot(d[k].vel_pred);
+                }
             }
-        }
+            power
+        };
+        // The power is summed per CHUNK and folded in chunk order on both
+        // paths, so the thread count cannot change its bits.
+        let power = if res.params.parallel {
+            let parts: Vec<f64> = st
+                .dy
+                .par_chunks_mut(CHUNK)
+                .zip(st.mass.par_chunks(CHUNK))
+                .zip(st.inv_mass.par_chunks(CHUNK))
+                .map(|((d, m), im)| chunk(d, m, im))
+                .collect();
+            parts.into_iter().fold(0.0, |a, b| a + b)
+        } else {
+            st.dy
+                .chunks_mut(CHUNK)
+                .zip(st.mass.chunks(CHUNK))
+                .zip(st.inv_mass.chunks(CHUNK))
+                .fold(0.0, |a, ((d, m), im)| a + chunk(d, m, im))
+        };
         res.energy.powers.gravity += power;
         Ok(())
     }

@@ -36,13 +36,12 @@ impl System for Kick {
             let mut p = 0.0;
             for k in 0..d.len() {
                 let x = &mut d[k];
-                if bad.is_none()
-                    && !(x.pos.is_finite()
-                        && x.vel.is_finite()
-                        && x.force.is_finite()
-                        && x.torque.is_finite()
-                        && x.omega.is_finite())
-                {
+                // v·0 is 0 for a finite v and NaN otherwise, and a sum of
+                // zeros cannot overflow: one branch-free test per particle
+                // instead of fifteen short-circuited ones.
+                let zero =
+                    x.pos * 0.0 + x.vel * 0.0 + x.force * 0.0 + x.torque * 0.0 + x.omega * 0.0;
+                if bad.is_none() && zero.element_sum() != 0.0 {
                     bad = Some(first + k);
                 }
                 if im[k] == 0.0 {

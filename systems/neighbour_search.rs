@@ -28,8 +28,8 @@ use crate::engine::schedule::{Stage, System};
 use crate::engine::walls::WallShape;
 
 pub struct NeighbourSearch {
-    /// Positions and wall points at the last rebuild.
-    ref_pos: Vec<DVec3>,
+    /// Wall points at the last rebuild (the particles' are
+    /// `Contacts::ref_pos`, which `drift` measures against).
     ref_wall: Vec<DVec3>,
     /// Wall angles at the last rebuild.
     ref_angle: Vec<f64>,
@@ -46,7 +46,6 @@ pub struct NeighbourSearch {
 impl NeighbourSearch {
     pub fn new(pairs: bool, walls: bool) -> NeighbourSearch {
         NeighbourSearch {
-            ref_pos: Vec::new(),
             ref_wall: Vec::new(),
             ref_angle: Vec::new(),
             walls,
@@ -95,29 +94,16 @@ impl System for NeighbourSearch {
 impl NeighbourSearch {
     fn needs_rebuild(&self, res: &Resources) -> bool {
         let st = &res.state;
-        if self.ref_pos.len() != st.len()
+        if res.contacts.ref_pos.len() != st.len()
             || self.ref_wall.len() != res.walls.len()
             || self.ref_angle.len() != res.walls.len()
         {
             return true;
         }
         let limit = 0.25 * res.params.skin * res.params.skin;
-        // max of non-negative floats is exact and order-free, so a parallel
-        // reduction here cannot change the rebuild schedule.
-        let moved = if res.params.parallel {
-            st.dy
-                .par_iter()
-                .zip(self.ref_pos.par_iter())
-                .map(|(d, r)| (d.pos - *r).length_squared())
-                .reduce(|| 0.0, f64::max)
-        } else {
-            st.dy
-                .iter()
-                .zip(&self.ref_pos)
-                .map(|(d, r)| (d.pos - *r).length_squared())
-                .fold(0.0, f64::max)
-        };
+        // `drift` measured the displacements (NaN-preserving, order-free).
         // A NaN displacement also forces a rebuild; the kick's guard then reports it.
+        let moved = res.contacts.moved_sq;
         if moved > limit || moved.is_nan() {
             return true;
         }
@@ -162,13 +148,15 @@ impl NeighbourSearch {
             let old = std::mem::take(&mut res.contacts.wall_pairs);
             res.contacts.wall_pairs = merge_wall_pairs(new, old, res);
         }
-        self.ref_pos.clear();
-        self.ref_pos.extend(res.state.dy.iter().map(|d| d.pos));
+        let mut ref_pos = std::mem::take(&mut res.contacts.ref_pos);
+        ref_pos.clear();
+        ref_pos.extend(res.state.dy.iter().map(|d| d.pos));
+        res.contacts.ref_pos = ref_pos;
         self.ref_wall.clear();
         self.ref_wall.extend_from_slice(&res.walls.point);
         self.ref_angle.clear();
         self.ref_angle.extend_from_slice(&res.walls.angle);
-        debug_assert_eq!(self.ref_pos.len(), n);
+        debug_assert_eq!(res.contacts.ref_pos.len(), n);
     }
 
     /// Candidate (i, j) slot pairs with i < j, sorted by (i, j) — which is
@@ -470,6 +458,7 @@ fn merge_wall_pairs(new: Vec<(u32, u16)>, old: WallPairList, res: &Resources) ->
         } else {
             Vec::new()
         },
+        at: vec![DVec3::ZERO; p],
     };
     // Old entries are matched by (particle id, wall), never by slot: slots
     // change when the particle set changes.

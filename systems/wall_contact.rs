@@ -73,6 +73,7 @@ fn run<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &mut Resources
     let mut hist = std::mem::take(&mut res.contacts.wall_pairs.hist);
     let mut out = std::mem::take(&mut res.contacts.wall_pairs.out);
     let mut friction = std::mem::take(&mut res.contacts.wall_pairs.friction);
+    let mut at = std::mem::take(&mut res.contacts.wall_pairs.at);
     let wl = &res.contacts.wall_pairs;
     let st = &res.state;
     let ws = &res.walls;
@@ -222,7 +223,7 @@ fn run<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &mut Resources
     };
     let n = hist.len();
     // Contact points, for the torque on each wall.
-    let mut at = vec![DVec3::ZERO; n];
+    at.resize(n, DVec3::ZERO);
     let tally = if res.params.parallel && n > CHUNK {
         let mut fr: Vec<Option<&mut [FrictionOrder]>> = if want_orders {
             friction.chunks_mut(CHUNK).map(Some).collect()
@@ -285,5 +286,6 @@ fn run<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &mut Resources
     wl.hist = hist;
     wl.out = out;
     wl.friction = friction;
+    wl.at = at;
     tally
 }

@@ -234,6 +234,9 @@ pub struct WallPairList {
     /// Force and torque on the particle.
     pub out: Vec<PairOut>,
     pub friction: Vec<FrictionOrder>,
+    /// Contact points of this step (for the torque on each wall): kept
+    /// between steps so the wall kernel allocates nothing per step.
+    pub at: Vec<DVec3>,
 }
 
 impl WallPairList {
@@ -655,6 +658,14 @@ pub struct Contacts {
     pub contact_radii_pending: BTreeMap<u64, [f64; 2]>,
     /// Rolling / twisting constant-torque orders are written by the contact kernels this step.
     pub friction_orders: bool,
+    /// Particle positions at the last neighbour rebuild (`neighbour_search`
+    /// sets them; empty until its first rebuild, and after a restart).
+    pub ref_pos: Vec<DVec3>,
+    /// The largest squared displacement from `ref_pos`, as `drift` left it
+    /// (NaN if any displacement is NaN; ∞ when `ref_pos` does not match the
+    /// particles). `drift` measures it in its own pass over the particles,
+    /// so the rebuild test costs no pass (nor, with threads, fork–join) of its own.
+    pub moved_sq: f64,
 }
 
 /// The bonds and the record of their failures.
