@@ -23,9 +23,7 @@ use crate::laws::contact::{
 };
 use crate::engine::error::SimError;
 use crate::engine::par::CHUNK;
-use crate::engine::resources::{
-    ContactHistory, Dyn, FrictionOrder, Incidence, NO_BOND, PairOut, Resources,
-};
+use crate::engine::resources::{ContactHistory, Dyn, FrictionOrder, NO_BOND, PairOut, Resources};
 use crate::engine::schedule::{Need, Stage, System};
 
 /// `Contact` takes no parameters: the laws come from the material pairs.
@@ -360,7 +358,6 @@ macro_rules! split_ctx {
             },
             &mut pl.hist,
             &mut pl.out,
-            &mut pl.own,
             &mut pl.bonded_trial,
             &mut pl.friction,
             &mut $res.state.dy,
@@ -377,55 +374,18 @@ fn kernel<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &mut Resour
     }
 }
 
-/// Particles per block of the pair list. Both kernels walk the list in
-/// blocks of the pairs whose i side lies in one such run of particles, and
-/// tally per block: a constant, so the split never depends on the pool.
-const BLOCK: usize = 256;
-
-/// Where each block's pairs start (`BLOCK`-particle runs of the i side; the
-/// list is sorted by i), with the end of the list last.
-fn block_starts(i: &[u32], n_particles: usize) -> Vec<usize> {
-    let mut s: Vec<usize> = (0..n_particles.div_ceil(BLOCK))
-        .map(|b| i.partition_point(|&x| (x as usize) < b * BLOCK))
-        .collect();
-    s.push(i.len());
-    s
-}
-
-/// The force and torque particle `i` gets from its own run of pairs (those
-/// it is the i side of), summed in pair order before they are added to it.
-/// Both kernels add the same numbers in the same order: first the pairs in
-/// which the particle is the j side (all come earlier in key order), one by
-/// one, then its run's sum. Keeping the run's sum in registers spares the
-/// serial kernel a read-modify-write of particle i per pair, and the
-/// parallel one half of its per-particle gather.
-#[derive(Clone, Copy, Default)]
-struct Run {
-    f: DVec3,
-    m: DVec3,
-}
-
 fn serial<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &mut Resources) -> Tally {
-    let np = res.state.len();
-    let (ctx, hist, _out, _own, trials, friction, dy, want_orders) = split_ctx!(res);
+    let (ctx, hist, _out, trials, friction, dy, want_orders) = split_ctx!(res);
     let n = hist.len();
     let ctx = ctx.sub(0, n);
-    let starts = block_starts(ctx.i, np);
+    // Tallied per CHUNK of pairs and folded in chunk order, as the parallel
+    // kernel does, so the two paths give the same sums to the bit and which
+    // one runs can depend on the thread count.
     let mut total = Tally::default();
-    for w in starts.windows(2) {
+    for c in 0..n.div_ceil(CHUNK) {
         let mut tally = Tally::default();
-        let mut cur = usize::MAX;
-        let mut run = Run::default();
-        for k in w[0]..w[1] {
+        for k in c * CHUNK..((c + 1) * CHUNK).min(n) {
             let (i, j) = (ctx.i[k] as usize, ctx.j[k] as usize);
-            if i != cur {
-                if cur != usize::MAX {
-                    dy[cur].force += run.f;
-                    dy[cur].torque += run.m;
-                }
-                cur = i;
-                run = Run::default();
-            }
             // Shared borrows end with the call, so the scatter below needs no copies.
             let hit = ctx.eval::<RT, LEDGER, HOLD>(k, &dy[i], &dy[j], &mut hist[k], &mut tally);
             match hit {
@@ -436,9 +396,10 @@ fn serial<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &mut Resour
                     if want_orders {
                         friction[k] = hit.order;
                     }
+                    // Scatter in pair order: each particle receives its pairs in ascending key order.
                     let o = hit.out;
-                    run.f += o.f;
-                    run.m += o.m_i;
+                    dy[i].force += o.f;
+                    dy[i].torque += o.m_i;
                     dy[j].force -= o.f;
                     dy[j].torque += o.m_j;
                 }
@@ -452,80 +413,39 @@ fn serial<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &mut Resour
                 }
             }
         }
-        if cur != usize::MAX {
-            dy[cur].force += run.f;
-            dy[cur].torque += run.m;
-        }
         total = total.merge(tally);
     }
     total
 }
 
-/// One block's mutable per-pair outputs in the parallel kernel.
-type BlockOut<'a> = (
-    &'a mut [ContactHistory],
-    &'a mut [PairOut],
-    Option<&'a mut [BondedTrial]>,
-    Option<&'a mut [FrictionOrder]>,
-);
-
-/// Cut `v` at the block starts (None for every block when it is empty).
-fn cut<'a, T>(mut v: &'a mut [T], starts: &[usize]) -> Vec<Option<&'a mut [T]>> {
-    if v.is_empty() {
-        return starts.windows(2).map(|_| None).collect();
-    }
-    starts
-        .windows(2)
-        .map(|w| {
-            let (a, rest) = std::mem::take(&mut v).split_at_mut(w[1] - w[0]);
-            v = rest;
-            Some(a)
-        })
-        .collect()
-}
-
 fn parallel_kernel<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &mut Resources) -> Tally {
-    let np = res.state.len();
-    res.contacts.pairs.own.resize(np, PairOut::default());
     let tallies: Vec<Tally> = {
-        let (ctx, hist, out, own, trials, friction, dy, want_orders) = split_ctx!(res);
+        let (ctx, hist, out, trials, friction, dy, want_orders) = split_ctx!(res);
         let dy: &[Dyn] = dy;
-        let starts = block_starts(ctx.i, np);
-        let friction: &mut [FrictionOrder] = if want_orders { friction } else { &mut [] };
-        let blocks: Vec<BlockOut> = cut(hist, &starts)
-            .into_iter()
-            .zip(cut(out, &starts))
-            .zip(cut(trials, &starts).into_iter().zip(cut(friction, &starts)))
-            .map(|((h, o), (tr, fr))| (h.unwrap_or_default(), o.unwrap_or_default(), tr, fr))
-            .collect();
-        blocks
-            .into_par_iter()
-            .zip(own.par_chunks_mut(BLOCK))
+        // Only scenes with bonds keep trial records (one per pair).
+        let mut tr_chunks = trials.chunks_mut(CHUNK).map(Some).collect::<Vec<_>>();
+        tr_chunks.resize_with(hist.len().div_ceil(CHUNK), || None);
+        let mut fr_chunks = if want_orders {
+            friction.chunks_mut(CHUNK).map(Some).collect::<Vec<_>>()
+        } else {
+            Vec::new()
+        };
+        fr_chunks.resize_with(hist.len().div_ceil(CHUNK), || None);
+        hist.par_chunks_mut(CHUNK)
+            .zip(out.par_chunks_mut(CHUNK))
+            .zip(tr_chunks.into_par_iter())
+            .zip(fr_chunks.into_par_iter())
             .enumerate()
-            .map(|(b, ((h, o, mut tr, mut fr), own))| {
+            .map(|(c, (((h, o), mut tr), mut fr))| {
                 let mut t = Tally::default();
-                let base = starts[b];
                 let n = h.len();
-                let ctx = ctx.sub(base, n);
+                let ctx = ctx.sub(c * CHUNK, n);
                 let o = &mut o[..n];
-                let mut cur = usize::MAX;
-                let mut run = Run::default();
                 for q in 0..n {
                     let (i, j) = (ctx.i[q] as usize, ctx.j[q] as usize);
-                    if i != cur {
-                        if cur != usize::MAX {
-                            own[cur - b * BLOCK] = PairOut { f: run.f, m_i: run.m, m_j: DVec3::ZERO };
-                        }
-                        cur = i;
-                        run = Run::default();
-                    }
                     let hit = ctx.eval::<RT, LEDGER, HOLD>(q, &dy[i], &dy[j], &mut h[q], &mut t);
                     let (po, trial, order) = match hit {
-                        Some(hit) => {
-                            run.f += hit.out.f;
-                            run.m += hit.out.m_i;
-                            (hit.out, hit.trial, hit.order)
-                        }
+                        Some(hit) => (hit.out, hit.trial, hit.order),
                         None => (PairOut::default(), BondedTrial::default(), FrictionOrder::default()),
                     };
                     o[q] = po;
@@ -538,46 +458,12 @@ fn parallel_kernel<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &m
                         f[q] = order;
                     }
                 }
-                if cur != usize::MAX {
-                    own[cur - b * BLOCK] = PairOut { f: run.f, m_i: run.m, m_j: DVec3::ZERO };
-                }
                 t
             })
             .collect()
     };
-    let pl = &res.contacts.pairs;
-    gather_runs(&mut res.state.dy, &pl.incidence, &pl.out, &pl.own);
+    crate::engine::par::gather(&mut res.state.dy, &res.contacts.pairs.incidence, &res.contacts.pairs.out);
     tallies.into_iter().fold(Tally::default(), Tally::merge)
-}
-
-/// Per-particle sums after the parallel kernel, in the serial kernel's
-/// order: the pairs the particle is the j side of (they lead its incidence
-/// list, being earlier in key order), then its own run's sum if it has a run.
-fn gather_runs(dy: &mut [Dyn], inc: &Incidence, outs: &[PairOut], own: &[PairOut]) {
-    dy.par_chunks_mut(CHUNK).enumerate().for_each(|(c, dys)| {
-        for (q, d) in dys.iter_mut().enumerate() {
-            let p = c * CHUNK + q;
-            let (a, b) = (inc.start[p] as usize, inc.start[p + 1] as usize);
-            let mut f = d.force;
-            let mut m = d.torque;
-            let mut has_run = false;
-            for &e in &inc.entries[a..b] {
-                if e & 1 == 0 {
-                    has_run = true;
-                    break;
-                }
-                let o = &outs[(e >> 1) as usize];
-                f -= o.f;
-                m += o.m_j;
-            }
-            if has_run {
-                f += own[p].f;
-                m += own[p].m_i;
-            }
-            d.force = f;
-            d.torque = m;
-        }
-    });
 }
 
 #[cfg(test)]

@@ -344,7 +344,6 @@ fn merge_pairs(new: Vec<(u32, u32)>, old: PairList, res: &Resources) -> PairList
             Vec::new()
         },
         incidence: Incidence::default(),
-        own: Vec::new(),
         generation: old.generation + 1,
     };
     let mut o = 0usize;

@@ -196,9 +196,6 @@ pub struct PairList {
     pub bond: Vec<u32>,
     pub hist: Vec<ContactHistory>,
     pub out: Vec<PairOut>,
-    /// Per particle, the sum over the pairs it is the i side of (`f`, `m_i`),
-    /// written by the parallel contact kernel and read by its gather.
-    pub own: Vec<PairOut>,
     /// Bonded pairs: the trial tangential forces and normal forces the bond
     /// slot's shear test reads, written by the contact kernel and judged by
     /// `bond_break` once the bond's own force is known. Empty in scenes
