@@ -123,3 +123,23 @@ fn max_nan(a: f64, b: f64) -> f64 {
         a.max(b)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::max_nan;
+
+    #[test]
+    fn a_nan_displacement_survives_the_reduction_in_any_order() {
+        // `f64::max` would drop it, and a NaN position would then not force
+        // the rebuild that reports it.
+        for v in [
+            [f64::NAN, 1.0, 0.0],
+            [1.0, f64::NAN, 0.0],
+            [0.0, 1.0, f64::NAN],
+        ] {
+            assert!(v.iter().copied().fold(0.0, max_nan).is_nan(), "{v:?}");
+            assert!(v.iter().rev().copied().fold(0.0, max_nan).is_nan(), "{v:?}");
+        }
+        assert_eq!([0.5, 2.0, 1.0].into_iter().fold(0.0, max_nan), 2.0);
+    }
+}

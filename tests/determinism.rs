@@ -190,3 +190,53 @@ fn serial_and_parallel_paths_give_the_same_ledger_bit_for_bit() {
     assert_eq!(one.1, forced_parallel.1);
     assert!(one.0 == forced_serial.0 && one.0 == forced_parallel.0);
 }
+
+/// A bed of 3000 (three particle chunks) with the energy ledger on: the
+/// chunked gravity pass (its power too) and the displacement test `drift`
+/// makes for the neighbour lists give the same bits on either path and
+/// any thread count.
+fn run_ledger_bed(threads: usize, parallel: Option<bool>) -> (String, String, u64) {
+    sinter::cli::with_threads(Some(threads), || {
+        let mut s = common::sim_with(
+            &sinter::tools::bench::bed_scene(3000, false),
+            &["bodies[0].source.speed=2.0", "run.energy_ledger=true"],
+        );
+        if let Some(p) = parallel {
+            s.res.params.parallel = p;
+        }
+        s.prime().unwrap();
+        for _ in 0..300 {
+            s.step().unwrap();
+        }
+        let rebuilds = s.res.diag.neighbour_rebuilds;
+        let l = sinter::engine::ledger::report(&mut s.res);
+        assert!(l.work_gravity.abs() > 0.0, "gravity must do work");
+        (
+            particles_csv(&s.res, &ParticleExtras::default()),
+            format!("{l:?}"),
+            rebuilds,
+        )
+    })
+    .unwrap()
+}
+
+#[test]
+fn gravity_and_the_rebuild_test_agree_on_every_path() {
+    let one = run_ledger_bed(1, None);
+    assert!(one.2 >= 3, "the bed must rebuild its lists, got {}", one.2);
+    for (threads, parallel) in [(2, Some(true)), (1, Some(true)), (2, Some(false))] {
+        let other = run_ledger_bed(threads, parallel);
+        assert!(
+            one.0 == other.0,
+            "particles differ ({threads} threads, parallel {parallel:?})"
+        );
+        assert_eq!(
+            one.1, other.1,
+            "ledger differs ({threads} threads, parallel {parallel:?})"
+        );
+        assert_eq!(
+            one.2, other.2,
+            "rebuild count differs ({threads} threads, parallel {parallel:?})"
+        );
+    }
+}
