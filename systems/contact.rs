@@ -21,6 +21,7 @@ use glam::DVec3;
 use crate::laws::contact::{
     Coeffs, Geom, Kin, Tally, evaluate, evaluate_apart, exact_applies, release_work,
 };
+use crate::laws::normal::OnsetSpeed;
 use crate::engine::error::SimError;
 use crate::engine::par::CHUNK;
 use crate::engine::resources::{ContactHistory, Dyn, FrictionOrder, NO_BOND, PairOut, Resources};
@@ -202,7 +203,7 @@ impl<'a> Ctx<'a> {
                 c_n: self.c_n[k],
                 // Only a new contact's collision time reads μ, and only when
                 // rolling/twisting laws exist.
-                mu: if RT { self.mu[k] } else { 0.0 },
+                mu: if RT || exact { self.mu[k] } else { 0.0 },
             },
             &g,
             &kin,
@@ -311,9 +312,13 @@ impl Ctx<'_> {
         let [ri, rj] = self.radii[k];
         let g = Geom::spheres_any(dj.pos - di.pos, ri, rj)?;
         // Spin terms of the contact-point velocity are tangent to n̂.
-        let un = (dj.vel_pred - di.vel_pred).dot(g.n);
+        let speed = OnsetSpeed {
+            un: (dj.vel_pred - di.vel_pred).dot(g.n),
+            un_half: (dj.vel - di.vel).dot(g.n),
+            mu: self.mu[k],
+        };
         let p = self.materials.by_index(self.mat[k] as usize);
-        let e = evaluate_apart(p, self.c_n[k], &g, un, self.h, || {
+        let e = evaluate_apart(p, self.c_n[k], &g, &speed, self.h, || {
             dj.vel_pred - di.vel_pred
                 + g.l_j * g.n.cross(dj.omega_pred)
                 + g.l_i * g.n.cross(di.omega_pred)

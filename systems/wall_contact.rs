@@ -17,6 +17,7 @@ use super::{BuildCtx, BuildError};
 use crate::laws::contact::{
     Coeffs, Geom, Kin, Tally, evaluate, evaluate_apart, exact_applies, release_work,
 };
+use crate::laws::normal::OnsetSpeed;
 use crate::engine::error::SimError;
 use crate::engine::par::CHUNK;
 use crate::engine::resources::{ContactHistory, FrictionOrder, PairOut, Resources};
@@ -149,8 +150,12 @@ fn run<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &mut Resources
                     None => {
                         // Apart now, but possibly touching (or just parted) within the kick.
                         let g = Geom::wall_any(dist, r, nrm);
-                        let un = (vw - d.vel_pred).dot(g.n);
-                        let e = evaluate_apart(materials.by_index(wl.mat[k] as usize), wl.c_n[k], &g, un, h, || {
+                        let speed = OnsetSpeed {
+                            un: (vw - d.vel_pred).dot(g.n),
+                            un_half: (vw - d.vel).dot(g.n),
+                            mu: st.mass[s],
+                        };
+                        let e = evaluate_apart(materials.by_index(wl.mat[k] as usize), wl.c_n[k], &g, &speed, h, || {
                             vw - d.vel_pred + g.l_i * g.n.cross(d.omega_pred)
                         })?;
                         if LEDGER {

@@ -41,6 +41,11 @@ fn run_collision(s: &mut Simulation, overlap: impl Fn(&Simulation) -> f64) -> f6
 /// scenes/two_beads.ron at `spc` steps per collision with the surfaces
 /// `gap` apart: ε_n.
 fn beads(spc: f64, gap: f64, onset: &str) -> f64 {
+    beads_with(spc, gap, onset, &[])
+}
+
+/// As [`beads`], with further `--set` overrides.
+fn beads_with(spc: f64, gap: f64, onset: &str, extra: &[&str]) -> f64 {
     let x0 = R + 0.5 * gap;
     let dt = format!("run.dt=Auto(steps_per_collision: {spc})");
     let on = format!("run.contact_onset={onset}");
@@ -48,10 +53,9 @@ fn beads(spc: f64, gap: f64, onset: &str) -> f64 {
         "bodies[0].source=Spheres([(position: (-{x0}, 0.0, 0.0), radius: {R}, velocity: (0.5, 0.0, 0.0)), \
          (position: ({x0}, 0.0, 0.0), radius: {R}, velocity: (-0.5, 0.0, 0.0))])"
     );
-    let mut s = sim_with(
-        &two_beads(),
-        &[&dt, &on, &src, "run.duration=Steps(1000000)"],
-    );
+    let mut sets = vec![dt.as_str(), &on, &src, "run.duration=Steps(1000000)"];
+    sets.extend_from_slice(extra);
+    let mut s = sim_with(&two_beads(), &sets);
     run_collision(&mut s, |s| {
         2.0 * R - (s.res.state.dy[1].pos - s.res.state.dy[0].pos).length()
     })
@@ -108,6 +112,47 @@ fn exact_onset_is_second_order_in_the_step() {
     let order = (a / b).log2();
     eprintln!("Exact worst {a:.3e} at 25.2, {b:.3e} at 50.4: order {order:.2}");
     assert!(order > 1.7, "observed order {order}");
+}
+
+/// Mean and worst energy error per undamped head-on collision, (v_out/v_in)² − 1,
+/// over the 50 onset phases at `spc` steps per collision.
+fn undamped_phases(spc: f64, onset: &str) -> (f64, f64) {
+    let (_, tau) = closed_form(KN, 0.0, bead_mass() / 2.0);
+    let e: Vec<f64> = errors(tau / spc, 1.0, |gap| {
+        beads_with(
+            spc,
+            gap,
+            onset,
+            &["materials.glass.damping=Coefficient(0.0)"],
+        )
+    })
+    .iter()
+    .map(|e| (1.0 + e).powi(2) - 1.0)
+    .collect();
+    (mean(&e), worst(&e))
+}
+
+#[test]
+fn exact_onset_feeds_no_energy_into_undamped_collisions() {
+    // Step's kick is symplectic (the linear force vanishes at touching), so
+    // its per-collision errors average out over phases: mean 4.5e-6 at 10.08
+    // steps per collision, worst 3.6e-3. Exact must not trade that for a
+    // bias: with the window's reach taken from the predicted speed, which
+    // still carries the last step's force at release, every collision
+    // gained +5.5e-4 on average at 10.08 (+3.4e-5 at 20.16), and a gas
+    // heated steadily. With the speed the kick gives it is below 1e-7.
+    for spc in [10.08, 20.16] {
+        let (m_s, w_s) = undamped_phases(spc, "Step");
+        let (m_e, w_e) = undamped_phases(spc, "Exact");
+        eprintln!(
+            "undamped at {spc}: Step mean {m_s:+.3e} worst {w_s:.3e}; Exact mean {m_e:+.3e} worst {w_e:.3e}"
+        );
+        assert!(
+            m_e.abs() < 1e-6,
+            "Exact's mean energy error per collision {m_e} at {spc}"
+        );
+        assert!(w_e < w_s, "Exact worst {w_e} vs Step {w_s} at {spc}");
+    }
 }
 
 /// A bead dropped onto a wall at 1 m/s (μ = m): ε_n.
@@ -246,13 +291,13 @@ fn the_ledger_residual_does_not_grow_with_exact_onset() {
 }
 
 /// Largest |ΔE|/E of a frictionless, undamped gas of 300 beads in a walled
-/// box (25 % solid fraction) over 300 collision times at 20 steps per collision.
-fn gas_energy(onset: &str) -> f64 {
+/// box (25 % solid fraction) over 300 collision times at `spc` steps per collision.
+fn gas_energy(onset: &str, spc: u32) -> f64 {
     let n = 300;
     let side = (n as f64 * 4.0 / 3.0 * std::f64::consts::PI * R.powi(3) / 0.25).cbrt();
     let text = format!(
         r#"(
-        run: (duration: Steps(100000000), dt: Auto(steps_per_collision: 20), seed: 3, contact_onset: {onset}),
+        run: (duration: Steps(100000000), dt: Auto(steps_per_collision: {spc}), seed: 3, contact_onset: {onset}),
         materials: {{ "glass": (density: {RHO}, normal: Linear(k_n: {KN})) }},
         effects: [Contact, WallContact],
         bodies: [(name: "gas", material: "glass",
@@ -271,7 +316,7 @@ fn gas_energy(onset: &str) -> f64 {
     s.prime().unwrap();
     let mut worst = 0.0f64;
     let mut contacts = 0;
-    for k in 1..=6000 {
+    for k in 1..=300 * spc {
         s.step().unwrap();
         contacts += s
             .res
@@ -296,15 +341,21 @@ fn gas_energy(onset: &str) -> f64 {
 #[test]
 fn a_frictionless_gas_keeps_its_energy_at_least_as_well_with_exact_onset() {
     // Undamped, the linear force vanishes at touching, so Step's switching
-    // error is already second order here and both schemes show the same
-    // bounded fluctuation (measured 3.2e-4 Step, 2.6e-4 Exact); a window
-    // booked wrongly (a missing or doubled part of an onset impulse) is a
-    // first-order error per collision and drifts far past it.
-    let st = gas_energy("Step");
-    let ex = gas_energy("Exact");
-    eprintln!("gas of 300 at 20 steps per collision: max |ΔE|/E Step {st:.3e}, Exact {ex:.3e}");
-    assert!(ex <= st, "Exact {ex} vs Step {st}");
-    assert!(ex < 1e-3, "{ex}");
+    // error is already second order here and its fluctuation is bounded. A
+    // window booked wrongly (a missing or doubled part of an onset impulse)
+    // is a first-order error per collision, and a window whose reach came
+    // from the predicted speed fed each collision +5.5e-4 of its energy at
+    // 10 steps per collision: this gas then reached 4.6e-3, against Step's
+    // 1.8e-3 (now: 9.7e-4; at 20, 2.6e-4 against 3.2e-4).
+    for spc in [10, 20] {
+        let st = gas_energy("Step", spc);
+        let ex = gas_energy("Exact", spc);
+        eprintln!(
+            "gas of 300 at {spc} steps per collision: max |ΔE|/E Step {st:.3e}, Exact {ex:.3e}"
+        );
+        assert!(ex <= st, "Exact {ex} vs Step {st} at {spc}");
+        assert!(ex < 1e-4 * (200 / spc) as f64, "{ex} at {spc}");
+    }
 }
 
 #[test]

@@ -11,7 +11,7 @@
 use glam::DVec3;
 
 use crate::laws::frame;
-use crate::laws::normal::{Normal, NormalModel};
+use crate::laws::normal::{Normal, NormalModel, OnsetSpeed};
 use crate::laws::rolling::{Rolling, RollingModel};
 use crate::laws::rt::RtCtx;
 use crate::laws::tangential::{Tangential, TangentialModel};
@@ -145,6 +145,9 @@ pub struct Kin {
     pub u: DVec3,
     /// The same from the half-step (drift) velocities; the spring accumulates it.
     pub u_half: DVec3,
+    /// (v_j − v_i)·n̂ at the half-step velocities (an Exact window's speed
+    /// starts from it).
+    pub un_half: f64,
     /// The spins, predicted and half-step: ω_i − ω_j is formed on demand
     /// because only the β laws and the bond check read it, and computed
     /// eagerly it costs every pair of a constant-torque scene.
@@ -204,6 +207,7 @@ impl Kin {
         Kin {
             u: vj - vi + g.l_j * n.cross(wj) + g.l_i * n.cross(wi),
             u_half: vr_h + n_m.cross(g.l_j * wj_h + g.l_i * wi_h),
+            un_half: vr_h.dot(n),
             wi,
             wj,
             wi_h,
@@ -230,7 +234,8 @@ pub struct Coeffs {
     /// The damping law's constant for this pair's reduced mass (its η for
     /// laws of constant stiffness) \[kg/s\].
     pub c_n: f64,
-    /// Reduced mass μ \[kg\] (a new contact's collision time needs it).
+    /// Reduced mass μ \[kg\] (a new contact's collision time and an Exact
+    /// window's speed need it).
     pub mu: f64,
 }
 
@@ -304,16 +309,21 @@ pub fn evaluate<const RT: bool>(
     // (positive pulls), after the law's own limit.
     let un = k.u.dot(n);
     // The linear law, by far the most used, gets its own straight-line path.
+    let speed = OnsetSpeed {
+        un,
+        un_half: k.un_half,
+        mu: c.mu,
+    };
     let ne = match (&p.normal, exact) {
         (Normal::Linear(l), false) => l.evaluate(g, c.c_n, p.eta_scales, un),
-        (Normal::Linear(l), true) => l.evaluate_window(g, c.c_n, p.eta_scales, un, h),
+        (Normal::Linear(l), true) => l.evaluate_window(g, c.c_n, p.eta_scales, &speed, h),
         (other, false) => other.evaluate(g, c.c_n, p.eta_scales, un),
-        (other, true) => other.evaluate_window(g, c.c_n, p.eta_scales, un, h),
+        (other, true) => other.evaluate_window(g, c.c_n, p.eta_scales, &speed, h),
     };
     let (nf, eta, f_el, fn_scalar) = (ne.nf, ne.eta, ne.f_el, ne.fn_scalar);
     let f_normal = fn_scalar * n;
     e.f_n = ne.f_cap;
-    e.p_normal_damping = (fn_scalar - f_el) * un;
+    e.p_normal_damping = (fn_scalar - f_el) * ne.un;
     e.e_normal = nf.energy;
     e.kx = nf.f;
 
@@ -523,29 +533,28 @@ pub fn exact_applies(p: &PairParams, hist: &ContactHistory) -> bool {
 /// and leaving the window's share out (while the overlapping side of the
 /// same phase gets it, scaled by its window) biased the tangential
 /// restitution by +0.6 % on average over contact phases.
-/// `un`: the normal relative speed at the predicted velocities; `u_of`:
-/// the contact-point relative velocity there, asked for only when the
-/// window overlaps.
+/// `speed`: the normal relative speeds and μ ([`OnsetSpeed`]); `u_of`:
+/// the contact-point relative velocity at the predicted velocities, asked
+/// for only when the window overlaps.
 #[inline(never)]
 pub fn evaluate_apart(
     p: &PairParams,
     c_n: f64,
     g: &Geom,
-    un: f64,
+    speed: &OnsetSpeed,
     h: f64,
     u_of: impl FnOnce() -> DVec3,
 ) -> Option<Eval> {
-    let reach = 0.5 * h * un.abs();
-    if g.x + reach <= 0.0 {
+    if g.x + 0.5 * h * speed.un.abs() <= 0.0 {
         return None;
     }
-    let ne = p.normal.evaluate_partial(g, c_n, p.eta_scales, un, reach);
+    let ne = p.normal.evaluate_onset(g, c_n, p.eta_scales, speed, h);
     let n = g.n;
     let mut e = Eval {
         f: ne.fn_scalar * n,
         f_n: ne.f_cap,
         kx: ne.nf.f,
-        p_normal_damping: (ne.fn_scalar - ne.f_el) * un,
+        p_normal_damping: (ne.fn_scalar - ne.f_el) * ne.un,
         ..Eval::default()
     };
     if let Some(t) = &p.tangential {
@@ -746,6 +755,7 @@ mod tests {
             let zero = Kin {
                 u: DVec3::ZERO,
                 u_half: DVec3::ZERO,
+                un_half: 0.0,
                 wi: DVec3::ZERO,
                 wj: DVec3::ZERO,
                 wi_h: DVec3::ZERO,

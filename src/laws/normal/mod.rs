@@ -43,7 +43,25 @@ pub struct NormalEval {
     /// onset and release of a `contact_onset: Exact` contact): the tangential
     /// dashpot acts over this part only.
     pub window: f64,
+    /// The normal relative speed the dashpot acted on \[m/s\]: the given
+    /// one, or at an Exact window the one the kick gives (its power reads it).
+    pub un: f64,
 }
+
+/// The normal relative speeds an Exact window needs: `un` at the predicted
+/// velocities (u_{n+½} + (h/2) a_n), `un_half` at the half-step ones, and
+/// the pair's reduced mass μ (the sphere's mass at a wall).
+#[derive(Debug, Clone, Copy)]
+pub struct OnsetSpeed {
+    pub un: f64,
+    pub un_half: f64,
+    pub mu: f64,
+}
+
+/// Fixed-point passes for the speed at an Exact window (see
+/// [`NormalModel::evaluate_onset`]): one leaves 4e-6 of bias per
+/// collision at 10 steps per collision, two leave 4e-8.
+const ONSET_PASSES: usize = 2;
 
 /// 5-point Gauss–Legendre nodes on [0, 1] and their weights.
 const GL5: [(f64, f64); 5] = [
@@ -120,19 +138,62 @@ pub trait NormalModel {
 
     /// [`NormalModel::evaluate`] for `contact_onset: Exact`: the force the
     /// kick applies is the mean over the kick's window [t − h/2, t + h/2]
-    /// around this evaluation, with the overlap linear in time at rate −`un`
-    /// and no force where it is negative. A window wholly in contact gives
-    /// exactly `evaluate` (the mean of a linear law over a linear overlap is
-    /// its midpoint value), so only pairs that touch or part within half a
-    /// step of this evaluation — also ones whose surfaces are still apart,
-    /// `g.x` ≤ 0 — take the other path.
+    /// around this evaluation, with the overlap linear in time and no force
+    /// where it is negative. A window wholly in contact gives exactly
+    /// `evaluate` (the mean of a linear law over a linear overlap is its
+    /// midpoint value), so only pairs that touch or part within half a step
+    /// of this evaluation — also ones whose surfaces are still apart,
+    /// `g.x` ≤ 0 — take [`NormalModel::evaluate_onset`].
     #[inline(always)]
-    fn evaluate_window(&self, g: &Geom, c_n: f64, eta_scales: bool, un: f64, h: f64) -> NormalEval {
-        let reach = 0.5 * h * un.abs();
+    fn evaluate_window(
+        &self,
+        g: &Geom,
+        c_n: f64,
+        eta_scales: bool,
+        s: &OnsetSpeed,
+        h: f64,
+    ) -> NormalEval {
+        let reach = 0.5 * h * s.un.abs();
         if g.x >= reach && g.x > 0.0 {
-            return self.evaluate(g, c_n, eta_scales, un);
+            return self.evaluate(g, c_n, eta_scales, s.un);
         }
-        self.evaluate_partial(g, c_n, eta_scales, un, reach)
+        self.evaluate_onset(g, c_n, eta_scales, s, h)
+    }
+
+    /// The window of a pair touching or parting within this kick. The
+    /// overlap's rate is the normal speed at this evaluation, which the
+    /// kick itself sets: u = u_{n+½} − (h/2) F/μ with F this window's force.
+    /// The predicted speed instead carries the pair's force of the last
+    /// step, and across a window that force is what changes most (from
+    /// none to some at onset, from the deepest to nothing at release). Used
+    /// in the window, it made the release's reach too long by (h/2)|Δa| and
+    /// fed an undamped gas a systematic +3.4e-5 of each collision's energy
+    /// at 20 steps per collision (+5.5e-4 at 10); solved for the speed the
+    /// force gives (two fixed-point passes, each contracting by ~(hω)²/8),
+    /// the scheme is time-symmetric and the bias is below 1e-8. The other
+    /// forces on the two particles (gravity, other contacts) are left out
+    /// of u: they change little within a step, and at a window they move
+    /// the reach by (h²/4)|a|, second order against the reach itself.
+    #[inline(never)]
+    fn evaluate_onset(
+        &self,
+        g: &Geom,
+        c_n: f64,
+        eta_scales: bool,
+        s: &OnsetSpeed,
+        h: f64,
+    ) -> NormalEval {
+        let mut ne = self.evaluate_partial(g, c_n, eta_scales, s.un, 0.5 * h * s.un.abs());
+        for _ in 0..ONSET_PASSES {
+            let un = s.un_half - 0.5 * h * ne.fn_scalar / s.mu;
+            let reach = 0.5 * h * un.abs();
+            ne = if g.x >= reach && g.x > 0.0 {
+                self.evaluate(g, c_n, eta_scales, un)
+            } else {
+                self.evaluate_partial(g, c_n, eta_scales, un, reach)
+            };
+        }
+        ne
     }
 
     /// The partial-window branch of [`NormalModel::evaluate_window`]: the
@@ -176,6 +237,7 @@ pub trait NormalModel {
             fn_scalar,
             f_cap: self.cap_force(fn_scalar, g),
             window,
+            un,
         }
     }
 
@@ -199,6 +261,7 @@ pub trait NormalModel {
             fn_scalar,
             f_cap: self.cap_force(fn_scalar, g),
             window: 1.0,
+            un,
         }
     }
 }
@@ -234,7 +297,8 @@ crate::slot! {
         fn peak_overlap(mu: f64, r: f64, v: f64) -> f64 = (mu, r, v);
         fn load_overlap(f: f64, r: f64) -> f64 = (f, r);
         fn onset_mean(x: f64, r: f64) -> (f64, f64) = (x, r);
-        fn evaluate_window(g: &Geom, c_n: f64, eta_scales: bool, un: f64, h: f64) -> NormalEval = (g, c_n, eta_scales, un, h);
+        fn evaluate_window(g: &Geom, c_n: f64, eta_scales: bool, s: &OnsetSpeed, h: f64) -> NormalEval = (g, c_n, eta_scales, s, h);
+        fn evaluate_onset(g: &Geom, c_n: f64, eta_scales: bool, s: &OnsetSpeed, h: f64) -> NormalEval = (g, c_n, eta_scales, s, h);
         fn evaluate_partial(g: &Geom, c_n: f64, eta_scales: bool, un: f64, reach: f64) -> NormalEval = (g, c_n, eta_scales, un, reach);
     }
 }

@@ -34,9 +34,24 @@ fn two_beads() -> Res<(PathBuf, String)> {
 /// (`run.dt=Auto(steps_per_collision: spc)`) with the surfaces `gap` apart:
 /// (ε_n, step times).
 fn collide(scene: &(PathBuf, String), spc: f64, gap: f64, onset: &str) -> Res<(f64, Vec<f64>)> {
+    collide_with(scene, spc, gap, onset, None)
+}
+
+/// As [`collide`], with the material's `damping` replaced when given.
+fn collide_with(
+    scene: &(PathBuf, String),
+    spc: f64,
+    gap: f64,
+    onset: &str,
+    damping: Option<&str>,
+) -> Res<(f64, Vec<f64>)> {
     let x0 = R + 0.5 * gap;
-    let mut text = set_path(
-        &scene.1,
+    let mut text = scene.1.clone();
+    if let Some(d) = damping {
+        text = set_path(&text, "materials.glass.damping", d)?;
+    }
+    text = set_path(
+        &text,
         "run.dt",
         &format!("Auto(steps_per_collision: {spc:?})"),
     )?;
@@ -112,6 +127,26 @@ fn sweep(
     })
 }
 
+/// Energy error per undamped collision, (v_out/v_in)² − 1, over `phases`
+/// onset phases: Step's symplectic kick averages it out, and a window must
+/// not add a bias (docs/physics.md §4).
+fn sweep_undamped(
+    scene: &(PathBuf, String),
+    spc: f64,
+    onset: &str,
+    phases: usize,
+) -> Res<Vec<f64>> {
+    let (_, tau0) = closed_form(KN, 0.0, bead_mass() / 2.0);
+    let h = tau0 / spc;
+    (0..phases)
+        .map(|k| {
+            let gap = (3.0 + (k as f64 + 0.5) / phases as f64) * h;
+            let (e, _) = collide_with(scene, spc, gap, onset, Some("Coefficient(0.0)"))?;
+            Ok(e * e - 1.0)
+        })
+        .collect()
+}
+
 fn worst(e: &[f64]) -> f64 {
     e.iter().fold(0.0f64, |m, x| m.max(x.abs()))
 }
@@ -124,6 +159,9 @@ struct Row {
     worst: [f64; 2],
     mean: [f64; 2],
     per_collision: [f64; 2],
+    /// Undamped (C_n = 0): mean and worst energy error per collision.
+    undamped_mean: [f64; 2],
+    undamped_worst: [f64; 2],
 }
 
 #[derive(Serialize)]
@@ -151,10 +189,14 @@ pub(super) fn part_onset(ctx: &mut Ctx) -> Res<PartOut> {
         let spc = nom * SPC_SCALE;
         let s = sweep(&scene, spc, SCHEMES[0], phases, reps)?;
         let e = sweep(&scene, spc, SCHEMES[1], phases, reps)?;
+        let us = sweep_undamped(&scene, spc, SCHEMES[0], phases)?;
+        let ue = sweep_undamped(&scene, spc, SCHEMES[1], phases)?;
         eprintln!(
-            "  {spc:.2} steps per collision: worst ε_n error Step {:.3e}, Exact {:.3e}",
+            "  {spc:.2} steps per collision: worst ε_n error Step {:.3e}, Exact {:.3e}; undamped energy mean Step {:+.1e}, Exact {:+.1e}",
             worst(&s.errs),
-            worst(&e.errs)
+            worst(&e.errs),
+            mean(&us),
+            mean(&ue)
         );
         rows.push(Row {
             nominal: nom,
@@ -162,6 +204,8 @@ pub(super) fn part_onset(ctx: &mut Ctx) -> Res<PartOut> {
             worst: [worst(&s.errs), worst(&e.errs)],
             mean: [mean(&s.errs), mean(&e.errs)],
             per_collision: [s.per_collision, e.per_collision],
+            undamped_mean: [mean(&us), mean(&ue)],
+            undamped_worst: [worst(&us), worst(&ue)],
         });
     }
     // The headline: scan a geometric grid (ratio 1.1, non-integer values)
@@ -253,6 +297,30 @@ pub(super) fn part_onset(ctx: &mut Ctx) -> Res<PartOut> {
         .collect();
     md.push_str("\n**ε_n error over contact phases**\n\n");
     md.push_str(&table(&head, &body));
+    md.push_str(
+        "\n**Energy per undamped collision** (C_n = 0: (v_out/v_in)² − 1 over the same contact phases; a scheme that feeds or drains energy \
+         shows a mean that does not average out, which over many collisions heats or cools a gas)\n\n",
+    );
+    let head = [
+        "steps per collision",
+        "Step mean",
+        "Step worst",
+        "Exact mean",
+        "Exact worst",
+    ];
+    let body: Vec<Vec<String>> = rows
+        .iter()
+        .map(|r| {
+            vec![
+                format!("{:.2}", r.spc),
+                format!("{:+.1e}", r.undamped_mean[0]),
+                format!("{:.1e}", r.undamped_worst[0]),
+                format!("{:+.1e}", r.undamped_mean[1]),
+                format!("{:.1e}", r.undamped_worst[1]),
+            ]
+        })
+        .collect();
+    md.push_str(&table(&head, &body));
     md.push_str("\n**What each scheme needs** (the smallest steps per collision on a ×1.1 grid from which on the worst error stays within the target, and the two-bead wall time per collision there)\n\n");
     let head = [
         "worst ε_n error",
@@ -321,6 +389,19 @@ pub(super) fn part_onset(ctx: &mut Ctx) -> Res<PartOut> {
         md,
         "- Per step, Exact costs {:.2}× Step on the two beads (the window test runs on every step of a pair listed but not in contact), so the wall time a target needs scales with its steps per collision.",
         mean(&cost)
+    );
+    let bias = |i: usize| {
+        rows.iter()
+            .fold(0.0f64, |m, r| m.max(r.undamped_mean[i].abs()))
+    };
+    let spread = |i: usize| rows.iter().fold(0.0f64, |m, r| m.max(r.undamped_worst[i]));
+    let _ = writeln!(
+        md,
+        "- Undamped, the largest mean energy error per collision over these settings is {:.1e} for Step and {:.1e} for Exact, the largest single collision's {:.1e} and {:.1e}.",
+        bias(0),
+        bias(1),
+        spread(0),
+        spread(1)
     );
     Ok(PartOut {
         markdown: md,
