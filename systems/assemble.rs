@@ -31,7 +31,7 @@ use crate::systems::BuildCtx;
 impl Simulation {
     /// Spawn the scene and build its schedule.
     pub fn new(loaded: Loaded, opts: &RunOptions) -> Result<Simulation, SceneError> {
-        let dt = crate::engine::timestep::analyse(&loaded.scene, &loaded.built);
+        let dt = crate::systems::timestep::analyse(&loaded.scene, &loaded.built);
         if !(dt.dt.is_finite() && dt.dt > 0.0) {
             return Err(SceneError::single(crate::scene::Locator::new(&loaded.source).issue(
                 "run.dt",

@@ -18,7 +18,9 @@
 //! so on that line, `[Particles]` / `[Walls]`, so the time-step analysis
 //! resolves its collision time.
 
-// Engine systems, scheduled by the engine itself.
+// Engine systems, scheduled by the engine itself; and, not systems but
+// what chooses them, the assembly and the time-step analysis it resolves
+// the step with (both read the scene and ask the systems).
 pub mod assemble;
 pub mod bond_break;
 pub mod drift;
@@ -28,6 +30,7 @@ pub mod output;
 pub mod stop_when;
 #[cfg(test)]
 pub(crate) mod testkit;
+pub mod timestep;
 
 use crate::engine::schedule::System;
 

@@ -29,7 +29,7 @@ use super::{BuildCtx, BuildError};
 use crate::engine::error::SimError;
 use crate::engine::resources::Resources;
 use crate::engine::schedule::{Stage, StateError, System};
-use crate::engine::timestep::PairReport;
+use crate::engine::timestep::{PairReport, RowKind};
 use crate::laws::gravity::{self, Field, Kernel, Octree};
 
 /// `SelfGravity(theta: 0.5, softening: 0.0, g_const: 1.0)` (tree) or
@@ -255,9 +255,6 @@ pub fn summary(schedule: &crate::engine::schedule::Schedule) -> Option<serde_jso
     }))
 }
 
-/// Label of the time-step row (`sinter check`); the analysis warns on it but never refuses.
-pub const DT_ROW: &str = "self-gravity";
-
 /// The time-step row of a scene with `SelfGravity`: the shortest of
 /// - τ_dyn = √(R³/(G M)), R the largest extent of a particle from the centre
 ///   of mass (for a ball of bulk density ρ this is 1/√(4πGρ/3), the inverse of
@@ -305,7 +302,7 @@ pub fn dt_row(scene: &crate::scene::schema::Scene, built: &crate::scene::Built) 
         }
     }
     Some(PairReport {
-        pair: format!("{DT_ROW} {}", best.1),
+        pair: format!("self-gravity {}", best.1),
         k: 0.0,
         mu: m,
         tau: best.0,
@@ -315,6 +312,8 @@ pub fn dt_row(scene: &crate::scene::schema::Scene, built: &crate::scene::Built) 
         load: 0.0,
         overlap_load: 0.0,
         overlap_fraction: 0.0,
+        // Warned on but never refused: see `RowKind::Dynamical`.
+        kind: RowKind::Dynamical,
     })
 }
 

@@ -73,7 +73,7 @@ fn scene(path: &Path, sets: &[String]) -> ExitCode {
     for w in &loaded.warnings {
         say!("warning: {w}");
     }
-    let dt = crate::engine::timestep::analyse(&loaded.scene, &loaded.built);
+    let dt = crate::systems::timestep::analyse(&loaded.scene, &loaded.built);
     say!("scene: {}", path.display());
     say!(
         "particles: {} ({} projectiles), bonds: {}, walls: {}",

@@ -45,7 +45,7 @@ pub enum Need {
 }
 
 /// A kind of collision a force law resolves. The time-step analysis
-/// (`engine::timestep`) sizes `Auto` and `Staged` steps by the collision
+/// (`systems::timestep`) sizes `Auto` and `Staged` steps by the collision
 /// times of the kinds the scene's effects declare (the registry line in
 /// `systems/mod.rs`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
