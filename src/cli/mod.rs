@@ -427,7 +427,7 @@ fn drive(mut sim: Simulation, dir: &RunDir, quiet: bool) -> ExitCode {
         doc["resumed"] = serde_json::json!(true);
     }
     if let Some(exp) = &sim.loaded.scene.output.experiment {
-        let path = crate::tools::analyze::scene_relative(&sim.loaded.source.path, exp);
+        let path = crate::io::paths::scene_relative(&sim.loaded.source.path, exp);
         match crate::tools::analyze::analyze(&out, Some(&path), None, true) {
             Ok(a) => {
                 doc["fidelity_A"] = serde_json::json!(a.fidelity);

@@ -242,6 +242,12 @@ pub fn absolute(path: &Path) -> PathBuf {
         .unwrap_or_else(|_| path.to_path_buf())
 }
 
+/// A path given inside a scene (or sweep, or recipe), which is relative to
+/// that file's folder rather than to the current directory.
+pub fn scene_relative(scene: &Path, file: &str) -> PathBuf {
+    scene.parent().unwrap_or(Path::new(".")).join(file)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

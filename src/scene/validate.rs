@@ -297,7 +297,7 @@ pub fn scene(s: &Scene, loc: &Locator) -> Result<(), SceneError> {
     }
     let has = |name: &str| {
         s.effects.iter().any(|e| {
-            crate::systems::Effect::all_names()
+            Effect::all_names()
                 .get(e.order())
                 .is_some_and(|n| *n == name)
         })
@@ -583,7 +583,7 @@ fn output(c: &mut Checks, o: &OutputSpec, loc: &Locator) {
         c.fail("output.body_file", format!("\"{name}\" {e}"));
     }
     if let Some(exp) = &o.experiment {
-        let path = crate::tools::analyze::scene_relative(&loc.file, exp);
+        let path = crate::io::paths::scene_relative(&loc.file, exp);
         if let Err(e) = crate::io::paths::open_regular(&path) {
             c.fail(
                 "output.experiment",

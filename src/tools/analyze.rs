@@ -170,11 +170,6 @@ pub fn analyze(
     })
 }
 
-/// Resolve an experiment path given in a scene (relative to the scene file).
-pub fn scene_relative(scene: &Path, file: &str) -> PathBuf {
-    scene.parent().unwrap_or(Path::new(".")).join(file)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -46,7 +46,7 @@ impl Impact {
             .experiment
             .as_ref()
             .ok_or_else(|| AccuracyError::NoExperiment(path.to_path_buf()))?;
-        let exp_path = crate::tools::analyze::scene_relative(path, exp);
+        let exp_path = crate::io::paths::scene_relative(path, exp);
         let experiment =
             crate::analysis::read_experiment_fragments(&exp_path).map_err(|source| {
                 AccuracyError::Experiment {

@@ -232,7 +232,7 @@ fn body_dims(sweep: &SweepDir, index: usize) -> Result<Dims, SceneLookup> {
     let crate::scene::schema::BodySource::File(file) = &body.source else {
         return Err(SceneLookup::NotABodyFile);
     };
-    let path = crate::tools::analyze::scene_relative(&base, file);
+    let path = crate::io::paths::scene_relative(&base, file);
     let text = crate::scene::read_text(&path)?;
     let bf: crate::scene::body_file::BodyFile = crate::scene::parse(&path, &text)?;
     if !bf.include.is_empty() || bf.particles.is_empty() {

@@ -140,7 +140,7 @@ fn run_in(plan: &Plan, i: usize, dir: &Path, t0: Instant) -> Option<State> {
             .output
             .experiment
             .as_ref()
-            .map(|e| crate::tools::analyze::scene_relative(&plan.base, e))
+            .map(|e| crate::io::paths::scene_relative(&plan.base, e))
     });
     let mut sim = match Simulation::new(
         loaded,

@@ -299,7 +299,7 @@ pub(super) fn check(base: &Path, text: &str, sets: &[String]) -> Verdict {
         .output
         .experiment
         .as_ref()
-        .map(|e| crate::tools::analyze::scene_relative(base, e));
+        .map(|e| crate::io::paths::scene_relative(base, e));
     let sim = Simulation::new(loaded, &RunOptions::default())?;
     Ok((sim.dt.warnings.clone(), exp))
 }
