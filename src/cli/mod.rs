@@ -24,6 +24,10 @@ use crate::engine::error::{SceneError, SimError};
 use crate::engine::sim::{RunOptions, Simulation};
 use crate::io::run_dir::{RunDir, SceneId};
 
+// Kept here too: `cli::with_threads` is how tests and scripts have always
+// reached it; tools call it from the engine, below them.
+pub use crate::engine::threads::{ThreadsError, with_threads};
+
 #[derive(Parser, Debug)]
 #[command(name = "sinter", version, about = "Soft-sphere DEM with cohesive bonds", long_about = None)]
 pub struct Cli {
@@ -217,34 +221,6 @@ pub fn main() -> ExitCode {
 fn scene_error(e: &SceneError) -> ExitCode {
     eprintln!("{e}");
     ExitCode::from(2)
-}
-
-/// Why a thread pool of the asked size cannot be had.
-#[derive(Debug, thiserror::Error)]
-pub enum ThreadsError {
-    #[error("--threads must be at least 1")]
-    Zero,
-    #[error("cannot start {n} threads: {source}")]
-    Pool {
-        n: usize,
-        source: rayon::ThreadPoolBuildError,
-    },
-}
-
-/// Run `f` inside a pool of `threads` workers (or the default pool).
-pub fn with_threads<T: Send>(
-    threads: Option<usize>,
-    f: impl FnOnce() -> T + Send,
-) -> Result<T, ThreadsError> {
-    match threads {
-        None => Ok(f()),
-        Some(0) => Err(ThreadsError::Zero),
-        Some(n) => rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build()
-            .map_err(|source| ThreadsError::Pool { n, source })
-            .map(|p| p.install(f)),
-    }
 }
 
 /// `with_threads` for a command: a bad `--threads` is exit 2.

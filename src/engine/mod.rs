@@ -15,5 +15,6 @@ pub mod signals;
 pub mod sim;
 pub mod sync;
 pub mod testkit;
+pub mod threads;
 pub mod timestep;
 pub mod walls;

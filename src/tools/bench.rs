@@ -98,7 +98,7 @@ pub fn main(quick: bool, json_out: Option<&Path>) -> ExitCode {
                 (2_000_000 / n).clamp(100, 2000)
             };
             let warm = steps / 2;
-            let r = crate::cli::with_threads(Some(threads), || {
+            let r = crate::engine::threads::with_threads(Some(threads), || {
                 let loaded = load_text(&bed_scene(n, false)).expect("bench scene is valid");
                 let mut sim =
                     Simulation::new(loaded, &RunOptions::default()).expect("bench scene builds");

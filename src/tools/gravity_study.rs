@@ -553,7 +553,7 @@ fn run(quick: bool, out: &Path, json: Option<&Path>) -> Result<PathBuf, StudyErr
     std::fs::create_dir_all(&dir).map_err(io(&dir))?;
     let t0 = Instant::now();
     let load = std::fs::read_to_string("/proc/loadavg").ok();
-    let r = crate::cli::with_threads(Some(1), || {
+    let r = crate::engine::threads::with_threads(Some(1), || {
         measure(&Settings::new(quick), &mut |s| {
             eprintln!("gravity study: {s}")
         })
