@@ -20,6 +20,38 @@ use crate::engine::resources::FrictionOrder;
 use crate::laws::contact::{Geom, Kin};
 use crate::laws::normal::NormalForce;
 
+/// The β laws' parameters, the same for rolling and twisting: a friction
+/// coefficient μ (`mu_r` or `mu_t` in the scene) and the shape parameter β
+/// of the lever r = β R*.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BetaLaw {
+    pub mu: f64,
+    pub beta: f64,
+}
+
+impl BetaLaw {
+    /// Unlike materials: μ geometric, β arithmetic.
+    pub fn mix(a: BetaLaw, b: BetaLaw) -> BetaLaw {
+        BetaLaw {
+            mu: crate::laws::tangential::geometric(a.mu, b.mu),
+            beta: crate::laws::tangential::arithmetic(a.beta, b.beta),
+        }
+    }
+
+    /// μ ≥ 0 (reported at `mu_field`) and β ∈ (0, 1].
+    pub fn problems(&self, mu_field: &'static str) -> Vec<(&'static str, String)> {
+        let mut v = Vec::new();
+        crate::laws::check::non_negative(&mut v, mu_field, self.mu, "");
+        crate::laws::check::in_range(&mut v, "beta", self.beta, 0.0, 1.0, true);
+        v
+    }
+}
+
+/// β when a scene gives none.
+pub fn default_beta() -> f64 {
+    0.5
+}
+
 /// What a rolling or twisting law sees of one contact.
 pub struct RtCtx<'a> {
     pub g: &'a Geom,

@@ -8,9 +8,8 @@ use serde::{Deserialize, Serialize};
 
 use super::RollingModel;
 use crate::laws::frame::{self, FrameMethod};
-use crate::laws::rt::{RtCtx, RtOut};
+use crate::laws::rt::{BetaLaw, RtCtx, RtOut};
 use crate::laws::slot::MixCtx;
-use crate::laws::tangential::{arithmetic, geometric};
 
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
@@ -18,39 +17,32 @@ pub struct Spec {
     /// μ_r, the rolling friction coefficient.
     pub mu_r: f64,
     /// Shape parameter β. Default 0.5.
-    #[serde(default = "half")]
+    #[serde(default = "crate::laws::rt::default_beta")]
     pub beta: f64,
 }
 
-fn half() -> f64 {
-    0.5
+impl Spec {
+    fn law(&self) -> Law {
+        Law {
+            mu: self.mu_r,
+            beta: self.beta,
+        }
+    }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Law {
-    pub mu_r: f64,
-    pub beta: f64,
-}
+/// μ is μ_r.
+pub type Law = BetaLaw;
 
 pub fn mix(a: &Spec, b: &Spec, _: &MixCtx) -> Result<Law, crate::laws::slot::MixError> {
-    Ok(Law {
-        mu_r: geometric(a.mu_r, b.mu_r),
-        beta: arithmetic(a.beta, b.beta),
-    })
+    Ok(Law::mix(a.law(), b.law()))
 }
 
 pub fn pair(s: &Spec, _: &MixCtx) -> Result<Law, crate::laws::slot::MixError> {
-    Ok(Law {
-        mu_r: s.mu_r,
-        beta: s.beta,
-    })
+    Ok(s.law())
 }
 
 pub fn problems(s: &Spec) -> Vec<(&'static str, String)> {
-    let mut v = Vec::new();
-    crate::laws::check::non_negative(&mut v, "mu_r", s.mu_r, "");
-    crate::laws::check::in_range(&mut v, "beta", s.beta, 0.0, 1.0, true);
-    v
+    s.law().problems("mu_r")
 }
 
 impl RollingModel for Law {
@@ -65,7 +57,7 @@ impl RollingModel for Law {
             c.k.w_half(),
             c.nf.stiffness * r * r,
             c.eta * r * r,
-            self.mu_r * r * c.f_cap,
+            self.mu * r * c.f_cap,
             c.persistent,
             c.h,
         );

@@ -8,7 +8,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{TangentialModel, arithmetic, coulomb_problems, geometric};
+use super::{TangentialModel, arithmetic, coulomb_problems, geometric, mix_c_t, same_frame};
 use crate::laws::frame::FrameMethod;
 use crate::laws::normal::NormalForce;
 use crate::laws::slot::MixCtx;
@@ -50,19 +50,13 @@ fn g_star(ctx: &MixCtx) -> Result<f64, crate::laws::slot::MixError> {
 }
 
 pub fn mix(a: &Spec, b: &Spec, ctx: &MixCtx) -> Result<Law, crate::laws::slot::MixError> {
-    if a.frame != b.frame {
-        return Err("the two materials keep the tangential spring in the tangent plane differently (`frame`); add a `pairs` entry".into());
-    }
+    let frame = same_frame(a.frame, b.frame)?;
     Ok(Law {
         eight_g_star: 8.0 * g_star(ctx)?,
-        c_t: match (a.c_t, b.c_t) {
-            (Some(x), Some(y)) => Some(arithmetic(x, y)),
-            (None, None) => None,
-            _ => return Err("one material gives c_t and the other does not; add a `pairs` entry".into()),
-        },
+        c_t: mix_c_t(a.c_t, b.c_t)?,
         mu_s: geometric(a.mu_s, b.mu_s),
         slip_reset: arithmetic(a.slip_reset, b.slip_reset),
-        frame: a.frame,
+        frame,
     })
 }
 
@@ -79,20 +73,5 @@ impl TangentialModel for Law {
     fn stiffness(&self, nf: &NormalForce) -> f64 {
         self.eight_g_star * nf.contact_radius
     }
-    #[inline(always)]
-    fn c_t(&self) -> Option<f64> {
-        self.c_t
-    }
-    #[inline(always)]
-    fn mu_s(&self) -> f64 {
-        self.mu_s
-    }
-    #[inline(always)]
-    fn slip_reset(&self) -> f64 {
-        self.slip_reset
-    }
-    #[inline(always)]
-    fn frame(&self) -> FrameMethod {
-        self.frame
-    }
+    coulomb_fields!();
 }

@@ -6,6 +6,7 @@
 
 use crate::laws::frame::FrameMethod;
 use crate::laws::normal::NormalForce;
+use crate::laws::slot::MixError;
 
 /// The tangential law's parameters at one contact.
 #[derive(Debug, Clone, Copy)]
@@ -43,6 +44,30 @@ pub trait TangentialModel {
     }
 }
 
+/// The Coulomb accessors of [`TangentialModel`] for a `Law` that holds
+/// `c_t`, `mu_s`, `slip_reset` and `frame` as fields (every law here: they
+/// differ only in their stiffness). Written inside the law's `impl`.
+macro_rules! coulomb_fields {
+    () => {
+        #[inline(always)]
+        fn c_t(&self) -> Option<f64> {
+            self.c_t
+        }
+        #[inline(always)]
+        fn mu_s(&self) -> f64 {
+            self.mu_s
+        }
+        #[inline(always)]
+        fn slip_reset(&self) -> f64 {
+            self.slip_reset
+        }
+        #[inline(always)]
+        fn frame(&self) -> FrameMethod {
+            self.frame
+        }
+    };
+}
+
 crate::slot! {
     /// Tangential slot (`materials.<m>.tangential`). A frictionless side makes the pair frictionless.
     spec TangentialSpec, law Tangential, none: (Frictionless), strict: false,
@@ -70,6 +95,24 @@ pub fn geometric(a: f64, b: f64) -> f64 {
 /// Arithmetic mean, exact for equal values.
 pub fn arithmetic(a: f64, b: f64) -> f64 {
     if a == b { a } else { 0.5 * (a + b) }
+}
+
+/// Unlike materials must keep S in the tangent plane the same way.
+pub fn same_frame(a: FrameMethod, b: FrameMethod) -> Result<FrameMethod, MixError> {
+    if a != b {
+        return Err("the two materials keep the tangential spring in the tangent plane differently (`frame`); add a `pairs` entry".into());
+    }
+    Ok(a)
+}
+
+/// C_t of unlike materials: arithmetic when both give one, the pair's
+/// dashpot when neither does; one without the other is ambiguous.
+pub fn mix_c_t(a: Option<f64>, b: Option<f64>) -> Result<Option<f64>, MixError> {
+    match (a, b) {
+        (Some(x), Some(y)) => Ok(Some(arithmetic(x, y))),
+        (None, None) => Ok(None),
+        _ => Err("one material gives c_t and the other does not; add a `pairs` entry".into()),
+    }
 }
 
 /// Problems shared by the Coulomb parameters.

@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{TangentialModel, arithmetic, coulomb_problems, geometric};
+use super::{TangentialModel, arithmetic, coulomb_problems, geometric, mix_c_t, same_frame};
 use crate::laws::frame::FrameMethod;
 use crate::laws::normal::{NormalForce, NormalSpec, harmonic};
 use crate::laws::slot::MixCtx;
@@ -52,9 +52,7 @@ fn default_k_t(n: &NormalSpec) -> Result<f64, crate::laws::slot::MixError> {
 /// Unlike materials: μ_s geometric, k_t harmonic (each side's default
 /// (2/7) of its own k_n), C_t and b arithmetic.
 pub fn mix(a: &Spec, b: &Spec, ctx: &MixCtx) -> Result<Law, crate::laws::slot::MixError> {
-    if a.frame != b.frame {
-        return Err("the two materials keep the tangential spring in the tangent plane differently (`frame`); add a `pairs` entry".into());
-    }
+    let frame = same_frame(a.frame, b.frame)?;
     let kt1 = match a.k_t {
         Some(k) => k,
         None => default_k_t(&ctx.a.normal)?,
@@ -66,13 +64,9 @@ pub fn mix(a: &Spec, b: &Spec, ctx: &MixCtx) -> Result<Law, crate::laws::slot::M
     Ok(Law {
         mu_s: geometric(a.mu_s, b.mu_s),
         k_t: harmonic(kt1, kt2),
-        c_t: match (a.c_t, b.c_t) {
-            (Some(x), Some(y)) => Some(arithmetic(x, y)),
-            (None, None) => None,
-            _ => return Err("one material gives c_t and the other does not; add a `pairs` entry".into()),
-        },
+        c_t: mix_c_t(a.c_t, b.c_t)?,
         slip_reset: arithmetic(a.slip_reset, b.slip_reset),
-        frame: a.frame,
+        frame,
     })
 }
 
@@ -107,20 +101,5 @@ impl TangentialModel for Law {
     fn stiffness(&self, _: &NormalForce) -> f64 {
         self.k_t
     }
-    #[inline(always)]
-    fn c_t(&self) -> Option<f64> {
-        self.c_t
-    }
-    #[inline(always)]
-    fn mu_s(&self) -> f64 {
-        self.mu_s
-    }
-    #[inline(always)]
-    fn slip_reset(&self) -> f64 {
-        self.slip_reset
-    }
-    #[inline(always)]
-    fn frame(&self) -> FrameMethod {
-        self.frame
-    }
+    coulomb_fields!();
 }

@@ -6,9 +6,8 @@ use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
 use super::TwistingModel;
-use crate::laws::rt::{RtCtx, RtOut};
+use crate::laws::rt::{BetaLaw, RtCtx, RtOut};
 use crate::laws::slot::MixCtx;
-use crate::laws::tangential::{arithmetic, geometric};
 
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
@@ -16,19 +15,21 @@ pub struct Spec {
     /// μ_t, the twisting friction coefficient.
     pub mu_t: f64,
     /// Shape parameter β. Default 0.5.
-    #[serde(default = "half")]
+    #[serde(default = "crate::laws::rt::default_beta")]
     pub beta: f64,
 }
 
-fn half() -> f64 {
-    0.5
+impl Spec {
+    fn law(&self) -> Law {
+        Law {
+            mu: self.mu_t,
+            beta: self.beta,
+        }
+    }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Law {
-    pub mu_t: f64,
-    pub beta: f64,
-}
+/// μ is μ_t.
+pub type Law = BetaLaw;
 
 fn needs_tangential(ctx: &MixCtx) -> Result<(), crate::laws::slot::MixError> {
     if ctx.tangential.is_none() {
@@ -39,25 +40,16 @@ fn needs_tangential(ctx: &MixCtx) -> Result<(), crate::laws::slot::MixError> {
 
 pub fn mix(a: &Spec, b: &Spec, ctx: &MixCtx) -> Result<Law, crate::laws::slot::MixError> {
     needs_tangential(ctx)?;
-    Ok(Law {
-        mu_t: geometric(a.mu_t, b.mu_t),
-        beta: arithmetic(a.beta, b.beta),
-    })
+    Ok(Law::mix(a.law(), b.law()))
 }
 
 pub fn pair(s: &Spec, ctx: &MixCtx) -> Result<Law, crate::laws::slot::MixError> {
     needs_tangential(ctx)?;
-    Ok(Law {
-        mu_t: s.mu_t,
-        beta: s.beta,
-    })
+    Ok(s.law())
 }
 
 pub fn problems(s: &Spec) -> Vec<(&'static str, String)> {
-    let mut v = Vec::new();
-    crate::laws::check::non_negative(&mut v, "mu_t", s.mu_t, "");
-    crate::laws::check::in_range(&mut v, "beta", s.beta, 0.0, 1.0, true);
-    v
+    s.law().problems("mu_t")
 }
 
 impl TwistingModel for Law {
@@ -71,7 +63,7 @@ impl TwistingModel for Law {
             c.k.w_half(),
             2.0 * c.k_t * r * r,
             2.0 * c.c_t * r * r,
-            self.mu_t * r * c.mu_s * c.f_cap,
+            self.mu * r * c.mu_s * c.f_cap,
             c.persistent,
             c.h,
         );
