@@ -40,11 +40,6 @@ const EXCEPTIONS: &[(&str, &str, &str)] = &[
         "a checkpoint carries the scene's text and re-loads it on restart to rebuild the same simulation",
     ),
     (
-        "src/engine/resources.rs",
-        "scene",
-        "the guard thresholds are the schema's GuardSpec, resolved once into Params",
-    ),
-    (
         "src/engine/testkit.rs",
         "scene",
         "unit-test fixtures build particles and materials the way a scene does",
@@ -52,17 +47,7 @@ const EXCEPTIONS: &[(&str, &str, &str)] = &[
     (
         "src/laws/materials.rs",
         "scene",
-        "the material-pair table is resolved from the schema's MaterialSpec and names its errors by scene path",
-    ),
-    (
-        "src/laws/slot.rs",
-        "scene",
-        "a slot's mixing context hands the law the two materials' MaterialSpec",
-    ),
-    (
-        "src/laws/contact.rs",
-        "scene",
-        "the overlap guards read the schema's GuardSpec",
+        "a mixing error names the material by its scene path (ron_cst::display_path), so the loader can locate it",
     ),
 ];
 

@@ -7,6 +7,7 @@ pub mod checkpoint;
 pub mod components;
 pub mod error;
 pub mod geom;
+pub mod guards;
 pub mod ledger;
 pub mod par;
 pub mod resources;

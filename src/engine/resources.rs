@@ -12,8 +12,8 @@ use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
 use crate::engine::components::{Motion, TensileLimit};
+use crate::engine::guards::GuardSpec;
 use crate::laws::materials::MaterialTable;
-use crate::scene::schema::GuardSpec;
 
 /// Marker for "this contact pair has no bond".
 pub const NO_BOND: u32 = u32::MAX;

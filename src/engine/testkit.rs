@@ -4,10 +4,11 @@
 use glam::DVec3;
 
 use crate::engine::components::Motion;
+use crate::engine::guards::GuardSpec;
 use crate::engine::resources::{Params, Resources};
+use crate::laws::materials::MaterialSpec;
 use crate::laws::materials::MaterialTable;
 use crate::scene::BuiltParticle;
-use crate::scene::schema::{GuardSpec, MaterialSpec};
 
 /// The paper's glass (k_n = 5.91e4 N/m, C_n = 1.16 kg/s), optionally frictional.
 pub fn glass(mu_s: Option<f64>) -> MaterialTable {

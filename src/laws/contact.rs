@@ -621,7 +621,7 @@ impl Tally {
 
     /// Record an overlap of `frac` (fraction of the smaller radius).
     #[inline(always)]
-    pub fn guard(&mut self, frac: f64, ids: (u64, u64), g: &crate::scene::schema::GuardSpec) {
+    pub fn guard(&mut self, frac: f64, ids: (u64, u64), g: &crate::engine::guards::GuardSpec) {
         self.guard_scaled(frac, 1.0, || ids, g);
     }
 
@@ -637,7 +637,7 @@ impl Tally {
         x: f64,
         r: f64,
         ids: impl FnOnce() -> (u64, u64),
-        g: &crate::scene::schema::GuardSpec,
+        g: &crate::engine::guards::GuardSpec,
     ) {
         if x <= g.warn * r && x <= self.max_frac * r {
             return;

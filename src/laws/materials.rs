@@ -21,7 +21,55 @@ use crate::laws::rolling::{Rolling, RollingSpec};
 use crate::laws::slot::MixCtx;
 use crate::laws::tangential::{Tangential, TangentialSpec};
 use crate::laws::twisting::{Twisting, TwistingSpec};
-use crate::scene::schema::{MaterialSpec, PairOverride};
+use serde::{Deserialize, Serialize};
+
+/// A material: one variant per contact-model slot (normal, damping,
+/// tangential, rolling, twisting) plus its density.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialSpec {
+    /// Density \[kg/m³\].
+    pub density: f64,
+    /// Normal elastic law.
+    pub normal: NormalSpec,
+    /// Normal dashpot. Default `Undamped`.
+    #[serde(default)]
+    pub damping: DampingSpec,
+    /// Tangential law. Default `Frictionless`.
+    #[serde(default)]
+    pub tangential: TangentialSpec,
+    /// Rolling resistance. Default `None`.
+    #[serde(default)]
+    pub rolling: RollingSpec,
+    /// Twisting resistance. Default `None`.
+    #[serde(default)]
+    pub twisting: TwistingSpec,
+    /// How bonds between particles of this material fail in shear and what
+    /// a break leaves (`crate::laws::bond_model`). Default: the paper's
+    /// reading as sinter has always used it.
+    #[serde(default)]
+    pub bond: BondModel,
+}
+
+/// Parameters for one material pair; each given slot replaces the mixed one.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PairOverride {
+    /// The two material names (order does not matter).
+    pub materials: (String, String),
+    #[serde(default)]
+    pub normal: Option<NormalSpec>,
+    #[serde(default)]
+    pub damping: Option<DampingSpec>,
+    #[serde(default)]
+    pub tangential: Option<TangentialSpec>,
+    #[serde(default)]
+    pub rolling: Option<RollingSpec>,
+    #[serde(default)]
+    pub twisting: Option<TwistingSpec>,
+    #[serde(default)]
+    pub bond: Option<BondModel>,
+}
 
 /// Everything the contact kernel needs for one material pair: one law per slot.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -54,8 +54,8 @@ impl From<String> for MixError {
 /// pair's already-resolved normal law (a tangential spring defaults to 2/7
 /// of its stiffness).
 pub struct MixCtx<'a> {
-    pub a: &'a crate::scene::schema::MaterialSpec,
-    pub b: &'a crate::scene::schema::MaterialSpec,
+    pub a: &'a crate::laws::materials::MaterialSpec,
+    pub b: &'a crate::laws::materials::MaterialSpec,
     /// The specs the pair's normal law came from: the two materials', or an
     /// explicit `pairs` entry's twice.
     pub normal_specs: (

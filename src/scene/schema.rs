@@ -156,33 +156,8 @@ pub enum StopRule {
     },
 }
 
-/// A material: one variant per contact-model slot (normal, damping,
-/// tangential, rolling, twisting) plus its density.
-#[derive(Debug, Clone, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct MaterialSpec {
-    /// Density \[kg/m³\].
-    pub density: f64,
-    /// Normal elastic law.
-    pub normal: NormalSpec,
-    /// Normal dashpot. Default `Undamped`.
-    #[serde(default)]
-    pub damping: DampingSpec,
-    /// Tangential law. Default `Frictionless`.
-    #[serde(default)]
-    pub tangential: TangentialSpec,
-    /// Rolling resistance. Default `None`.
-    #[serde(default)]
-    pub rolling: RollingSpec,
-    /// Twisting resistance. Default `None`.
-    #[serde(default)]
-    pub twisting: TwistingSpec,
-    /// How bonds between particles of this material fail in shear and what
-    /// a break leaves (`crate::laws::bond_model`). Default: the paper's
-    /// reading as sinter has always used it.
-    #[serde(default)]
-    pub bond: crate::laws::bond_model::BondModel,
-}
+// A material is the laws' input: it lives with them (`crate::laws::materials`).
+pub use crate::laws::materials::MaterialSpec;
 
 // The slot enums live with their laws (`crate::laws::<slot>`); re-exported
 // here because they are part of the scene schema.
@@ -196,25 +171,7 @@ pub use crate::laws::twisting::TwistingSpec;
 /// `systems/mod.rs` (a plug-in system adds its own).
 pub use crate::systems::Effect;
 
-/// Parameters for one material pair; each given slot replaces the mixed one.
-#[derive(Debug, Clone, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct PairOverride {
-    /// The two material names (order does not matter).
-    pub materials: (String, String),
-    #[serde(default)]
-    pub normal: Option<NormalSpec>,
-    #[serde(default)]
-    pub damping: Option<DampingSpec>,
-    #[serde(default)]
-    pub tangential: Option<TangentialSpec>,
-    #[serde(default)]
-    pub rolling: Option<RollingSpec>,
-    #[serde(default)]
-    pub twisting: Option<TwistingSpec>,
-    #[serde(default)]
-    pub bond: Option<crate::laws::bond_model::BondModel>,
-}
+pub use crate::laws::materials::PairOverride;
 
 /// Neighbour search.
 #[derive(Debug, Clone, Copy, Deserialize, Serialize)]
@@ -237,40 +194,8 @@ impl Default for NeighbourSpec {
     }
 }
 
-/// Overlap guards (docs/physics.md §4), as fractions of the smaller radius.
-#[derive(Debug, Clone, Copy, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct GuardSpec {
-    /// Count overlaps above this. Default 0.03.
-    #[serde(default = "g_warn")]
-    pub warn: f64,
-    /// Count (and report) overlaps above this. Default 0.15.
-    #[serde(default = "g_severe")]
-    pub severe: f64,
-    /// Stop the run above this. Default 0.5.
-    #[serde(default = "g_stop")]
-    pub stop: f64,
-}
-
-fn g_warn() -> f64 {
-    0.03
-}
-fn g_severe() -> f64 {
-    0.15
-}
-fn g_stop() -> f64 {
-    0.5
-}
-
-impl Default for GuardSpec {
-    fn default() -> Self {
-        GuardSpec {
-            warn: g_warn(),
-            severe: g_severe(),
-            stop: g_stop(),
-        }
-    }
-}
+// The overlap guards are the engine's (`crate::engine::guards`).
+pub use crate::engine::guards::GuardSpec;
 
 /// A group of particles.
 #[derive(Debug, Clone, Deserialize, Serialize)]
