@@ -242,17 +242,16 @@ impl System for SelfGravity {
     fn as_any(&self) -> Option<&dyn std::any::Any> {
         Some(self)
     }
-}
-
-/// The `self_gravity` entry of `summary.json` (None without `SelfGravity`).
-pub fn summary(schedule: &crate::engine::schedule::Schedule) -> Option<serde_json::Value> {
-    let s = schedule.get::<SelfGravity>()?;
-    let a = &s.adapt;
-    Some(serde_json::json!({
-        "eta": s.eta,
-        "steps_shortened": a.shortened,
-        "shortest_step": if a.shortest.is_finite() { Some(a.shortest) } else { None },
-    }))
+    /// Its `summary.json` section.
+    fn summary(&self) -> Option<serde_json::Value> {
+        let s = self;
+        let a = &s.adapt;
+        Some(serde_json::json!({
+            "eta": s.eta,
+            "steps_shortened": a.shortened,
+            "shortest_step": if a.shortest.is_finite() { Some(a.shortest) } else { None },
+        }))
+    }
 }
 
 /// The time-step row of a scene with `SelfGravity`: the shortest of

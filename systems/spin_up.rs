@@ -239,22 +239,21 @@ impl System for SpinUp {
     fn as_any(&self) -> Option<&dyn std::any::Any> {
         Some(self)
     }
-}
-
-/// The `spin_up` entry of `summary.json` (None without `SpinUp`).
-pub fn summary(schedule: &crate::engine::schedule::Schedule) -> Option<serde_json::Value> {
-    let s = schedule.get::<SpinUp>()?;
-    Some(serde_json::json!({
-        "rate": s.spec.rate,
-        "axis": s.axis.to_array(),
-        "radius": s.rec.radius,
-        "omega": s.rec.now.omega,
-        "omega_ramp": s.rec.now.omega_ramp,
-        "shed_fraction": s.rec.now.shed,
-        "omega_max": s.rec.omega_max,
-        "first_loss": s.rec.first_loss,
-        "failure": s.rec.failure,
-    }))
+    /// Its `summary.json` section.
+    fn summary(&self) -> Option<serde_json::Value> {
+        let s = self;
+        Some(serde_json::json!({
+            "rate": s.spec.rate,
+            "axis": s.axis.to_array(),
+            "radius": s.rec.radius,
+            "omega": s.rec.now.omega,
+            "omega_ramp": s.rec.now.omega_ramp,
+            "shed_fraction": s.rec.now.shed,
+            "omega_max": s.rec.omega_max,
+            "first_loss": s.rec.first_loss,
+            "failure": s.rec.failure,
+        }))
+    }
 }
 
 #[cfg(test)]

@@ -25,11 +25,6 @@ const EXCEPTIONS: &[(&str, &str, &str)] = &[
         "data, not code: the schema embeds the registry's Effect enum, so a plug-in's parameters are scene syntax",
     ),
     (
-        "src/io/summary.rs",
-        "systems",
-        "summary.json carries spin_up's and self_gravity's own sections, which only those systems can read",
-    ),
-    (
         "src/engine/sim.rs",
         "scene",
         "the simulation keeps the Loaded scene it runs (and spawns BuiltParticles); the scene's resolved types are the engine's input",

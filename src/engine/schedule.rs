@@ -146,6 +146,12 @@ pub trait System: Send {
     fn as_any(&self) -> Option<&dyn std::any::Any> {
         None
     }
+    /// This system's own section of `summary.json`, written under its
+    /// [`System::name`] (None: it has none), so a plug-in reports what it
+    /// measured without the writer knowing it.
+    fn summary(&self) -> Option<serde_json::Value> {
+        None
+    }
 }
 
 /// The ordered list of systems with a timer each.
@@ -167,6 +173,14 @@ impl Schedule {
 
     pub fn names(&self) -> Vec<&'static str> {
         self.systems.iter().map(|s| s.name()).collect()
+    }
+
+    /// Every system's `summary.json` section, by name, in schedule order.
+    pub fn summaries(&self) -> Vec<(&'static str, serde_json::Value)> {
+        self.systems
+            .iter()
+            .filter_map(|s| Some((s.name(), s.summary()?)))
+            .collect()
     }
 
     pub fn init(&mut self, world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {

@@ -53,7 +53,7 @@ pub fn summary(sim: &mut Simulation, status: &str, threads: usize) -> Value {
     };
     let projectiles = res.state.projectile.iter().filter(|p| **p).count();
     let intact = res.bonds.table.intact.iter().filter(|b| **b).count();
-    json!({
+    let mut out = json!({
         "status": status,
         "provenance": {
             "scene": src.path.display().to_string(),
@@ -91,8 +91,6 @@ pub fn summary(sim: &mut Simulation, status: &str, threads: usize) -> Value {
             "max_overlap_between": if res.diag.guards.max_fraction > 0.0 { json!(max_pair_words) } else { Value::Null },
         },
         "time_step": serde_json::to_value(&sim.dt).unwrap_or(Value::Null),
-        "spin_up": crate::systems::spin_up::summary(&sim.schedule),
-        "self_gravity": crate::systems::self_gravity::summary(&sim.schedule),
         "fragments": res.fragments.as_ref().map(|f| json!({
             "step": f.step,
             "count": f.summary.fragment_count,
@@ -100,7 +98,15 @@ pub fn summary(sim: &mut Simulation, status: &str, threads: usize) -> Value {
             "single_particle_fragments": f.summary.single_particle_count,
             "sum_squared_fractions": f.summary.sum_squared_fractions,
         })),
-    })
+    });
+    // Systems that measure something of their own (spin_up, self_gravity)
+    // add it under their name; absent systems add nothing.
+    if let Value::Object(m) = &mut out {
+        for (name, v) in sim.schedule.summaries() {
+            m.insert(name.to_string(), v);
+        }
+    }
+    out
 }
 
 /// The variant name of a stop rule, for messages.
