@@ -25,11 +25,6 @@ const EXCEPTIONS: &[(&str, &str, &str)] = &[
         "data, not code: the schema embeds the registry's Effect enum, so a plug-in's parameters are scene syntax",
     ),
     (
-        "src/io/summary.rs",
-        "systems",
-        "summary.json carries spin_up's and self_gravity's own sections, which only those systems can read",
-    ),
-    (
         "src/engine/sim.rs",
         "scene",
         "the simulation keeps the Loaded scene it runs (and spawns BuiltParticles); the scene's resolved types are the engine's input",
@@ -40,11 +35,6 @@ const EXCEPTIONS: &[(&str, &str, &str)] = &[
         "a checkpoint carries the scene's text and re-loads it on restart to rebuild the same simulation",
     ),
     (
-        "src/engine/resources.rs",
-        "scene",
-        "the guard thresholds are the schema's GuardSpec, resolved once into Params",
-    ),
-    (
         "src/engine/testkit.rs",
         "scene",
         "unit-test fixtures build particles and materials the way a scene does",
@@ -52,17 +42,7 @@ const EXCEPTIONS: &[(&str, &str, &str)] = &[
     (
         "src/laws/materials.rs",
         "scene",
-        "the material-pair table is resolved from the schema's MaterialSpec and names its errors by scene path",
-    ),
-    (
-        "src/laws/slot.rs",
-        "scene",
-        "a slot's mixing context hands the law the two materials' MaterialSpec",
-    ),
-    (
-        "src/laws/contact.rs",
-        "scene",
-        "the overlap guards read the schema's GuardSpec",
+        "a mixing error names the material by its scene path (ron_cst::display_path), so the loader can locate it",
     ),
 ];
 
