@@ -14,7 +14,8 @@
 //! `lattice N WARMUP STEPS` (N touching beads on a jittered cubic lattice:
 //! a dense contact network from the first step, the contact kernel's case). Prints the
 //! wall time of the measured steps too. Trailing words: `exact` runs the
-//! workload with `run.contact_onset: Exact`; `serial` forces the serial
+//! workload with `run.contact_onset: Exact` (the default), `step` with
+//! `Step`; `serial` forces the serial
 //! kernels, whose work stays on the calling thread, where callgrind's
 //! `--toggle-collect` counts it (rayon's workers are not counted).
 use std::time::Instant;
@@ -78,6 +79,9 @@ fn main() {
     };
     if args[1..].iter().any(|a| a == "exact") {
         sim.res.params.exact_onset = true;
+    }
+    if args[1..].iter().any(|a| a == "step") {
+        sim.res.params.exact_onset = false;
     }
     if args[1..].iter().any(|a| a == "serial") {
         sim.res.params.parallel = false;
