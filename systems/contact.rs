@@ -90,6 +90,9 @@ struct Ctx<'a> {
     c_n: &'a [f64],
     mu: &'a [f64],
     bond: &'a [u32],
+    /// Per particle (indexed by `i`/`j`, not by pair): 0 for fixed and
+    /// driven spheres, whose velocity the kick does not change.
+    inv_mass: &'a [f64],
     rho0: &'a [f64],
     radius: &'a [f64],
     id: &'a [u64],
@@ -202,8 +205,9 @@ impl<'a> Ctx<'a> {
             &Coeffs {
                 c_n: self.c_n[k],
                 // Only a new contact's collision time reads μ, and only when
-                // rolling/twisting laws exist.
-                mu: if RT || exact { self.mu[k] } else { 0.0 },
+                // rolling/twisting laws exist; only an Exact window reads 1/μ.
+                mu: if RT { self.mu[k] } else { 0.0 },
+                inv_mu: if exact { self.inv_mu(k) } else { 0.0 },
             },
             &g,
             &kin,
@@ -287,6 +291,12 @@ impl Ctx<'_> {
         None
     }
 
+    /// 1/m_i + 1/m_j of pair k over the masses the kick moves.
+    #[inline(always)]
+    fn inv_mu(&self, k: usize) -> f64 {
+        self.inv_mass[self.i[k] as usize] + self.inv_mass[self.j[k] as usize]
+    }
+
     /// Whether a pair apart at centre offset `d`, radius sum `sum`, relative
     /// velocity `dv` can touch within the next half step: a necessary
     /// condition without square root or division, since most listed pairs
@@ -315,7 +325,7 @@ impl Ctx<'_> {
         let speed = OnsetSpeed {
             un: (dj.vel_pred - di.vel_pred).dot(g.n),
             un_half: (dj.vel - di.vel).dot(g.n),
-            mu: self.mu[k],
+            inv_mu: self.inv_mu(k),
         };
         let p = self.materials.by_index(self.mat[k] as usize);
         let e = evaluate_apart(p, self.c_n[k], &g, &speed, self.h, || {
@@ -353,6 +363,7 @@ macro_rules! split_ctx {
                 c_n: &pl.c_n,
                 mu: &pl.mu,
                 bond: &pl.bond,
+                inv_mass: &$res.state.inv_mass,
                 rho0: &$res.bonds.table.rho0,
                 radius: &$res.state.radius,
                 id: &$res.state.id,

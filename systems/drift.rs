@@ -3,7 +3,8 @@
 //! For each particle v_{n+½} = v_n + (h/2) a_n, x_{n+1} = x_n + h v_{n+½},
 //! and the predicted velocity v_{n+1}^pred = v_{n+½} + (h/2) a_n that every
 //! velocity-dependent force of this step uses (docs/physics.md §4: predicting with
-//! h instead of h/2 biases ε_n by ~+0.5 %). Walls move by h × velocity.
+//! h instead of h/2 biases ε_n by ~+0.5 %), but for an `Exact` onset window,
+//! which solves for its pair's speed from v_{n+½}. Walls move by h × velocity.
 //! Forces are zeroed for the force stage.
 //!
 //! The dense arrays are double-buffered: the buffers are swapped and the new

@@ -154,7 +154,7 @@ fn run<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &mut Resources
                         let speed = OnsetSpeed {
                             un: (vw - d.vel_pred).dot(g.n),
                             un_half: (vw - d.vel).dot(g.n),
-                            mu: st.mass[s],
+                            inv_mu: st.inv_mass[s],
                         };
                         let e = evaluate_apart(materials.by_index(wl.mat[k] as usize), wl.c_n[k], &g, &speed, h, || {
                             vw - d.vel_pred + g.l_i * g.n.cross(d.omega_pred)
@@ -197,6 +197,7 @@ fn run<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &mut Resources
             &Coeffs {
                 c_n: wl.c_n[k],
                 mu: st.mass[s],
+                inv_mu: st.inv_mass[s],
             },
             &g,
             &kin,

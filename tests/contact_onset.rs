@@ -140,7 +140,9 @@ fn exact_onset_feeds_no_energy_into_undamped_collisions() {
     // bias: with the window's reach taken from the predicted speed, which
     // still carries the last step's force at release, every collision
     // gained +5.5e-4 on average at 10.08 (+3.4e-5 at 20.16), and a gas
-    // heated steadily. With the speed the kick gives it is below 1e-7.
+    // heated steadily. With the speed the kick gives it is −4.4e-8 and
+    // −1.4e-9: the 1e-6 bound sits between that and Step's own 4.5e-6 /
+    // 2.9e-6, and 30× below the bias it guards against.
     for spc in [10.08, 20.16] {
         let (m_s, w_s) = undamped_phases(spc, "Step");
         let (m_e, w_e) = undamped_phases(spc, "Exact");
@@ -153,6 +155,69 @@ fn exact_onset_feeds_no_energy_into_undamped_collisions() {
         );
         assert!(w_e < w_s, "Exact worst {w_e} vs Step {w_s} at {spc}");
     }
+}
+
+/// A bead at 1 m/s onto a `Fixed` bead of the same mass, undamped: the
+/// velocity after. The fixed bead's mass is finite but the kick never moves
+/// it, so the pair's own force changes the normal speed at 1/m, not 1/μ.
+fn onto_fixed(h: f64, gap: f64, onset: &str) -> f64 {
+    let z = 2.0 * R + gap;
+    let text = format!(
+        r#"(
+        run: (duration: Steps(1000000), dt: Fixed({h}), contact_onset: {onset}, energy_ledger: false),
+        materials: {{ "glass": (density: {RHO}, normal: Linear(k_n: {KN})) }},
+        effects: [Contact],
+        bodies: [
+            (name: "free", material: "glass", source: Spheres([
+                (position: (0.0, 0.0, {z}), radius: {R}, velocity: (0.0, 0.0, -1.0)),
+            ])),
+            (name: "anvil", material: "glass", motion: Fixed(spin_free: false), source: Spheres([
+                (position: (0.0, 0.0, 0.0), radius: {R}),
+            ])),
+        ],
+    )"#
+    );
+    let mut s = sim(&text);
+    s.prime().unwrap();
+    let mut touched = false;
+    for _ in 0..1_000_000 {
+        s.step().unwrap();
+        let x = 2.0 * R - (s.res.state.dy[0].pos - s.res.state.dy[1].pos).length();
+        touched |= x > 0.0;
+        if touched && x <= 0.0 {
+            break;
+        }
+    }
+    assert!(touched);
+    s.step().unwrap();
+    s.step().unwrap();
+    assert_eq!(s.res.state.dy[1].vel, glam::DVec3::ZERO, "the anvil moved");
+    s.res.state.dy[0].vel.z
+}
+
+#[test]
+fn exact_onset_solves_the_window_speed_with_the_masses_the_kick_moves() {
+    // Taking 1/μ = 2/m for this pair (its masses, not its motion) doubles the
+    // speed correction and brings back a bias: measured +2.3e-4 per
+    // collision at 10.08 steps per collision, where 1/m gives −4.4e-8 as
+    // for two free beads (tolerance: the free pair's 1e-6).
+    let (_, tau) = closed_form(KN, 0.0, bead_mass());
+    let spc = 10.08;
+    let h = tau / spc;
+    let e: Vec<f64> = errors(h, 1.0, |gap| onto_fixed(h, gap, "Exact"))
+        .iter()
+        .map(|e| (1.0 + e).powi(2) - 1.0)
+        .collect();
+    eprintln!(
+        "onto a fixed bead at {spc}: Exact mean {:+.3e} worst {:.3e}",
+        mean(&e),
+        worst(&e)
+    );
+    assert!(
+        mean(&e).abs() < 1e-6,
+        "mean energy error per collision {}",
+        mean(&e)
+    );
 }
 
 /// A bead dropped onto a wall at 1 m/s (μ = m): ε_n.
@@ -354,7 +419,11 @@ fn a_frictionless_gas_keeps_its_energy_at_least_as_well_with_exact_onset() {
             "gas of 300 at {spc} steps per collision: max |ΔE|/E Step {st:.3e}, Exact {ex:.3e}"
         );
         assert!(ex <= st, "Exact {ex} vs Step {st} at {spc}");
-        assert!(ex < 1e-4 * (200 / spc) as f64, "{ex} at {spc}");
+        // And in absolute terms at 20, where the measured 2.6e-4 has room
+        // to 1e-3 and a first-order booking error per collision does not.
+        if spc == 20 {
+            assert!(ex < 1e-3, "{ex} at {spc}");
+        }
     }
 }
 

@@ -103,6 +103,9 @@ pub fn summary(sim: &mut Simulation, status: &str, threads: usize) -> Value {
     // add it under their name; absent systems add nothing.
     if let Value::Object(m) = &mut out {
         for (name, v) in sim.schedule.summaries() {
+            // A registry name equal to a top-level key would silently
+            // replace it; registry names are fixed at compile time.
+            debug_assert!(!m.contains_key(name), "summary key {name} taken");
             m.insert(name.to_string(), v);
         }
     }

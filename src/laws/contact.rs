@@ -234,9 +234,12 @@ pub struct Coeffs {
     /// The damping law's constant for this pair's reduced mass (its η for
     /// laws of constant stiffness) \[kg/s\].
     pub c_n: f64,
-    /// Reduced mass μ \[kg\] (a new contact's collision time and an Exact
-    /// window's speed need it).
+    /// Reduced mass μ \[kg\] (a new contact's collision time needs it).
     pub mu: f64,
+    /// 1/m_i + 1/m_j of the masses the kick moves (0 for a fixed or driven
+    /// sphere) \[1/kg\]: how fast the pair's own force changes its normal
+    /// speed, which an Exact window solves for.
+    pub inv_mu: f64,
 }
 
 /// Result of one contact evaluation.
@@ -312,7 +315,7 @@ pub fn evaluate<const RT: bool>(
     let speed = OnsetSpeed {
         un,
         un_half: k.un_half,
-        mu: c.mu,
+        inv_mu: c.inv_mu,
     };
     let ne = match (&p.normal, exact) {
         (Normal::Linear(l), false) => l.evaluate(g, c.c_n, p.eta_scales, un),
@@ -742,7 +745,11 @@ mod tests {
                 bond: Default::default(),
                 eta_scales: false,
             };
-            let c = Coeffs { c_n: 0.0, mu: 1.0 };
+            let c = Coeffs {
+                c_n: 0.0,
+                mu: 1.0,
+                inv_mu: 2.0,
+            };
             let axis = DVec3::new(0.3, 0.2, 1.0).normalize();
             let n0 = axis.any_orthonormal_vector();
             let mut hist = ContactHistory {
@@ -800,7 +807,11 @@ mod tests {
             bond: Default::default(),
             eta_scales: false,
         };
-        let c = Coeffs { c_n: 0.0, mu: 1.0 };
+        let c = Coeffs {
+            c_n: 0.0,
+            mu: 1.0,
+            inv_mu: 2.0,
+        };
         let n = DVec3::new(0.3, 0.2, 1.0).normalize();
         let s0 = n.any_orthonormal_vector() * 2e-5;
         let mut hist = ContactHistory {

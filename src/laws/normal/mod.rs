@@ -50,12 +50,13 @@ pub struct NormalEval {
 
 /// The normal relative speeds an Exact window needs: `un` at the predicted
 /// velocities (u_{n+½} + (h/2) a_n), `un_half` at the half-step ones, and
-/// the pair's reduced mass μ (the sphere's mass at a wall).
+/// `inv_mu` = 1/m_i + 1/m_j over the masses the kick moves (a fixed or
+/// driven sphere, and a wall, count 0).
 #[derive(Debug, Clone, Copy)]
 pub struct OnsetSpeed {
     pub un: f64,
     pub un_half: f64,
-    pub mu: f64,
+    pub inv_mu: f64,
 }
 
 /// Fixed-point passes for the speed at an Exact window (see
@@ -185,7 +186,7 @@ pub trait NormalModel {
     ) -> NormalEval {
         let mut ne = self.evaluate_partial(g, c_n, eta_scales, s.un, 0.5 * h * s.un.abs());
         for _ in 0..ONSET_PASSES {
-            let un = s.un_half - 0.5 * h * ne.fn_scalar / s.mu;
+            let un = s.un_half - 0.5 * h * ne.fn_scalar * s.inv_mu;
             let reach = 0.5 * h * un.abs();
             ne = if g.x >= reach && g.x > 0.0 {
                 self.evaluate(g, c_n, eta_scales, un)
