@@ -6,6 +6,7 @@
                              [--min-seconds 5] [--work runs/compare]
                              [--no-build] [--sinter PATH] [--prep-only]
                              [--max-busy 0.15] [--max-wait 300] [--tables-only]
+                             [--plots-only]
 
 One command does everything:
 
@@ -56,9 +57,12 @@ Before each timed run the script waits (at most --max-wait s) until other
 processes use less than --max-busy cores, and records the cores other
 processes used during the run ("others_cores").
 
-Results: WORK/results.json (everything, merged across invocations) and
-WORK/tables.md (the tables printed at the end).  --quick: 10^3 and 10^4
-only, >= 2 s runs, the sweep subset.
+Results: WORK/results.json (everything, merged across invocations),
+WORK/tables.md (the tables printed at the end) and the plots of the settled
+beds, WORK/cost_vs_n.svg and WORK/cost_vs_threads.svg (bench/plots.py;
+matplotlib from bench/requirements.txt).  --tables-only / --plots-only redo
+the tables / plots from WORK/results.json without running anything.
+--quick: 10^3 and 10^4 only, >= 2 s runs, the sweep subset.
 """
 
 from __future__ import annotations
@@ -131,6 +135,7 @@ def ensure_tools(build=True, sinter=None, work=None):
     out = subprocess.run(["bash", os.path.join(LMPDIR, "install.sh")], check=True,
                          stdout=subprocess.PIPE, text=True).stdout.strip().splitlines()
     log("LAMMPS:", out[-1] if out else "?")
+    ensure_plotting()
     if build:
         sh(["cargo", "build", "--release", "--quiet"], cwd=ROOT)
     src = os.path.abspath(sinter or SINTER)
@@ -147,6 +152,15 @@ def ensure_tools(build=True, sinter=None, work=None):
     log(f"sinter: {src} -> {SINTER} (sha256 {sha256(SINTER)[:16]})")
     if not os.access(TIME, os.X_OK):
         sys.exit("needs /usr/bin/time (GNU time) for peak RSS: apt-get install time")
+
+
+def ensure_plotting():
+    """matplotlib for the plots at the end (bench/requirements.txt), installed now so a
+    missing one does not surface only after hours of measurements."""
+    import importlib.util
+    if importlib.util.find_spec("matplotlib") is None:
+        sh([sys.executable, "-m", "pip", "install", "--disable-pip-version-check", "-q",
+            "-r", os.path.join(HERE, "requirements.txt")])
 
 
 def sha256(path):
@@ -1263,6 +1277,8 @@ def main():
                     help="before each timed run wait until other processes use less than this many cores")
     ap.add_argument("--max-wait", type=float, default=300.0, help="... but at most this many seconds")
     ap.add_argument("--tables-only", action="store_true", help="print the tables of WORK/results.json")
+    ap.add_argument("--plots-only", action="store_true",
+                    help="write WORK/cost_vs_n.svg and WORK/cost_vs_threads.svg from WORK/results.json")
     ap.add_argument("--prep-only", action="store_true",
                     help="only settle the beds of --sizes (cached in WORK/bedN/prep) and exit: untimed")
     ap.add_argument("--tile100k", action="store_true",
@@ -1285,15 +1301,25 @@ def main():
     rpath = os.path.join(work, "results.json")
     if os.path.exists(rpath):
         with open(rpath) as fh:
-            results = json.load(fh)
+            try:
+                results = json.load(fh)
+            except json.JSONDecodeError as e:
+                sys.exit(f"{rpath}:{e.lineno}:{e.colno}: not valid JSON ({e.msg}); "
+                         "fix or remove it (it holds the results merged across runs)")
     if a.tables_only:
         print(tables(results))
+        return
+    if a.plots_only:
+        if not os.path.exists(rpath):
+            sys.exit(f"--plots-only: no {rpath} (run compare.py with this --work first)")
+        write_plots(results, work)
         return
     sizes = a.sizes or ([1000, 10000] if a.quick else [1000, 10000, 100000])
     min_s = a.min_seconds or (2.0 if a.quick else 5.0)
     ensure_tools(build=not a.no_build, sinter=a.sinter, work=work)
     results["machine"] = machine()
     results["machine"]["load_at_start"] = os.getloadavg()
+    results["machine"]["started"] = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
     results["settings"] = {"quick": a.quick, "sizes": sizes, "repeat": a.repeat, "min_seconds": min_s,
                            "dt": DT, "tau": TAU, "prep_steps": PREP_STEPS}
     save(work, results)
@@ -1312,11 +1338,30 @@ def main():
     if "bench" in a.only:
         workload_bench(work, a.quick, results)
     results["machine"]["load_at_end"] = os.getloadavg()
+    results["machine"]["finished"] = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
     save(work, results)
     txt = tables(results)
     with open(os.path.join(work, "tables.md"), "w") as fh:
         fh.write(txt + "\n")
     print(txt)
+    write_plots(results, work)
+
+
+def write_plots(results, work):
+    """bench/plots.py's SVGs into WORK; a broken results.json or no matplotlib is an error (exit 1)."""
+    try:
+        import plots
+    except ImportError as e:
+        sys.exit(f"plots: cannot import bench/plots.py: {e}")
+    try:
+        plots.write_plots(results, work, log=log)
+    except plots.PlotDataError as e:
+        sys.exit(f"plots: {os.path.join(work, 'results.json')}: {e}")
+    except ImportError as e:
+        sys.exit(f"plots: {e}; install it with `python3 -m pip install -r bench/requirements.txt`")
+    except OSError as e:
+        log(f"plots: cannot write into {work}: {e}")
+        sys.exit(4)
 
 
 if __name__ == "__main__":
