@@ -21,7 +21,7 @@ use glam::DVec3;
 use crate::laws::contact::{
     Coeffs, Geom, Kin, Tally, evaluate, evaluate_apart, exact_applies, release_work,
 };
-use crate::laws::normal::OnsetSpeed;
+use crate::laws::normal::{OnsetSpeed, window_needed};
 use crate::engine::error::SimError;
 use crate::engine::par::CHUNK;
 use crate::engine::resources::{ContactHistory, Dyn, FrictionOrder, NO_BOND, PairOut, Resources};
@@ -199,7 +199,12 @@ impl<'a> Ctx<'a> {
         let p = self.materials.by_index(self.mat[k] as usize);
         let b = self.bond[k];
         let bonded = b != NO_BOND;
-        let exact = exact && !bonded && (!HOLD || exact_applies(p, hist));
+        // Mid-contact pairs (most of them) take the plain evaluation, which
+        // a window wholly in contact equals, and skip gathering 1/m.
+        let exact = exact
+            && !bonded
+            && (!HOLD || exact_applies(p, hist))
+            && window_needed(&g, kin.u.dot(g.n), self.h);
         let e = evaluate::<RT>(
             p,
             &Coeffs {

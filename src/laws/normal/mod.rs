@@ -73,6 +73,17 @@ const GL5: [(f64, f64); 5] = [
     (0.953_089_922_969_332, 0.118_463_442_528_094_5),
 ];
 
+/// Whether a pair at geometry `g` with normal relative speed `un` touches or
+/// parts within the kick of length `h` around this evaluation, so that an
+/// Exact window applies; otherwise the window is wholly in contact and
+/// [`NormalModel::evaluate_window`] is exactly [`NormalModel::evaluate`].
+/// Kernels test it before they gather what only a window reads (the pair's
+/// 1/m terms): most touching pairs are mid-contact.
+#[inline(always)]
+pub fn window_needed(g: &Geom, un: f64, h: f64) -> bool {
+    !(g.x >= 0.5 * h * un.abs() && g.x > 0.0)
+}
+
 /// What every normal law provides. Dispatched without a virtual call by
 /// [`Normal`]; every method is evaluated for the pair's reduced radius R*
 /// (s_i at a wall), which the linear laws never need.
@@ -154,8 +165,7 @@ pub trait NormalModel {
         s: &OnsetSpeed,
         h: f64,
     ) -> NormalEval {
-        let reach = 0.5 * h * s.un.abs();
-        if g.x >= reach && g.x > 0.0 {
+        if !window_needed(g, s.un, h) {
             return self.evaluate(g, c_n, eta_scales, s.un);
         }
         self.evaluate_onset(g, c_n, eta_scales, s, h)
