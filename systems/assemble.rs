@@ -167,7 +167,7 @@ impl Simulation {
         if Schedule::needs(&list, Need::Bonds) {
             list.push(Box::new(crate::systems::bond_break::BondBreak::default()));
         }
-        list.push(Box::new(crate::systems::kick::Kick));
+        list.push(Box::new(crate::systems::kick::Kick::default()));
         let log_every = log_cadence(scene, &dt);
         let output_every = scene
             .run

@@ -15,7 +15,11 @@ use crate::engine::schedule::{Stage, System};
 use crate::laws::rt::apply_impulse;
 
 #[derive(Default)]
-pub struct Kick;
+pub struct Kick {
+    /// The order the constant-torque impulses are applied in, rebuilt with
+    /// the pair list.
+    order: ImpulseOrder,
+}
 
 impl System for Kick {
     fn name(&self) -> &'static str {
@@ -90,7 +94,8 @@ impl System for Kick {
         }
         res.energy.powers.prescribed += p;
         if kick && res.contacts.friction_orders {
-            friction_impulses(res, h);
+            self.order.refresh(res);
+            friction_impulses(res, &mut self.order, h);
         }
         update_ledger(res, h);
         if !res.clock.priming {
@@ -145,44 +150,79 @@ fn non_finite(res: &Resources, k: usize) -> SimError {
     }
 }
 
-/// Constant-torque rolling/twisting: serial, in pair-key order then wall
-/// order, so each impulse sees the spins its predecessors left (one
-/// Gauss–Seidel sweep) and the result is independent of threads.
-fn friction_impulses(res: &mut Resources, h: f64) {
+/// The pair impulses in wavefront order: each pair's level is one more
+/// than the highest level among the earlier pairs (in key order) that share
+/// a particle with it, and the impulses run level by level, by key within a
+/// level. Each particle therefore sees its impulses in key order, exactly
+/// as a key-order sweep applies them, so the spins come out the same bits;
+/// but the impulses of one level touch disjoint particles, and the core
+/// overlaps their square roots and divisions instead of waiting on one
+/// chain (a particle's pairs are adjacent in key order, and in a key-order
+/// sweep each impulse waits on the previous one through i's spin).
+#[derive(Default)]
+struct ImpulseOrder {
+    generation: Option<u64>,
+    pairs: Vec<u32>,
+    /// Each pair's removed (rolling, twisting) energy, summed in key order
+    /// afterwards so that the sum's rounding does not depend on the order.
+    removed: Vec<(f64, f64)>,
+}
+
+impl ImpulseOrder {
+    fn refresh(&mut self, res: &Resources) {
+        let pl = &res.contacts.pairs;
+        // The work orders exist for every listed pair whenever they are used.
+        let n = pl.friction.len();
+        if self.generation == Some(pl.generation) && self.pairs.len() == n {
+            return;
+        }
+        self.generation = Some(pl.generation);
+        let mut last = vec![0u32; res.state.len()];
+        let mut level = Vec::with_capacity(n);
+        for k in 0..n {
+            let (i, j) = (pl.i[k] as usize, pl.j[k] as usize);
+            let l = last[i].max(last[j]) + 1;
+            last[i] = l;
+            last[j] = l;
+            level.push(l);
+        }
+        // A stable sort by level keeps key order within a level.
+        self.pairs = (0..n as u32).collect();
+        self.pairs.sort_by_key(|&k| level[k as usize]);
+        self.removed.clear();
+        self.removed.resize(n, (0.0, 0.0));
+    }
+}
+
+/// Constant-torque rolling/twisting: pairs in the wavefront order of
+/// [`ImpulseOrder`] (the result of one key-order Gauss–Seidel sweep), then
+/// walls in wall-list order, so each impulse sees the spins its
+/// predecessors left and the result is independent of threads.
+fn friction_impulses(res: &mut Resources, order: &mut ImpulseOrder, h: f64) {
     let mut removed = (0.0, 0.0);
     let st = &mut res.state;
     let pl = &res.contacts.pairs;
-    // Pairs come in runs sharing i (the list is sorted by key), so i's spin
-    // stays in a register across its run instead of going through memory on
-    // every impulse: each impulse waits on the previous one, and the
-    // store-to-load round trip is part of that chain. j ≠ i within a pair,
-    // so no impulse of the run touches the cached spin through j.
-    let mut cur = usize::MAX;
-    let mut wi = glam::DVec3::ZERO;
-    let mut ii = 0.0;
-    for k in 0..pl.friction.len() {
+    for &k in &order.pairs {
+        let k = k as usize;
         let o = &pl.friction[k];
         if o.roll_cap == 0.0 && o.twist_cap == 0.0 {
             continue;
         }
         let (i, j) = (pl.i[k] as usize, pl.j[k] as usize);
-        if i != cur {
-            if cur != usize::MAX {
-                st.dy[cur].omega = wi;
-            }
-            cur = i;
-            wi = st.dy[i].omega;
-            ii = st.inv_inertia[i];
-        }
-        let ij = st.inv_inertia[j];
+        let (ii, ij) = (st.inv_inertia[i], st.inv_inertia[j]);
+        let mut wi = st.dy[i].omega;
         let mut wj = st.dy[j].omega;
-        let r = apply_impulse(o, &mut wi, Some(&mut wj), ii, ij, h);
+        order.removed[k] = apply_impulse(o, &mut wi, Some(&mut wj), ii, ij, h);
+        st.dy[i].omega = wi;
         st.dy[j].omega = wj;
-        removed.0 += r.0;
-        removed.1 += r.1;
     }
-    if cur != usize::MAX {
-        st.dy[cur].omega = wi;
+    for k in 0..pl.friction.len() {
+        let o = &pl.friction[k];
+        if o.roll_cap == 0.0 && o.twist_cap == 0.0 {
+            continue;
+        }
+        removed.0 += order.removed[k].0;
+        removed.1 += order.removed[k].1;
     }
     let wl = &res.contacts.wall_pairs;
     for k in 0..wl.friction.len() {
@@ -258,13 +298,13 @@ mod tests {
         res.clock.h = 0.0;
         Drift.run(&mut world, &mut res).unwrap();
         grav.run(&mut world, &mut res).unwrap();
-        Kick.run(&mut world, &mut res).unwrap();
+        Kick::default().run(&mut world, &mut res).unwrap();
         res.clock.priming = false;
         res.clock.h = h;
         for _ in 0..1000 {
             Drift.run(&mut world, &mut res).unwrap();
             grav.run(&mut world, &mut res).unwrap();
-            Kick.run(&mut world, &mut res).unwrap();
+            Kick::default().run(&mut world, &mut res).unwrap();
         }
         let t = 1000.0 * h;
         let d = res.state.dy[0];
@@ -280,13 +320,114 @@ mod tests {
         );
     }
 
+    /// The wavefront order gives the same bits as a plain key-order sweep
+    /// on a random contact graph (each particle in many pairs, caps that
+    /// stop some spins and slide others), and it does reorder the pairs,
+    /// so a level rule that lost a dependency (j's, say) would show here.
+    #[test]
+    fn wavefront_impulses_equal_a_key_order_sweep_bit_for_bit() {
+        use crate::engine::resources::FrictionOrder;
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let n = 40;
+        let beads: Vec<_> = (0..n)
+            .map(|k| testkit::bead(k as u64, DVec3::new(0.01 * k as f64, 0.0, 0.0), DVec3::ZERO))
+            .collect();
+        let mut world = testkit::world(&beads);
+        let h = 1e-6;
+        let mut res = testkit::resources(testkit::glass(None), h);
+        Drift.run(&mut world, &mut res).unwrap();
+        let v3 = |rng: &mut rand_chacha::ChaCha8Rng, s: f64| {
+            DVec3::new(
+                rng.random_range(-s..s),
+                rng.random_range(-s..s),
+                rng.random_range(-s..s),
+            )
+        };
+        let mut keys = std::collections::BTreeSet::new();
+        while keys.len() < 160 {
+            let (a, b) = (rng.random_range(0..n as u32), rng.random_range(0..n as u32));
+            if a != b {
+                keys.insert((a.min(b), a.max(b)));
+            }
+        }
+        let pl = &mut res.contacts.pairs;
+        (pl.i, pl.j) = keys.iter().copied().unzip();
+        pl.key = keys
+            .iter()
+            .map(|&(a, b)| (u64::from(a) << 32) | u64::from(b))
+            .collect();
+        pl.friction = (0..keys.len())
+            .map(|k| FrictionOrder {
+                n: v3(&mut rng, 1.0).normalize(),
+                // Some pairs idle, the rest with caps from gentle to stopping.
+                roll_cap: if k % 7 == 0 {
+                    0.0
+                } else {
+                    rng.random_range(0.0..2e-3)
+                },
+                twist_cap: if k % 5 == 0 {
+                    0.0
+                } else {
+                    rng.random_range(0.0..2e-3)
+                },
+            })
+            .collect();
+        pl.generation = 1;
+        for d in &mut res.state.dy {
+            d.omega = v3(&mut rng, 50.0);
+        }
+        let mut want = res.state.clone();
+        let mut want_removed = (0.0, 0.0);
+        for k in 0..pl.friction.len() {
+            let o = &pl.friction[k];
+            if o.roll_cap == 0.0 && o.twist_cap == 0.0 {
+                continue;
+            }
+            let (i, j) = (pl.i[k] as usize, pl.j[k] as usize);
+            let (ii, ij) = (want.inv_inertia[i], want.inv_inertia[j]);
+            let (mut wi, mut wj) = (want.dy[i].omega, want.dy[j].omega);
+            let r = apply_impulse(o, &mut wi, Some(&mut wj), ii, ij, h);
+            want.dy[i].omega = wi;
+            want.dy[j].omega = wj;
+            want_removed.0 += r.0;
+            want_removed.1 += r.1;
+        }
+        let mut order = ImpulseOrder::default();
+        order.refresh(&res);
+        assert_ne!(
+            order.pairs,
+            (0..160).collect::<Vec<u32>>(),
+            "the test must reorder"
+        );
+        friction_impulses(&mut res, &mut order, h);
+        for (a, b) in res.state.dy.iter().zip(&want.dy) {
+            assert_eq!(
+                a.omega.to_array().map(f64::to_bits),
+                b.omega.to_array().map(f64::to_bits)
+            );
+        }
+        assert_ne!(want_removed.0, 0.0);
+        assert_eq!(
+            res.energy.ledger.rolling_impulse.to_bits(),
+            want_removed.0.to_bits()
+        );
+        assert_eq!(
+            res.energy.ledger.twisting_impulse.to_bits(),
+            want_removed.1.to_bits()
+        );
+    }
+
     #[test]
     fn a_non_finite_force_stops_the_step_and_names_the_particle() {
         let mut world = testkit::world(&[testkit::bead(7, DVec3::ZERO, DVec3::ZERO)]);
         let mut res = testkit::resources(testkit::glass(None), 1e-6);
         Drift.run(&mut world, &mut res).unwrap();
         res.state.dy[0].force = DVec3::new(f64::NAN, 0.0, 0.0);
-        let e = Kick.run(&mut world, &mut res).unwrap_err().to_string();
+        let e = Kick::default()
+            .run(&mut world, &mut res)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("non-finite force on particle 7"), "{e}");
         assert_eq!(res.clock.step, 0, "the failed step is not counted");
     }

@@ -290,13 +290,13 @@ mod tests {
         res.clock.h = 0.0;
         Drift.run(&mut world, &mut res).unwrap();
         s.run(&mut world, &mut res).unwrap();
-        Kick.run(&mut world, &mut res).unwrap();
+        Kick::default().run(&mut world, &mut res).unwrap();
         res.clock.priming = false;
         res.clock.h = h;
         for _ in 0..100 {
             Drift.run(&mut world, &mut res).unwrap();
             s.run(&mut world, &mut res).unwrap();
-            Kick.run(&mut world, &mut res).unwrap();
+            Kick::default().run(&mut world, &mut res).unwrap();
         }
         // After 0.1 s at 2 rad/s²: ω = 0.2 rad/s (the centripetal pull is
         // missing, so the ring expands slightly; the spin still follows).
@@ -319,7 +319,7 @@ mod tests {
         }
         Drift.run(&mut world, &mut res).unwrap();
         s.run(&mut world, &mut res).unwrap();
-        Kick.run(&mut world, &mut res).unwrap();
+        Kick::default().run(&mut world, &mut res).unwrap();
         assert!((s.rec.now.shed - 1.0 / 3.0).abs() < 1e-12, "{:?}", s.rec.now);
         assert!(s.rec.first_loss.is_some() && !res.flags.stop_requested);
         // Shrink the body's sphere: every particle has left it; the run stops.

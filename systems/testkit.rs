@@ -18,13 +18,13 @@ pub fn run_between_drift_and_kick(
     res.clock.h = 0.0;
     Drift.run(world, res).unwrap();
     sys.run(world, res).unwrap();
-    Kick.run(world, res).unwrap();
+    Kick::default().run(world, res).unwrap();
     res.clock.priming = false;
     res.clock.h = h;
     for _ in 0..n {
         Drift.run(world, res).unwrap();
         sys.run(world, res).unwrap();
-        Kick.run(world, res).unwrap();
+        Kick::default().run(world, res).unwrap();
         each(res);
     }
 }
