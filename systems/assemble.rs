@@ -30,7 +30,7 @@ use crate::systems::BuildCtx;
 
 impl Simulation {
     /// Spawn the scene and build its schedule.
-    pub fn new(loaded: Loaded, opts: &RunOptions) -> Result<Simulation, SceneError> {
+    pub fn new(mut loaded: Loaded, opts: &RunOptions) -> Result<Simulation, SceneError> {
         let dt = crate::systems::timestep::analyse(&loaded.scene, &loaded.built);
         if !(dt.dt.is_finite() && dt.dt > 0.0) {
             return Err(SceneError::single(crate::scene::Locator::new(&loaded.source).issue(
@@ -50,6 +50,7 @@ impl Simulation {
         let scene = &loaded.scene;
         let built = &loaded.built;
         let mut world = hecs::World::new();
+        crate::engine::sim::reserve_particles(&mut world, &built.particles);
         let mut entity_of = BTreeMap::new();
         for p in &built.particles {
             let e = spawn_particle(&mut world, p);
@@ -222,11 +223,15 @@ impl Simulation {
             .checkpoint_every
             .as_ref()
             .map(|s| span_steps(s, dt.dt));
+        let built_hash = crate::engine::checkpoint::built_hash(&loaded.built);
+        // The entities hold the particles from here on (see `Simulation::loaded`).
+        loaded.built.particles = Vec::new();
         Ok(Simulation {
             world,
             res,
             schedule,
             loaded,
+            built_hash,
             dt,
             end_step,
             primed: false,

@@ -139,9 +139,9 @@ impl NeighbourSearch {
         let held = held_reach(res);
         let skin = res.params.skin + held;
         if self.pairs {
-            let new = self.build_pairs(res, held);
+            let (i, j) = self.build_pairs(res, held);
             let old = std::mem::take(&mut res.contacts.pairs);
-            res.contacts.pairs = merge_pairs(new, old, res);
+            res.contacts.pairs = merge_pairs(i, j, old, res);
         }
         if self.walls {
             let new = build_wall_pairs(res, skin);
@@ -160,12 +160,13 @@ impl NeighbourSearch {
     }
 
     /// Candidate (i, j) slot pairs with i < j, sorted by (i, j) — which is
-    /// pair-key order because slots follow ParticleId order.
-    fn build_pairs(&mut self, res: &Resources, held: f64) -> Vec<(u32, u32)> {
+    /// pair-key order because slots follow ParticleId order — as the two
+    /// slot columns of the new list, without spare capacity.
+    fn build_pairs(&mut self, res: &Resources, held: f64) -> (Vec<u32>, Vec<u32>) {
         let st = &res.state;
         let n = st.len();
         if n < 2 {
-            return Vec::new();
+            return (Vec::new(), Vec::new());
         }
         let r_max = st.radius.iter().copied().fold(0.0, f64::max);
         let reach = res.params.skin + res.params.extra_range.max(held);
@@ -252,6 +253,10 @@ impl NeighbourSearch {
             }
             out[start..].sort_unstable();
         };
+        // The columns are filled straight from the candidates: a list of
+        // (i, j) tuples beside them would be 8 more bytes a pair at the
+        // rebuild's peak, when the old pair list is still alive.
+        let (mut ci, mut cj) = (Vec::new(), Vec::new());
         if res.params.parallel {
             let parts: Vec<Vec<(u32, u32)>> = (0..n.div_ceil(CHUNK))
                 .into_par_iter()
@@ -263,14 +268,25 @@ impl NeighbourSearch {
                     v
                 })
                 .collect();
-            parts.concat()
+            let total = parts.iter().map(Vec::len).sum();
+            ci.reserve_exact(total);
+            cj.reserve_exact(total);
+            for part in parts {
+                ci.extend(part.iter().map(|p| p.0));
+                cj.extend(part.iter().map(|p| p.1));
+            }
         } else {
             let mut v = Vec::new();
             for i in 0..n {
                 candidates(i, &mut v);
+                ci.extend(v.iter().map(|p| p.0));
+                cj.extend(v.iter().map(|p| p.1));
+                v.clear();
             }
-            v
+            ci.shrink_to_fit();
+            cj.shrink_to_fit();
         }
+        (ci, cj)
     }
 }
 
@@ -311,23 +327,105 @@ fn static_pair(a: &Motion, b: &Motion) -> bool {
     va == vb && a.rotates_freely() == b.rotates_freely() && !a.rotates_freely()
 }
 
-/// Build the new pair list and carry state over from `old` by key.
-fn merge_pairs(new: Vec<(u32, u32)>, old: PairList, res: &Resources) -> PairList {
+/// Build the new pair list from its slot columns and carry state over
+/// from `old` by key. The old list's columns are freed as soon as nothing
+/// needs them and its contact history is rearranged in place, so a rebuild
+/// holds little more than one list at a time (two lists side by side were
+/// the peak of a long run's memory).
+fn merge_pairs(i: Vec<u32>, j: Vec<u32>, mut old: PairList, res: &Resources) -> PairList {
     let st = &res.state;
     let m = &res.params.materials;
-    let p = new.len();
-    let mut out = PairList {
-        key: Vec::with_capacity(p),
-        i: Vec::with_capacity(p),
-        j: Vec::with_capacity(p),
-        mat: Vec::with_capacity(p),
-        mu: Vec::with_capacity(p),
-        c_n: Vec::with_capacity(p),
-        radii: Vec::with_capacity(p),
-        bond: Vec::with_capacity(p),
-        hist: Vec::with_capacity(p),
+    let p = i.len();
+    let key: Vec<u64> = i
+        .iter()
+        .zip(&j)
+        .map(|(&a, &b)| pair_key(st.id[a as usize], st.id[b as usize]))
+        .collect();
+    // Where each new pair's history is in the old list (both are sorted by key).
+    let mut src = Vec::with_capacity(p);
+    let mut o = 0usize;
+    for &k in &key {
+        while o < old.key.len() && old.key[o] < k {
+            o += 1;
+        }
+        src.push(if o < old.key.len() && old.key[o] == k {
+            o as u32
+        } else {
+            u32::MAX
+        });
+    }
+    let mut hist = std::mem::take(&mut old.hist);
+    let generation = old.generation + 1;
+    drop(old);
+    let mut mat = Vec::with_capacity(p);
+    let mut mu_col = Vec::with_capacity(p);
+    let mut c_n_col = Vec::with_capacity(p);
+    let mut radii = Vec::with_capacity(p);
+    let mut bond = Vec::with_capacity(p);
+    let mut b = 0usize;
+    let bonds = &res.bonds.table;
+    let mut radii_iter = res.contacts.contact_radii.iter().peekable();
+    // Consecutive pairs mostly share materials and masses (a packing of one
+    // bead size), and the coefficients of the previous pair are then reused:
+    // computing them (divisions and square roots) was most of a rebuild.
+    // They are the same functions of the same inputs, so no number changes.
+    let mut memo: Option<((usize, u64, u64), [f64; 2])> = None;
+    for ((&iu, &ju), &key) in i.iter().zip(&j).zip(&key) {
+        let (iu, ju) = (iu as usize, ju as usize);
+        let mi = st.mass[iu];
+        let mj = st.mass[ju];
+        let pm = m.pair_index(st.material[iu], st.material[ju]);
+        let memo_key = (pm, mi.to_bits(), mj.to_bits());
+        let [mu, c_n] = match memo {
+            Some((k, v)) if k == memo_key => v,
+            _ => {
+                let mu = mi * mj / (mi + mj);
+                let pp = m.by_index(pm);
+                let v = [mu, pp.c_n(mu)];
+                memo = Some((memo_key, v));
+                v
+            }
+        };
+        mat.push(pm as u32);
+        mu_col.push(mu);
+        c_n_col.push(c_n);
+        while b < bonds.key.len() && bonds.key[b] < key {
+            b += 1;
+        }
+        bond.push(
+            if b < bonds.key.len() && bonds.key[b] == key && bonds.intact[b] {
+                b as u32
+            } else {
+                NO_BOND
+            },
+        );
+        while radii_iter.peek().is_some_and(|(k, _)| **k < key) {
+            radii_iter.next();
+        }
+        radii.push(match radii_iter.peek() {
+            Some((k, r)) if **k == key => **r,
+            _ => [st.radius[iu], st.radius[ju]],
+        });
+    }
+    gather_in_place(&mut hist, &src);
+    drop(src);
+    let incidence = if res.params.parallel {
+        Incidence::build(st.len(), &i, &j)
+    } else {
+        Incidence::default()
+    };
+    PairList {
+        key,
+        i,
+        j,
+        mat,
+        mu: mu_col,
+        c_n: c_n_col,
+        radii,
+        bond,
+        hist,
         // Per-pair force slots only for the parallel kernel (the serial one
-        // scatters directly), like the incidence below: 72 bytes a pair.
+        // scatters directly), like the incidence: 72 bytes a pair.
         out: if res.params.parallel {
             vec![PairOut::default(); p]
         } else {
@@ -343,71 +441,40 @@ fn merge_pairs(new: Vec<(u32, u32)>, old: PairList, res: &Resources) -> PairList
         } else {
             Vec::new()
         },
-        incidence: Incidence::default(),
-        generation: old.generation + 1,
-    };
-    let mut o = 0usize;
-    let mut b = 0usize;
-    let bonds = &res.bonds.table;
-    let mut radii_iter = res.contacts.contact_radii.iter().peekable();
-    // Consecutive pairs mostly share materials and masses (a packing of one
-    // bead size), and the coefficients of the previous pair are then reused:
-    // computing them (divisions and square roots) was most of a rebuild.
-    // They are the same functions of the same inputs, so no number changes.
-    let mut memo: Option<((usize, u64, u64), [f64; 2])> = None;
-    for &(i, j) in &new {
-        let (iu, ju) = (i as usize, j as usize);
-        let key = pair_key(st.id[iu], st.id[ju]);
-        let mi = st.mass[iu];
-        let mj = st.mass[ju];
-        let mat = m.pair_index(st.material[iu], st.material[ju]);
-        let memo_key = (mat, mi.to_bits(), mj.to_bits());
-        let [mu, c_n] = match memo {
-            Some((k, v)) if k == memo_key => v,
-            _ => {
-                let mu = mi * mj / (mi + mj);
-                let pp = m.by_index(mat);
-                let v = [mu, pp.c_n(mu)];
-                memo = Some((memo_key, v));
-                v
-            }
-        };
-        out.key.push(key);
-        out.i.push(i);
-        out.j.push(j);
-        out.mat.push(mat as u32);
-        out.mu.push(mu);
-        out.c_n.push(c_n);
-        while o < old.key.len() && old.key[o] < key {
-            o += 1;
-        }
-        out.hist.push(if o < old.key.len() && old.key[o] == key {
-            old.hist[o]
-        } else {
-            ContactHistory::default()
-        });
-        while b < bonds.key.len() && bonds.key[b] < key {
-            b += 1;
-        }
-        out.bond.push(
-            if b < bonds.key.len() && bonds.key[b] == key && bonds.intact[b] {
-                b as u32
-            } else {
-                NO_BOND
-            },
-        );
-        while radii_iter.peek().is_some_and(|(k, _)| **k < key) {
-            radii_iter.next();
-        }
-        out.radii.push(match radii_iter.peek() {
-            Some((k, r)) if **k == key => **r,
-            _ => [st.radius[iu], st.radius[ju]],
-        });
+        incidence,
+        generation,
     }
-    if res.params.parallel {
-        out.incidence = Incidence::build(st.len(), &out.i, &out.j);
+}
+
+/// `v[k] = old v[src[k]]` for every k of `src` (`u32::MAX`: a default
+/// record), in place; `v` ends with `src.len()` entries and no spare
+/// capacity. The matched entries of `src` increase strictly (both lists
+/// are sorted by key), so an entry moving down (src[k] ≥ k) is copied in
+/// ascending k and one moving up in descending k, and neither pass
+/// overwrites a source another entry still needs.
+fn gather_in_place<T: Copy + Default>(v: &mut Vec<T>, src: &[u32]) {
+    let p = src.len();
+    if v.len() < p {
+        v.reserve_exact(p - v.len());
+        v.resize(p, T::default());
     }
-    out
+    for (k, &s) in src.iter().enumerate() {
+        if s != u32::MAX && s as usize >= k {
+            v[k] = v[s as usize];
+        }
+    }
+    for (k, &s) in src.iter().enumerate().rev() {
+        if s != u32::MAX && (s as usize) < k {
+            v[k] = v[s as usize];
+        }
+    }
+    for (k, &s) in src.iter().enumerate() {
+        if s == u32::MAX {
+            v[k] = T::default();
+        }
+    }
+    v.truncate(p);
+    v.shrink_to_fit();
 }
 
 fn build_wall_pairs(res: &Resources, skin: f64) -> Vec<(u32, u16)> {
@@ -567,5 +634,73 @@ mod tests {
             .collect();
         assert_eq!(before, after);
         assert_eq!(res.diag.neighbour_rebuilds, 2);
+    }
+
+    #[test]
+    fn history_gathers_in_place_like_a_copy() {
+        // Random old and new key sets (shrinking, growing, shifting both
+        // ways): the in-place gather must equal a plain copy by key.
+        let mut x = 0x2545_f491_4f6c_dd1du64;
+        let mut next = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x
+        };
+        for round in 0..200 {
+            let universe = 1 + (round % 60);
+            let old: Vec<u64> = (0..universe).filter(|_| next() % 3 != 0).collect();
+            let new: Vec<u64> = (0..universe).filter(|_| next() % 2 == 0).collect();
+            let src: Vec<u32> = new
+                .iter()
+                .map(|k| old.binary_search(k).map_or(u32::MAX, |o| o as u32))
+                .collect();
+            let mut v: Vec<u64> = old.iter().map(|k| k + 1000).collect();
+            let want: Vec<u64> = new
+                .iter()
+                .map(|k| if old.contains(k) { k + 1000 } else { 0 })
+                .collect();
+            gather_in_place(&mut v, &src);
+            assert_eq!(v, want, "old {old:?} new {new:?}");
+            assert_eq!(v.capacity(), v.len());
+        }
+    }
+
+    #[test]
+    fn a_rebuilt_serial_list_has_no_spare_capacity_nor_parallel_slots() {
+        let ps = cloud(3000);
+        let mut world = testkit::world(&ps);
+        let mut res = testkit::resources(testkit::glass(None), 1e-6);
+        res.params.parallel = false;
+        res.clock.h = 0.0;
+        Drift.run(&mut world, &mut res).unwrap();
+        let mut ns = NeighbourSearch::new(true, false);
+        for round in 0..2 {
+            // The second rebuild lists fewer pairs: its history, rearranged
+            // in the old one's storage, must not keep the old length.
+            if round == 1 {
+                res.params.skin *= 0.5;
+            }
+            res.flags.rebuild_neighbours = true;
+            ns.run(&mut world, &mut res).unwrap();
+            let pl = &res.contacts.pairs;
+            assert!(pl.len() > 500, "{} pairs", pl.len());
+            let caps = [
+                pl.key.capacity(),
+                pl.i.capacity(),
+                pl.j.capacity(),
+                pl.mat.capacity(),
+                pl.mu.capacity(),
+                pl.c_n.capacity(),
+                pl.radii.capacity(),
+                pl.bond.capacity(),
+                pl.hist.capacity(),
+            ];
+            assert_eq!(caps, [pl.len(); 9]);
+            assert_eq!(pl.out.capacity(), 0);
+            assert_eq!(pl.friction.capacity(), 0);
+            assert_eq!(pl.bonded_trial.capacity(), 0);
+            assert!(pl.incidence.entries.is_empty() && pl.incidence.start.is_empty());
+        }
     }
 }

@@ -219,7 +219,7 @@ pub fn capture(sim: &mut Simulation) -> Checkpoint {
         scene_text: sim.loaded.source.text.clone(),
         scene_sha256: crate::io::summary::content_hash(&sim.loaded.source.text),
         sets: sim.loaded.source.sets.clone(),
-        built_hash: built_hash(&sim.loaded.built),
+        built_hash: sim.built_hash.clone(),
         step: res.clock.step,
         time: res.clock.time,
         dt: res.params.dt,

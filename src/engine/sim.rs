@@ -76,7 +76,13 @@ pub struct Simulation {
     pub(crate) world: hecs::World,
     pub res: Resources,
     pub schedule: Schedule,
+    /// The scene as loaded. Its `built.particles` is emptied once the
+    /// entities are spawned: the entities and the dense state hold the
+    /// particles, and a third copy (160 bytes a particle) would outlive
+    /// its use for the whole run. `built_hash` keeps what a checkpoint needs of it.
     pub loaded: Loaded,
+    /// `checkpoint::built_hash` of the scene's initial particle set and bonds.
+    pub built_hash: String,
     pub dt: DtAnalysis,
     /// Last step to run.
     pub end_step: u64,
@@ -99,33 +105,93 @@ pub struct Simulation {
     pub ticks: u64,
 }
 
-/// Spawn one particle entity with every component the engine expects.
+/// The components every particle entity carries, in one bundle: each
+/// later `insert_one` would move the particle to another archetype, and
+/// hecs keeps the storage it left (for 10⁵ particles, tens of MB).
+type ParticleBundle = (
+    ParticleId,
+    Position,
+    Velocity,
+    AngularVelocity,
+    Force,
+    Torque,
+    Radius,
+    Mass,
+    Inertia,
+    MaterialId,
+    Motion,
+    Slot,
+);
+
+/// The same with the body id (a flat tuple: hecs would take a nested one for a single component).
+type BodyParticleBundle = (
+    ParticleId,
+    Position,
+    Velocity,
+    AngularVelocity,
+    Force,
+    Torque,
+    Radius,
+    Mass,
+    Inertia,
+    MaterialId,
+    Motion,
+    Slot,
+    BodyId,
+);
+
+/// Reserve exactly the archetype storage `particles` will take: spawning
+/// one by one grows it by doubling, up to twice the ~220 bytes a particle
+/// its components need.
+pub fn reserve_particles(world: &mut hecs::World, particles: &[crate::scene::BuiltParticle]) {
+    let with_body = particles.iter().filter(|p| p.body != u32::MAX).count();
+    let plain = particles.len() - with_body;
+    let count = |n: usize| u32::try_from(n).unwrap_or(u32::MAX);
+    if plain > 0 {
+        world.reserve::<ParticleBundle>(count(plain));
+    }
+    if with_body > 0 {
+        world.reserve::<BodyParticleBundle>(count(with_body));
+    }
+}
+
+/// Spawn one particle entity with every component the engine expects
+/// (the dense slot as a placeholder, the body id when there is one).
 pub fn spawn_particle(world: &mut hecs::World, p: &crate::scene::BuiltParticle) -> hecs::Entity {
     let inertia = 0.4 * p.mass * p.radius * p.radius;
-    // Every component in one bundle, the dense slot as a placeholder and
-    // the body id when there is one: each later `insert_one` would move the
-    // particle to another archetype, and hecs keeps the storage it left
-    // (for 10⁵ particles, tens of MB).
-    let core = (
-        ParticleId(p.id),
-        Position(p.position),
-        Velocity(p.velocity),
-        AngularVelocity(p.angular_velocity),
-        Force::default(),
-        Torque::default(),
-        Radius(p.radius),
-        Mass(p.mass),
-        Inertia(inertia),
-        MaterialId(p.material),
-        p.motion,
-        Slot(u32::MAX),
-    );
     let e = if p.body != u32::MAX {
-        let mut b = hecs::EntityBuilder::new();
-        b.add_bundle(core).add(BodyId(p.body));
-        world.spawn(b.build())
+        let b: BodyParticleBundle = (
+            ParticleId(p.id),
+            Position(p.position),
+            Velocity(p.velocity),
+            AngularVelocity(p.angular_velocity),
+            Force::default(),
+            Torque::default(),
+            Radius(p.radius),
+            Mass(p.mass),
+            Inertia(inertia),
+            MaterialId(p.material),
+            p.motion,
+            Slot(u32::MAX),
+            BodyId(p.body),
+        );
+        world.spawn(b)
     } else {
-        world.spawn(core)
+        let b: ParticleBundle = (
+            ParticleId(p.id),
+            Position(p.position),
+            Velocity(p.velocity),
+            AngularVelocity(p.angular_velocity),
+            Force::default(),
+            Torque::default(),
+            Radius(p.radius),
+            Mass(p.mass),
+            Inertia(inertia),
+            MaterialId(p.material),
+            p.motion,
+            Slot(u32::MAX),
+        );
+        world.spawn(b)
     };
     if p.projectile {
         world.insert_one(e, Projectile).expect("spawned");
