@@ -50,28 +50,9 @@ impl Simulation {
         let scene = &loaded.scene;
         let built = &loaded.built;
         let mut world = hecs::World::new();
-        crate::engine::sim::reserve_particles(&mut world, &built.particles);
-        let mut entity_of = BTreeMap::new();
-        for p in &built.particles {
-            let e = spawn_particle(&mut world, p);
-            entity_of.insert(p.id, e);
-        }
-        for b in &built.bonds {
-            world.spawn((Bond {
-                a: entity_of[&b.a],
-                b: entity_of[&b.b],
-                id_a: ParticleId(b.a),
-                id_b: ParticleId(b.b),
-                z: b.z,
-                rho0: b.rho0,
-                youngs: b.youngs,
-                area: b.area,
-                damping: b.damping,
-                limit: b.limit,
-                repulsive: b.repulsive,
-                intact: b.intact,
-            },));
-        }
+        // Walls first: hecs reserves entity records relative to those that
+        // exist, so spawning a wall after exactly reserving the particles'
+        // would double the particles' entity records.
         for w in &built.walls {
             world.spawn((
                 Wall {
@@ -87,6 +68,31 @@ impl Simulation {
                 WallForce::default(),
                 WallTorque::default(),
             ));
+        }
+        crate::engine::sim::reserve_particles(&mut world, &built.particles);
+        let mut entity_of = BTreeMap::new();
+        for p in &built.particles {
+            let e = spawn_particle(&mut world, p);
+            entity_of.insert(p.id, e);
+        }
+        // Exactly, like the particles (entity records included: they are
+        // reserved past the particles' now).
+        world.reserve::<(Bond,)>(u32::try_from(built.bonds.len()).unwrap_or(u32::MAX));
+        for b in &built.bonds {
+            world.spawn((Bond {
+                a: entity_of[&b.a],
+                b: entity_of[&b.b],
+                id_a: ParticleId(b.a),
+                id_b: ParticleId(b.b),
+                z: b.z,
+                rho0: b.rho0,
+                youngs: b.youngs,
+                area: b.area,
+                damping: b.damping,
+                limit: b.limit,
+                repulsive: b.repulsive,
+                intact: b.intact,
+            },));
         }
         let r_min = built
             .particles
