@@ -30,7 +30,7 @@ use crate::systems::BuildCtx;
 
 impl Simulation {
     /// Spawn the scene and build its schedule.
-    pub fn new(loaded: Loaded, opts: &RunOptions) -> Result<Simulation, SceneError> {
+    pub fn new(mut loaded: Loaded, opts: &RunOptions) -> Result<Simulation, SceneError> {
         let dt = crate::systems::timestep::analyse(&loaded.scene, &loaded.built);
         if !(dt.dt.is_finite() && dt.dt > 0.0) {
             return Err(SceneError::single(crate::scene::Locator::new(&loaded.source).issue(
@@ -50,27 +50,9 @@ impl Simulation {
         let scene = &loaded.scene;
         let built = &loaded.built;
         let mut world = hecs::World::new();
-        let mut entity_of = BTreeMap::new();
-        for p in &built.particles {
-            let e = spawn_particle(&mut world, p);
-            entity_of.insert(p.id, e);
-        }
-        for b in &built.bonds {
-            world.spawn((Bond {
-                a: entity_of[&b.a],
-                b: entity_of[&b.b],
-                id_a: ParticleId(b.a),
-                id_b: ParticleId(b.b),
-                z: b.z,
-                rho0: b.rho0,
-                youngs: b.youngs,
-                area: b.area,
-                damping: b.damping,
-                limit: b.limit,
-                repulsive: b.repulsive,
-                intact: b.intact,
-            },));
-        }
+        // Walls first: hecs reserves entity records relative to those that
+        // exist, so spawning a wall after exactly reserving the particles'
+        // would double the particles' entity records.
         for w in &built.walls {
             world.spawn((
                 Wall {
@@ -86,6 +68,31 @@ impl Simulation {
                 WallForce::default(),
                 WallTorque::default(),
             ));
+        }
+        crate::engine::sim::reserve_particles(&mut world, &built.particles);
+        let mut entity_of = BTreeMap::new();
+        for p in &built.particles {
+            let e = spawn_particle(&mut world, p);
+            entity_of.insert(p.id, e);
+        }
+        // Exactly, like the particles (entity records included: they are
+        // reserved past the particles' now).
+        world.reserve::<(Bond,)>(u32::try_from(built.bonds.len()).unwrap_or(u32::MAX));
+        for b in &built.bonds {
+            world.spawn((Bond {
+                a: entity_of[&b.a],
+                b: entity_of[&b.b],
+                id_a: ParticleId(b.a),
+                id_b: ParticleId(b.b),
+                z: b.z,
+                rho0: b.rho0,
+                youngs: b.youngs,
+                area: b.area,
+                damping: b.damping,
+                limit: b.limit,
+                repulsive: b.repulsive,
+                intact: b.intact,
+            },));
         }
         let r_min = built
             .particles
@@ -222,11 +229,15 @@ impl Simulation {
             .checkpoint_every
             .as_ref()
             .map(|s| span_steps(s, dt.dt));
+        let built_hash = crate::engine::checkpoint::built_hash(&loaded.built);
+        // The entities hold the particles from here on (see `Simulation::loaded`).
+        loaded.built.particles = Vec::new();
         Ok(Simulation {
             world,
             res,
             schedule,
             loaded,
+            built_hash,
             dt,
             end_step,
             primed: false,
