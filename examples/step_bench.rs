@@ -2,10 +2,14 @@
 //! that do not depend on how busy the machine is:
 //!
 //! ```sh
-//! cargo build --release --example step_bench
+//! RUSTFLAGS= CARGO_TARGET_DIR=target/generic cargo build --release --example step_bench
 //! valgrind --tool=callgrind --collect-atstart=no --toggle-collect='*measured_steps*' \
-//!     target/release/examples/step_bench bed 1000 2000 200
+//!     target/generic/release/examples/step_bench bed 1000 2000 200
 //! ```
+//!
+//! (`RUSTFLAGS=` drops `.cargo/config.toml`'s `target-cpu=native`:
+//! valgrind cannot run AVX-512 code. The counts are then those of generic
+//! x86-64 code; the bits are the same.)
 //!
 //! Workloads: `bed N WARMUP STEPS` (the `sinter bench` settling bed of N
 //! beads: WARMUP steps to build the contact network, then STEPS measured) and

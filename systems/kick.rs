@@ -169,6 +169,10 @@ struct ImpulseOrder {
 }
 
 impl ImpulseOrder {
+    /// Rebuilt when the pair list's generation or length changes: the slot
+    /// columns `i`, `j` change only at a neighbour rebuild, which bumps the
+    /// generation (bond breaks change a pair's bond and history, never its
+    /// slots; a restored run builds a fresh `Kick`).
     fn refresh(&mut self, res: &Resources) {
         let pl = &res.contacts.pairs;
         // The work orders exist for every listed pair whenever they are used.
