@@ -20,6 +20,13 @@ fn two_beads() -> String {
 /// Steps until the pair's overlap has come and gone, plus one step for the
 /// last half-kick; returns the relative normal velocity after.
 fn run_collision(s: &mut Simulation, overlap: impl Fn(&Simulation) -> f64) -> f64 {
+    run_through_contact(s, overlap);
+    s.res.state.dy[1].vel.x - s.res.state.dy[0].vel.x
+}
+
+/// Steps until the contact whose overlap `overlap` reads has come and gone,
+/// and two steps more.
+fn run_through_contact(s: &mut Simulation, overlap: impl Fn(&Simulation) -> f64) {
     s.prime().unwrap();
     let mut touched = false;
     for _ in 0..1_000_000 {
@@ -35,7 +42,6 @@ fn run_collision(s: &mut Simulation, overlap: impl Fn(&Simulation) -> f64) -> f6
     // the step after that half of it: two more steps take all of it in.
     s.step().unwrap();
     s.step().unwrap();
-    s.res.state.dy[1].vel.x - s.res.state.dy[0].vel.x
 }
 
 /// scenes/two_beads.ron at `spc` steps per collision with the surfaces
@@ -178,19 +184,9 @@ fn onto_fixed(h: f64, gap: f64, onset: &str) -> f64 {
     )"#
     );
     let mut s = sim(&text);
-    s.prime().unwrap();
-    let mut touched = false;
-    for _ in 0..1_000_000 {
-        s.step().unwrap();
-        let x = 2.0 * R - (s.res.state.dy[0].pos - s.res.state.dy[1].pos).length();
-        touched |= x > 0.0;
-        if touched && x <= 0.0 {
-            break;
-        }
-    }
-    assert!(touched);
-    s.step().unwrap();
-    s.step().unwrap();
+    run_through_contact(&mut s, |s| {
+        2.0 * R - (s.res.state.dy[0].pos - s.res.state.dy[1].pos).length()
+    });
     assert_eq!(s.res.state.dy[1].vel, glam::DVec3::ZERO, "the anvil moved");
     s.res.state.dy[0].vel.z
 }
@@ -235,19 +231,7 @@ fn wall(h: f64, gap: f64, onset: &str) -> f64 {
     )"#
     );
     let mut s = sim(&text);
-    s.prime().unwrap();
-    let mut touched = false;
-    for _ in 0..1_000_000 {
-        s.step().unwrap();
-        let x = R - s.res.state.dy[0].pos.z;
-        touched |= x > 0.0;
-        if touched && x <= 0.0 {
-            break;
-        }
-    }
-    assert!(touched);
-    s.step().unwrap();
-    s.step().unwrap();
+    run_through_contact(&mut s, |s| R - s.res.state.dy[0].pos.z);
     s.res.state.dy[0].vel.z
 }
 
