@@ -409,7 +409,10 @@ fn blame_sets(
 /// Turns field paths into located issues for one file.
 pub struct Locator {
     pub file: PathBuf,
-    root: Option<ron_cst::Node>,
+    /// The syntax tree, parsed on the first issue: a file that loads
+    /// cleanly (every run of a sweep) never needs it, and parsing it cost a
+    /// quarter of loading a scene with a body file.
+    root: std::sync::OnceLock<Option<ron_cst::Node>>,
     text: String,
 }
 
@@ -420,9 +423,14 @@ impl Locator {
     pub fn for_text(path: &Path, text: &str) -> Locator {
         Locator {
             file: path.to_path_buf(),
-            root: ron_cst::parse(text).ok(),
+            root: std::sync::OnceLock::new(),
             text: text.to_string(),
         }
+    }
+    fn root(&self) -> Option<&ron_cst::Node> {
+        self.root
+            .get_or_init(|| ron_cst::parse(&self.text).ok())
+            .as_ref()
     }
     /// An issue at `path` (dotted, e.g. `bodies[0].source.radius`); the
     /// position is that of the deepest existing node along the path.
@@ -437,14 +445,14 @@ impl Locator {
     }
     /// Position of the node at exactly `path`, if the text has it.
     pub fn position_exact(&self, path: &str) -> Option<(usize, usize)> {
-        let root = self.root.as_ref()?;
+        let root = self.root()?;
         let segs = ron_cst::parse_path(path).ok()?;
         let node = root.find(&segs)?;
         let lc = ron_cst::line_col(&self.text, node.span.start);
         Some((lc.line, lc.col))
     }
     fn position(&self, path: &str) -> Option<(usize, usize)> {
-        let root = self.root.as_ref()?;
+        let root = self.root()?;
         let mut segs = ron_cst::parse_path(path).ok()?;
         while !segs.is_empty() {
             if let Some(node) = root.find(&segs) {

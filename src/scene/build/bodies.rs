@@ -142,6 +142,44 @@ pub(super) fn load_body_file(
     load_body_tree(path, stack, &mut seen, &mut total, out)
 }
 
+/// Body files of at most this many bytes are kept parsed for the life of
+/// the process. A sweep loads the same body file for each of its runs
+/// twice (once to check every run before any starts, once to run it), and
+/// parsing it was over half the cost of loading the paper's impact scene:
+/// 30 ms of a 130 ms run. Larger files (explicit states of 10⁵ spheres) are
+/// parsed each time, so the cache never holds a large state's memory.
+const CACHED_BODY_BYTES: usize = 1 << 20;
+
+/// `text` (the file at `canon`) parsed as a body file; a small file whose
+/// text is the same as when it was last parsed is not parsed again.
+fn parse_cached(path: &Path, canon: &Path, text: &str) -> Result<BodyFile, SceneError> {
+    use std::collections::HashMap;
+    use std::sync::{Mutex, OnceLock};
+    type Cache = Mutex<HashMap<PathBuf, (String, BodyFile)>>;
+    static CACHE: OnceLock<Cache> = OnceLock::new();
+    if text.len() > CACHED_BODY_BYTES {
+        return super::super::parse(path, text);
+    }
+    let cache = CACHE.get_or_init(Default::default);
+    // A poisoned lock only means another run panicked mid-insert; the map
+    // still holds whole entries.
+    let hit = |c: &HashMap<PathBuf, (String, BodyFile)>| {
+        c.get(canon)
+            .filter(|(t, _)| *t == text)
+            .map(|(_, b)| b.clone())
+    };
+    if let Some(b) = hit(&cache.lock().unwrap_or_else(|e| e.into_inner())) {
+        return Ok(b);
+    }
+    // Parsed outside the lock, so threads loading different files do not wait.
+    let body: BodyFile = super::super::parse(path, text)?;
+    cache
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .insert(canon.to_path_buf(), (text.to_string(), body.clone()));
+    Ok(body)
+}
+
 /// The include tree of a body file: each file at most once (so an include
 /// "bomb" of repeated files cannot multiply), cycles named, and the
 /// particle total checked against memory as it grows.
@@ -185,7 +223,7 @@ fn load_body_tree(
     }
     seen.push(canon.clone());
     let text = super::super::read_text(path)?;
-    let body: BodyFile = super::super::parse(path, &text)?;
+    let body = parse_cached(path, &canon, &text)?;
     *total += body.particles.len() as u64;
     let loc = Locator::for_text(path, &text);
     check_memory(*total, &loc, "particles")?;
@@ -197,4 +235,37 @@ fn load_body_tree(
     stack.pop();
     out.push((body, path.to_path_buf()));
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn body_text(radius: f64) -> String {
+        format!(
+            "Body(name: \"b\", particles: [(id: 0, position: (0.0, 0.0, 0.0), radius: {radius:e}, material: \"m\")])"
+        )
+    }
+
+    #[test]
+    fn a_cached_body_file_is_parsed_again_when_its_text_changes() {
+        let dir = std::env::temp_dir().join(format!("sinter-body-cache-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("one.body.ron");
+        let load = || {
+            let mut out = Vec::new();
+            load_body_file(&path, &mut Vec::new(), &mut out).map(|()| out[0].0.particles[0].radius)
+        };
+        std::fs::write(&path, body_text(1e-3)).unwrap();
+        assert_eq!(load().unwrap(), 1e-3);
+        // A hit returns the same body.
+        assert_eq!(load().unwrap(), 1e-3);
+        // An edited file is read as it is now, not as it was cached.
+        std::fs::write(&path, body_text(2e-3)).unwrap();
+        assert_eq!(load().unwrap(), 2e-3);
+        // A broken edit is an error, not the last good parse.
+        std::fs::write(&path, "Body(particles: [(id: 0,").unwrap();
+        assert!(load().is_err());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
