@@ -166,6 +166,8 @@ pub fn apply_break(
     let (mut e_n, mut e_t, mut e_r, mut e_q, mut f_t) = (0.0, 0.0, 0.0, 0.0, trial);
     if let Some(k) = res.contacts.pairs.find(key) {
         let h: ContactHistory = res.contacts.pairs.hist[k];
+        // Rolling/twisting laws exist whenever they are read below.
+        let rt = res.contacts.pairs.rt.get(k).copied().unwrap_or_default();
         if h.active && x > 0.0 {
             let g = crate::laws::contact::Geom::spheres(d, ri, rj).expect("overlapping");
             let nf = params.normal.force(&g);
@@ -209,12 +211,12 @@ pub fn apply_break(
                 h: res.clock.h,
             };
             if let Some(r) = params.rolling {
-                let (e, p) = r.held(&ctx, &h.roll, w);
+                let (e, p) = r.held(&ctx, &rt.roll, w);
                 e_r = e;
                 p_cons += p;
             }
             if let Some(t) = params.twisting {
-                let (e, p) = t.held(&ctx, h.twist, w);
+                let (e, p) = t.held(&ctx, rt.twist, w);
                 e_q = e;
                 p_cons += p;
             }

@@ -24,7 +24,7 @@ use crate::laws::contact::{
 use crate::laws::normal::{OnsetSpeed, window_needed};
 use crate::engine::error::SimError;
 use crate::engine::par::CHUNK;
-use crate::engine::resources::{ContactHistory, Dyn, FrictionOrder, NO_BOND, PairOut, Resources};
+use crate::engine::resources::{ContactHistory, Dyn, FrictionOrder, NO_BOND, PairOut, Resources, RtHistory};
 use crate::engine::schedule::{Need, Stage, System};
 
 /// `Contact` takes no parameters: the laws come from the material pairs.
@@ -122,7 +122,8 @@ impl<'a> Ctx<'a> {
             radii: &self.radii[base..][..n],
             mat: &self.mat[base..][..n],
             c_n: &self.c_n[base..][..n],
-            mu: &self.mu[base..][..n],
+            // Empty without rolling/twisting laws (nothing reads it then).
+            mu: self.mu.get(base..base + n).unwrap_or(&[]),
             bond: &self.bond[base..][..n],
             ..*self
         }
@@ -136,6 +137,7 @@ impl<'a> Ctx<'a> {
         di: &Dyn,
         dj: &Dyn,
         hist: &mut ContactHistory,
+        rt: &mut RtHistory,
         tally: &mut Tally,
     ) -> Option<Hit> {
         let [ri, rj] = self.radii[k];
@@ -146,7 +148,7 @@ impl<'a> Ctx<'a> {
                 // Only a contact that was made can be held past touching, so
                 // the apart pairs that were never in contact (most listed
                 // pairs) pay nothing for it.
-                if let Some(hit) = self.held::<RT, LEDGER>(k, d, di, dj, hist, tally) {
+                if let Some(hit) = self.held::<RT, LEDGER>(k, d, di, dj, hist, rt, tally) {
                     return Some(hit);
                 }
             }
@@ -165,7 +167,7 @@ impl<'a> Ctx<'a> {
             }
             return None;
         };
-        self.touching::<RT, LEDGER, HOLD>(k, &g, di, dj, hist, tally, self.exact)
+        self.touching::<RT, LEDGER, HOLD>(k, &g, di, dj, hist, rt, tally, self.exact)
     }
 
     /// Pair k in contact at geometry `g`: the contact laws, the ledger
@@ -180,6 +182,7 @@ impl<'a> Ctx<'a> {
         di: &Dyn,
         dj: &Dyn,
         hist: &mut ContactHistory,
+        rt: &mut RtHistory,
         tally: &mut Tally,
         exact: bool,
     ) -> Option<Hit> {
@@ -217,6 +220,7 @@ impl<'a> Ctx<'a> {
             &g,
             &kin,
             hist,
+            rt,
             bonded,
             exact,
             self.h,
@@ -268,6 +272,7 @@ impl Ctx<'_> {
     /// history). Out of line: it runs once per parting contact, or each step
     /// of a held one.
     #[inline(never)]
+    #[allow(clippy::too_many_arguments)]
     fn held<const RT: bool, const LEDGER: bool>(
         &self,
         k: usize,
@@ -275,6 +280,7 @@ impl Ctx<'_> {
         di: &Dyn,
         dj: &Dyn,
         hist: &mut ContactHistory,
+        rt: &mut RtHistory,
         tally: &mut Tally,
     ) -> Option<Hit> {
         let normal = &self.materials.by_index(self.mat[k] as usize).normal;
@@ -288,7 +294,7 @@ impl Ctx<'_> {
         if g.x > -reach {
             // The neck's force is continuous, and `Exact`'s window is for
             // surfaces that meet or part inside a kick: not this contact's.
-            return self.touching::<RT, LEDGER, true>(k, &g, di, dj, hist, tally, false);
+            return self.touching::<RT, LEDGER, true>(k, &g, di, dj, hist, rt, tally, false);
         }
         if LEDGER {
             tally.snap_off += normal.energy(-reach, r);
@@ -378,6 +384,7 @@ macro_rules! split_ctx {
                 exact: $res.params.exact_onset,
             },
             &mut pl.hist,
+            &mut pl.rt,
             &mut pl.out,
             &mut pl.bonded_trial,
             &mut pl.friction,
@@ -396,9 +403,12 @@ fn kernel<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &mut Resour
 }
 
 fn serial<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &mut Resources) -> Tally {
-    let (ctx, hist, _out, trials, friction, dy, want_orders) = split_ctx!(res);
+    let (ctx, hist, rt, _out, trials, friction, dy, want_orders) = split_ctx!(res);
     let n = hist.len();
     let ctx = ctx.sub(0, n);
+    // Stands in for the rolling/twisting column a scene without those laws
+    // does not have (the kernel then never touches it).
+    let mut no_rt = RtHistory::default();
     // Tallied per CHUNK of pairs and folded in chunk order, as the parallel
     // kernel does, so the two paths give the same sums to the bit and which
     // one runs can depend on the thread count.
@@ -408,7 +418,8 @@ fn serial<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &mut Resour
         for k in c * CHUNK..((c + 1) * CHUNK).min(n) {
             let (i, j) = (ctx.i[k] as usize, ctx.j[k] as usize);
             // Shared borrows end with the call, so the scatter below needs no copies.
-            let hit = ctx.eval::<RT, LEDGER, HOLD>(k, &dy[i], &dy[j], &mut hist[k], &mut tally);
+            let r = if RT { &mut rt[k] } else { &mut no_rt };
+            let hit = ctx.eval::<RT, LEDGER, HOLD>(k, &dy[i], &dy[j], &mut hist[k], r, &mut tally);
             match hit {
                 Some(hit) => {
                     if ctx.bond[k] != NO_BOND {
@@ -441,8 +452,14 @@ fn serial<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &mut Resour
 
 fn parallel_kernel<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &mut Resources) -> Tally {
     let tallies: Vec<Tally> = {
-        let (ctx, hist, out, trials, friction, dy, want_orders) = split_ctx!(res);
+        let (ctx, hist, rt, out, trials, friction, dy, want_orders) = split_ctx!(res);
         let dy: &[Dyn] = dy;
+        let mut rt_chunks = if RT {
+            rt.chunks_mut(CHUNK).map(Some).collect::<Vec<_>>()
+        } else {
+            Vec::new()
+        };
+        rt_chunks.resize_with(hist.len().div_ceil(CHUNK), || None);
         // Only scenes with bonds keep trial records (one per pair).
         let mut tr_chunks = trials.chunks_mut(CHUNK).map(Some).collect::<Vec<_>>();
         tr_chunks.resize_with(hist.len().div_ceil(CHUNK), || None);
@@ -456,15 +473,21 @@ fn parallel_kernel<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &m
             .zip(out.par_chunks_mut(CHUNK))
             .zip(tr_chunks.into_par_iter())
             .zip(fr_chunks.into_par_iter())
+            .zip(rt_chunks.into_par_iter())
             .enumerate()
-            .map(|(c, (((h, o), mut tr), mut fr))| {
+            .map(|(c, ((((h, o), mut tr), mut fr), mut rt))| {
                 let mut t = Tally::default();
+                let mut no_rt = RtHistory::default();
                 let n = h.len();
                 let ctx = ctx.sub(c * CHUNK, n);
                 let o = &mut o[..n];
                 for q in 0..n {
                     let (i, j) = (ctx.i[q] as usize, ctx.j[q] as usize);
-                    let hit = ctx.eval::<RT, LEDGER, HOLD>(q, &dy[i], &dy[j], &mut h[q], &mut t);
+                    let r = match rt.as_deref_mut() {
+                        Some(r) => &mut r[q],
+                        None => &mut no_rt,
+                    };
+                    let hit = ctx.eval::<RT, LEDGER, HOLD>(q, &dy[i], &dy[j], &mut h[q], r, &mut t);
                     let (po, trial, order) = match hit {
                         Some(hit) => (hit.out, hit.trial, hit.order),
                         None => (PairOut::default(), BondedTrial::default(), FrictionOrder::default()),

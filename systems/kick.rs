@@ -121,14 +121,14 @@ fn non_finite(res: &Resources, k: usize) -> SimError {
         "non-finite spin"
     };
     // The shortest collision time among the contacts in play.
-    let tau_min = res
-        .contacts
-        .pairs
+    let (pl, wl) = (&res.contacts.pairs, &res.contacts.wall_pairs);
+    let tau_min = pl
         .hist
         .iter()
-        .chain(&res.contacts.wall_pairs.hist)
-        .filter(|h| h.active && h.tau > 0.0)
-        .map(|h| h.tau)
+        .zip(&pl.rt)
+        .chain(wl.hist.iter().zip(&wl.rt))
+        .filter(|(h, r)| h.active && r.tau > 0.0)
+        .map(|(_, r)| r.tau)
         .fold(f64::INFINITY, f64::min);
     let hint = if tau_min.is_finite() {
         format!(

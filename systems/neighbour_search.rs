@@ -355,10 +355,21 @@ fn merge_pairs(i: Vec<u32>, j: Vec<u32>, mut old: PairList, res: &Resources) -> 
         });
     }
     let mut hist = std::mem::take(&mut old.hist);
+    // The rolling/twisting column only for scenes that have those laws; a
+    // restored or first list may not have it yet, so it is sized to the
+    // old list before the gather reads it by old index.
+    let keeps_rt = m.any(|p| p.has_rolling() || p.has_twisting());
+    let mut rt = if keeps_rt {
+        let mut rt = std::mem::take(&mut old.rt);
+        rt.resize(hist.len(), Default::default());
+        rt
+    } else {
+        Vec::new()
+    };
     let generation = old.generation + 1;
     drop(old);
     let mut mat = Vec::with_capacity(p);
-    let mut mu_col = Vec::with_capacity(p);
+    let mut mu_col = Vec::with_capacity(if keeps_rt { p } else { 0 });
     let mut c_n_col = Vec::with_capacity(p);
     let mut radii = Vec::with_capacity(p);
     let mut bond = Vec::with_capacity(p);
@@ -387,7 +398,9 @@ fn merge_pairs(i: Vec<u32>, j: Vec<u32>, mut old: PairList, res: &Resources) -> 
             }
         };
         mat.push(pm as u32);
-        mu_col.push(mu);
+        if keeps_rt {
+            mu_col.push(mu);
+        }
         c_n_col.push(c_n);
         while b < bonds.key.len() && bonds.key[b] < key {
             b += 1;
@@ -408,6 +421,9 @@ fn merge_pairs(i: Vec<u32>, j: Vec<u32>, mut old: PairList, res: &Resources) -> 
         });
     }
     gather_in_place(&mut hist, &src);
+    if keeps_rt {
+        gather_in_place(&mut rt, &src);
+    }
     drop(src);
     let incidence = if res.params.parallel {
         Incidence::build(st.len(), &i, &j)
@@ -424,6 +440,7 @@ fn merge_pairs(i: Vec<u32>, j: Vec<u32>, mut old: PairList, res: &Resources) -> 
         radii,
         bond,
         hist,
+        rt,
         // Per-pair force slots only for the parallel kernel (the serial one
         // scatters directly), like the incidence: 72 bytes a pair.
         out: if res.params.parallel {
@@ -519,6 +536,7 @@ fn merge_wall_pairs(new: Vec<(u32, u16)>, old: WallPairList, res: &Resources) ->
         mat: Vec::with_capacity(p),
         c_n: Vec::with_capacity(p),
         hist: Vec::with_capacity(p),
+        rt: Vec::with_capacity(p),
         out: vec![PairOut::default(); p],
         friction: if res.contacts.friction_orders {
             vec![FrictionOrder::default(); p]
@@ -550,10 +568,17 @@ fn merge_wall_pairs(new: Vec<(u32, u16)>, old: WallPairList, res: &Resources) ->
         while o < old_keys.len() && old_keys[o] < key {
             o += 1;
         }
-        out.hist.push(if o < old_keys.len() && old_keys[o] == key {
+        let carried = o < old_keys.len() && old_keys[o] == key;
+        out.hist.push(if carried {
             old.hist[o]
         } else {
             ContactHistory::default()
+        });
+        // A restored list may come without the column.
+        out.rt.push(if carried {
+            old.rt.get(o).copied().unwrap_or_default()
+        } else {
+            Default::default()
         });
     }
     out
@@ -611,7 +636,7 @@ mod tests {
         let mut ns = NeighbourSearch::new(true, false);
         ns.run(&mut world, &mut res).unwrap();
         for (k, h) in res.contacts.pairs.hist.iter_mut().enumerate() {
-            h.age = k as f64;
+            h.s.x = k as f64;
             h.active = true;
         }
         let before: Vec<(u64, f64)> = res
@@ -620,7 +645,7 @@ mod tests {
             .key
             .iter()
             .zip(&res.contacts.pairs.hist)
-            .map(|(k, h)| (*k, h.age))
+            .map(|(k, h)| (*k, h.s.x))
             .collect();
         res.flags.rebuild_neighbours = true;
         ns.run(&mut world, &mut res).unwrap();
@@ -630,7 +655,7 @@ mod tests {
             .key
             .iter()
             .zip(&res.contacts.pairs.hist)
-            .map(|(k, h)| (*k, h.age))
+            .map(|(k, h)| (*k, h.s.x))
             .collect();
         assert_eq!(before, after);
         assert_eq!(res.diag.neighbour_rebuilds, 2);
@@ -690,13 +715,14 @@ mod tests {
                 pl.i.capacity(),
                 pl.j.capacity(),
                 pl.mat.capacity(),
-                pl.mu.capacity(),
                 pl.c_n.capacity(),
                 pl.radii.capacity(),
                 pl.bond.capacity(),
                 pl.hist.capacity(),
             ];
-            assert_eq!(caps, [pl.len(); 9]);
+            assert_eq!(caps, [pl.len(); 8]);
+            // Without rolling/twisting laws, neither their history nor μ.
+            assert_eq!((pl.rt.capacity(), pl.mu.capacity()), (0, 0));
             assert_eq!(pl.out.capacity(), 0);
             assert_eq!(pl.friction.capacity(), 0);
             assert_eq!(pl.bonded_trial.capacity(), 0);

@@ -20,7 +20,7 @@ use crate::laws::contact::{
 use crate::laws::normal::OnsetSpeed;
 use crate::engine::error::SimError;
 use crate::engine::par::CHUNK;
-use crate::engine::resources::{ContactHistory, FrictionOrder, PairOut, Resources};
+use crate::engine::resources::{ContactHistory, FrictionOrder, PairOut, Resources, RtHistory};
 use crate::engine::schedule::{Need, Stage, System};
 use crate::engine::walls::WallShape;
 
@@ -72,6 +72,7 @@ impl System for WallContact {
 fn run<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &mut Resources) -> Tally {
     let h = res.clock.h;
     let mut hist = std::mem::take(&mut res.contacts.wall_pairs.hist);
+    let mut rt = std::mem::take(&mut res.contacts.wall_pairs.rt);
     let mut out = std::mem::take(&mut res.contacts.wall_pairs.out);
     let mut friction = std::mem::take(&mut res.contacts.wall_pairs.friction);
     let mut at = std::mem::take(&mut res.contacts.wall_pairs.at);
@@ -82,7 +83,11 @@ fn run<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &mut Resources
     let guards = &res.params.guards;
     let want_orders = res.contacts.friction_orders;
     let exact = res.params.exact_onset;
-    let eval = |k: usize, hist: &mut ContactHistory, t: &mut Tally| -> Option<(PairOut, FrictionOrder, DVec3)> {
+    let eval = |k: usize,
+                hist: &mut ContactHistory,
+                rt: &mut RtHistory,
+                t: &mut Tally|
+     -> Option<(PairOut, FrictionOrder, DVec3)> {
         let s = wl.slot[k] as usize;
         let w = wl.wall[k] as usize;
         let d = &st.dy[s];
@@ -202,6 +207,7 @@ fn run<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &mut Resources
             &g,
             &kin,
             hist,
+            rt,
             false,
             exact,
             h,
@@ -242,12 +248,13 @@ fn run<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &mut Resources
             .zip(out.par_chunks_mut(CHUNK))
             .zip(at.par_chunks_mut(CHUNK))
             .zip(fr.into_par_iter())
+            .zip(rt.par_chunks_mut(CHUNK))
             .enumerate()
-            .map(|(c, (((h, o), a), mut f))| {
+            .map(|(c, ((((h, o), a), mut f), r))| {
                 let mut t = Tally::default();
                 for q in 0..h.len() {
                     let (po, order, p) =
-                        eval(c * CHUNK + q, &mut h[q], &mut t).unwrap_or_default();
+                        eval(c * CHUNK + q, &mut h[q], &mut r[q], &mut t).unwrap_or_default();
                     o[q] = po;
                     a[q] = p;
                     if let Some(f) = f.as_deref_mut() {
@@ -264,7 +271,7 @@ fn run<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &mut Resources
         for c in 0..n.div_ceil(CHUNK) {
             let mut t = Tally::default();
             for k in c * CHUNK..((c + 1) * CHUNK).min(n) {
-                let (po, order, p) = eval(k, &mut hist[k], &mut t).unwrap_or_default();
+                let (po, order, p) = eval(k, &mut hist[k], &mut rt[k], &mut t).unwrap_or_default();
                 out[k] = po;
                 at[k] = p;
                 if want_orders {
@@ -290,6 +297,7 @@ fn run<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &mut Resources
     let wl = &mut res.contacts.wall_pairs;
     wl.slot = slots;
     wl.hist = hist;
+    wl.rt = rt;
     wl.out = out;
     wl.friction = friction;
     wl.at = at;

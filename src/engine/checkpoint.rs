@@ -44,7 +44,7 @@ use sha2::{Digest, Sha256};
 
 use crate::engine::components::*;
 use crate::engine::resources::{
-    BreakEvent, ContactHistory, ElasticSums, GuardCounters, LedgerIntegrals, PowerSums,
+    BreakEvent, ContactRecord, ElasticSums, GuardCounters, LedgerIntegrals, PowerSums,
 };
 use crate::engine::sim::Simulation;
 use crate::io::output::StreamMark;
@@ -113,8 +113,8 @@ pub struct Checkpoint {
     pub wall_motion: Vec<(String, f64, DVec3)>,
     /// (id a, id b, intact).
     pub bonds: Vec<(u64, u64, bool)>,
-    pub pair_history: Vec<(u64, ContactHistory)>,
-    pub wall_history: Vec<(u64, u16, ContactHistory)>,
+    pub pair_history: Vec<(u64, ContactRecord)>,
+    pub wall_history: Vec<(u64, u16, ContactRecord)>,
     pub contact_radii: Vec<(u64, [f64; 2])>,
     /// Radii waiting for their pair to separate (`after_break: ContactRadiiLater`).
     pub contact_radii_pending: Vec<(u64, [f64; 2])>,
@@ -197,9 +197,10 @@ pub fn capture(sim: &mut Simulation) -> Checkpoint {
             (a, b, res.bonds.table.intact[k])
         })
         .collect();
-    let pair_history = (0..res.contacts.pairs.len())
-        .filter(|&k| res.contacts.pairs.hist[k].active)
-        .map(|k| (res.contacts.pairs.key[k], res.contacts.pairs.hist[k]))
+    let pl = &res.contacts.pairs;
+    let pair_history = (0..pl.len())
+        .filter(|&k| pl.hist[k].active)
+        .map(|k| (pl.key[k], ContactRecord::of(&pl.hist[k], pl.rt.get(k))))
         .collect();
     let wall_history = (0..res.contacts.wall_pairs.len())
         .filter(|&k| res.contacts.wall_pairs.hist[k].active)
@@ -207,7 +208,10 @@ pub fn capture(sim: &mut Simulation) -> Checkpoint {
             (
                 res.contacts.wall_pairs.id[k],
                 res.contacts.wall_pairs.wall[k],
-                res.contacts.wall_pairs.hist[k],
+                ContactRecord::of(
+                    &res.contacts.wall_pairs.hist[k],
+                    res.contacts.wall_pairs.rt.get(k),
+                ),
             )
         })
         .collect();
@@ -452,10 +456,12 @@ pub fn restore_from(
     res.flags.rebuild_neighbours = true;
     // History enters through the neighbour rebuild's merge by key.
     res.contacts.pairs.key = c.pair_history.iter().map(|p| p.0).collect();
-    res.contacts.pairs.hist = c.pair_history.iter().map(|p| p.1).collect();
+    (res.contacts.pairs.hist, res.contacts.pairs.rt) =
+        c.pair_history.iter().map(|p| p.1.split()).unzip();
     res.contacts.wall_pairs.id = c.wall_history.iter().map(|p| p.0).collect();
     res.contacts.wall_pairs.wall = c.wall_history.iter().map(|p| p.1).collect();
-    res.contacts.wall_pairs.hist = c.wall_history.iter().map(|p| p.2).collect();
+    (res.contacts.wall_pairs.hist, res.contacts.wall_pairs.rt) =
+        c.wall_history.iter().map(|p| p.2.split()).unzip();
     res.contacts.contact_radii = c.contact_radii.iter().copied().collect();
     res.contacts.contact_radii_pending = c.contact_radii_pending.iter().copied().collect();
     res.bonds.breaks_unflushed = c.breaks.len();

@@ -92,30 +92,88 @@ impl ParticleState {
     }
 }
 
-/// Per-contact history, carried across neighbour rebuilds by pair key.
-#[derive(Debug, Default, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// Per-contact history, carried across neighbour rebuilds by pair key:
+/// what every contact law reads. The rolling and twisting laws' part is
+/// [`RtHistory`], a column of its own that scenes without those laws do not
+/// allocate: the history is the largest per-pair record, and at 3.4 listed
+/// pairs a particle its 48 bytes of rolling/twisting state were 165 bytes a
+/// particle of a frictionless-rolling bed.
+#[derive(Debug, Default, Clone, Copy, PartialEq)]
 pub struct ContactHistory {
     /// Tangential spring S \[m\], kept in the tangent plane.
     pub s: DVec3,
     /// Contact normal at the last evaluation (frame rotation needs it).
     pub n_prev: DVec3,
-    /// β rolling spring: accumulated relative rolling angle \[rad\] (tangent plane).
-    pub roll: DVec3,
-    /// β twisting spring: accumulated relative twist \[rad\].
-    pub twist: f64,
-    /// Time in contact \[s\] (rolling/twisting start after one collision time).
-    pub age: f64,
-    /// The contact's collision time τ \[s\], from its approach speed at onset
-    /// (only kept when the scene has rolling or twisting laws).
-    pub tau: f64,
     /// Whether the pair overlapped at the last evaluation.
     pub active: bool,
     /// |F_T| at the last evaluation \[N\], for the ledger's work of a
     /// sliding step (½ (|F_old| + |F_new|) along the slip). An f32 fits in
     /// the padding after `active`, so the history does not grow; its 1e-7
     /// rounding is far below the ledger's own error.
+    pub f_t_prev: f32,
+}
+
+/// The rolling and twisting laws' per-contact history. A contact's record
+/// is only meaningful while its [`ContactHistory`] is active: a new contact
+/// sets all of it.
+#[derive(Debug, Default, Clone, Copy, PartialEq)]
+pub struct RtHistory {
+    /// β rolling spring: accumulated relative rolling angle \[rad\] (tangent plane).
+    pub roll: DVec3,
+    /// β twisting spring: accumulated relative twist \[rad\].
+    pub twist: f64,
+    /// Time in contact \[s\] (rolling/twisting start after one collision time).
+    pub age: f64,
+    /// The contact's collision time τ \[s\], from its approach speed at onset.
+    pub tau: f64,
+}
+
+/// A contact's whole history as a checkpoint stores it (the fields of
+/// [`ContactHistory`] and [`RtHistory`], zero for a scene without rolling
+/// or twisting laws), the layout checkpoints have always had.
+#[derive(Debug, Default, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ContactRecord {
+    pub s: DVec3,
+    pub n_prev: DVec3,
+    pub roll: DVec3,
+    pub twist: f64,
+    pub age: f64,
+    pub tau: f64,
+    pub active: bool,
     #[serde(default)]
     pub f_t_prev: f32,
+}
+
+impl ContactRecord {
+    pub fn of(h: &ContactHistory, rt: Option<&RtHistory>) -> ContactRecord {
+        let rt = rt.copied().unwrap_or_default();
+        ContactRecord {
+            s: h.s,
+            n_prev: h.n_prev,
+            roll: rt.roll,
+            twist: rt.twist,
+            age: rt.age,
+            tau: rt.tau,
+            active: h.active,
+            f_t_prev: h.f_t_prev,
+        }
+    }
+    pub fn split(&self) -> (ContactHistory, RtHistory) {
+        (
+            ContactHistory {
+                s: self.s,
+                n_prev: self.n_prev,
+                active: self.active,
+                f_t_prev: self.f_t_prev,
+            },
+            RtHistory {
+                roll: self.roll,
+                twist: self.twist,
+                age: self.age,
+                tau: self.tau,
+            },
+        )
+    }
 }
 
 /// What one pair evaluation leaves for the per-particle gather.
@@ -187,7 +245,9 @@ pub struct PairList {
     /// Index into the material pair table.
     pub mat: Vec<u32>,
     /// Reduced mass \[kg\] and the damping law's constant c_n, cached per
-    /// pair at neighbour rebuilds (both depend on the pair's masses).
+    /// pair at neighbour rebuilds (both depend on the pair's masses). Only
+    /// a new contact's collision time reads μ, and only when rolling or
+    /// twisting laws exist: without them `mu` is empty.
     pub mu: Vec<f64>,
     pub c_n: Vec<f64>,
     /// Radii the contact sees (the real radii, or the post-break contact radii).
@@ -195,6 +255,8 @@ pub struct PairList {
     /// Index into the bond table, or NO_BOND.
     pub bond: Vec<u32>,
     pub hist: Vec<ContactHistory>,
+    /// One per pair when some pair has rolling or twisting laws, else empty.
+    pub rt: Vec<RtHistory>,
     pub out: Vec<PairOut>,
     /// Bonded pairs: the trial tangential forces and normal forces the bond
     /// slot's shear test reads, written by the contact kernel and judged by
@@ -231,6 +293,8 @@ pub struct WallPairList {
     /// The damping law's constant for the particle's mass (a wall is infinitely heavy).
     pub c_n: Vec<f64>,
     pub hist: Vec<ContactHistory>,
+    /// One per wall pair, in every scene: wall pairs are few.
+    pub rt: Vec<RtHistory>,
     /// Force and torque on the particle.
     pub out: Vec<PairOut>,
     pub friction: Vec<FrictionOrder>,

@@ -17,7 +17,7 @@ use crate::laws::rt::RtCtx;
 use crate::laws::tangential::{Tangential, TangentialModel};
 use crate::laws::twisting::{Twisting, TwistingModel};
 
-use crate::engine::resources::ContactHistory;
+use crate::engine::resources::{ContactHistory, RtHistory};
 use crate::laws::materials::PairParams;
 
 /// Geometry of a contact (docs/physics.md §1): overlapping, or a held
@@ -301,6 +301,7 @@ pub fn evaluate<const RT: bool>(
     g: &Geom,
     k: &Kin,
     hist: &mut ContactHistory,
+    rt: &mut RtHistory,
     bonded: bool,
     exact: bool,
     h: f64,
@@ -343,13 +344,14 @@ pub fn evaluate<const RT: bool>(
         *hist = ContactHistory {
             n_prev: n,
             active: true,
-            tau: if RT {
-                p.collision_time(c.mu, g.r_star(), approach.abs(), 0.0)
-            } else {
-                0.0
-            },
             ..Default::default()
         };
+        if RT {
+            *rt = RtHistory {
+                tau: p.collision_time(c.mu, g.r_star(), approach.abs(), 0.0),
+                ..Default::default()
+            };
+        }
         if approach > 0.0 {
             dt_spring = (g.x / approach).clamp(0.0, h);
         }
@@ -424,7 +426,7 @@ pub fn evaluate<const RT: bool>(
             c_t,
             mu_s,
             f_cap: if bonded { nf.f } else { e.f_n },
-            persistent: hist.age >= hist.tau,
+            persistent: rt.age >= rt.tau,
             n_prev: hist.n_prev,
             h,
         };
@@ -432,9 +434,9 @@ pub fn evaluate<const RT: bool>(
         // impulse; every other law is a torque, added here.
         match &p.rolling {
             None => {}
-            Some(Rolling::ConstantTorque(l)) => e.roll_cap = l.apply(&ctx, &mut hist.roll).cap,
+            Some(Rolling::ConstantTorque(l)) => e.roll_cap = l.apply(&ctx, &mut rt.roll).cap,
             Some(r) => {
-                let o = r.apply(&ctx, &mut hist.roll);
+                let o = r.apply(&ctx, &mut rt.roll);
                 e.roll_cap = o.cap;
                 e.m_i += o.m;
                 e.m_j -= o.m;
@@ -445,9 +447,9 @@ pub fn evaluate<const RT: bool>(
         }
         match &p.twisting {
             None => {}
-            Some(Twisting::ConstantTorque(l)) => e.twist_cap = l.apply(&ctx, &mut hist.twist).cap,
+            Some(Twisting::ConstantTorque(l)) => e.twist_cap = l.apply(&ctx, &mut rt.twist).cap,
             Some(t) => {
-                let o = t.apply(&ctx, &mut hist.twist);
+                let o = t.apply(&ctx, &mut rt.twist);
                 e.twist_cap = o.cap;
                 e.m_i += o.m;
                 e.m_j -= o.m;
@@ -458,7 +460,9 @@ pub fn evaluate<const RT: bool>(
         }
     }
     hist.n_prev = n;
-    hist.age += h;
+    if RT {
+        rt.age += h;
+    }
     e
 }
 
@@ -771,7 +775,17 @@ mod tests {
             for k in 1..=200 {
                 let n = DQuat::from_axis_angle(axis, 0.005 * k as f64) * n0;
                 let g = Geom::spheres(n * 4.7e-3, 2.4e-3, 2.4e-3).unwrap();
-                let e = evaluate::<false>(&p, &c, &g, &zero, &mut hist, false, false, 1e-6);
+                let e = evaluate::<false>(
+                    &p,
+                    &c,
+                    &g,
+                    &zero,
+                    &mut hist,
+                    &mut RtHistory::default(),
+                    false,
+                    false,
+                    1e-6,
+                );
                 let f_t = e.f - e.f.dot(g.n) * g.n;
                 assert!(e.f.dot(g.n).abs() > 0.0);
                 assert!(
@@ -840,7 +854,17 @@ mod tests {
         assert!(kin.u.length() < 1e-13 && kin.u_half.length() < 1e-13);
         let steps = 500;
         for _ in 0..steps {
-            evaluate::<false>(&p, &c, &g, &kin, &mut hist, true, false, h);
+            evaluate::<false>(
+                &p,
+                &c,
+                &g,
+                &kin,
+                &mut hist,
+                &mut RtHistory::default(),
+                true,
+                false,
+                h,
+            );
         }
         let want = DQuat::from_axis_angle(n, 2000.0 * h * steps as f64) * s0;
         let err = (hist.s - want).length() / s0.length();
