@@ -133,14 +133,16 @@ fn a_dense_bed_stays_within_its_memory_per_particle() {
             m.rebuild_extra_per_pair
         );
         assert!(m.pairs > 2 * m.particles, "{} pairs", m.pairs);
-        // A pair list costs 160 bytes a pair serially (240 with the parallel
-        // kernel's force slots and incidence); a rebuild that built the
-        // new list beside the old one added all of that and more.
-        let per_pair = if threads == 1 { 160.0 } else { 240.0 };
-        // ~1.2 KB serially at this size (docs/performance.md has the
-        // breakdown); the built particle list kept for the whole run and
-        // hecs's doubling archetype storage added ~300 B more.
-        let limit = if threads == 1 { 1300.0 } else { 1550.0 };
+        // A pair list costs 104 bytes a pair serially (184 with the parallel
+        // kernel's force slots and incidence) in a scene without rolling or
+        // twisting laws; a rebuild that built the new list beside the old
+        // one added all of that and more.
+        let per_pair = if threads == 1 { 104.0 } else { 184.0 };
+        // ~1.04 KB serially at this size (docs/performance.md has the
+        // breakdown); the rolling/twisting history and μ kept without
+        // those laws added ~160 B, the built particle list kept for the
+        // whole run and hecs's doubling archetype storage ~300 B more.
+        let limit = if threads == 1 { 1120.0 } else { 1360.0 };
         assert!(
             m.peak_per_particle < limit,
             "{threads} thread(s): peak {:.0} B a particle",
