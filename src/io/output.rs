@@ -155,6 +155,9 @@ impl Stream {
     pub fn sync(&mut self) -> std::io::Result<()> {
         let path = &self.path;
         self.w.flush().map_err(at("writing", path))?;
+        if crate::io::atomic::deferring() {
+            return Ok(());
+        }
         self.w.get_ref().sync_data().map_err(at("writing", path))
     }
 }
@@ -371,14 +374,17 @@ pub fn atomic_write_with<E: From<std::io::Error>>(
         .unwrap_or_else(|| "out".into());
     let n = COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let tmp = dir.join(format!(".tmp-{}-{n}.{name}", std::process::id()));
+    let deferring = crate::io::atomic::deferring();
     let result = write(&tmp).and_then(|()| {
-        File::open(&tmp)?.sync_all()?;
+        if !deferring {
+            File::open(&tmp)?.sync_all()?;
+        }
         std::fs::rename(&tmp, path)?;
         Ok(())
     });
     match result {
         Ok(()) => {
-            if let Ok(d) = File::open(dir) {
+            if !deferring && let Ok(d) = File::open(dir) {
                 let _ = d.sync_all();
             }
             Ok(())

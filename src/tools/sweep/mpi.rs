@@ -273,5 +273,11 @@ fn work(world: &impl Communicator, sweep: &Path, opts: &Options) -> ExitCode {
         };
         send(&report);
     }
+    // The manifests written after each summary were left to this flush (the
+    // summaries themselves are durable already); another node's file system
+    // is not rank 0's to flush.
+    if let Err(e) = crate::io::atomic::flush_filesystem(&out) {
+        eprintln!("warning: rank {rank}: {e}");
+    }
     ExitCode::SUCCESS
 }

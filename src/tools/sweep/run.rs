@@ -101,7 +101,14 @@ const AFTER_RUN: [&str; 5] = [
 ];
 
 /// Execute run `i` into `OUT/runs/<folder>`, holding the folder's lock.
+/// Its files are flushed to disk once, just before its summary is named
+/// (`crate::io::atomic::deferred`): a run is redone whole unless that
+/// summary is there, so its other files need no flush of their own.
 pub(super) fn execute(plan: &Plan, i: usize, out: &Path) -> Attempt {
+    crate::io::atomic::deferred(|| execute_deferred(plan, i, out))
+}
+
+fn execute_deferred(plan: &Plan, i: usize, out: &Path) -> Attempt {
     let t0 = Instant::now();
     let dir = out.join("runs").join(&plan.runs[i].folder);
     let lock = match crate::io::run_dir::RunDir::claim(&dir) {
@@ -190,7 +197,8 @@ fn run_in(plan: &Plan, i: usize, dir: &Path, t0: Instant) -> Option<State> {
         "wall_seconds": t0.elapsed().as_secs_f64(),
     });
     let text = serde_json::to_string_pretty(&doc).expect("summary serialises");
-    if let Err(e) = crate::io::atomic::write(&dir.join("summary.json"), text.as_bytes()) {
+    if let Err(e) = crate::io::atomic::write_after_flush(&dir.join("summary.json"), text.as_bytes())
+    {
         return Some(State::Failed(e.to_string()));
     }
     Some(State::Done(Row::of(&doc)))

@@ -91,6 +91,13 @@ impl<'a> Tally<'a> {
     pub(super) fn finish(self, t0: Instant, label: &str, interrupted: bool) -> ExitCode {
         self.bar.finish_and_clear();
         let mut b = self.book.into_inner().expect("lock");
+        // The runs' last writes (their manifests) were left to this flush.
+        if let Err(e) =
+            crate::io::atomic::flush_filesystem(b.file.parent().unwrap_or(Path::new(".")))
+        {
+            eprintln!("error: {e}");
+            return ExitCode::from(4);
+        }
         if let Err(e) = b.write(self.plan, true) {
             eprintln!("error: writing {}: {e}", b.file.display());
             return ExitCode::from(4);
