@@ -1722,3 +1722,19 @@ fn corpus_is_covered() {
         "tests name corpus files that are gone: {stale:?}"
     );
 }
+
+#[test]
+fn every_malformed_set_is_reported_before_an_error_an_earlier_one_causes() {
+    // The first is well formed but gives the wrong type; the other two are
+    // malformed. All malformed ones come back together, the type error not.
+    let sets = ["run.seed=abc", "run.seed", "run..seed=3"].map(String::from);
+    let e = sinter::scene::load(&good_scene(), &sets).unwrap_err();
+    let text = e.to_string();
+    assert_eq!(e.issues.len(), 2, "{text}");
+    assert!(text.contains("path.to.field=VALUE"), "{text}");
+    assert!(text.contains("empty segment"), "{text}");
+    assert!(!text.contains("integer"), "{text}");
+    // Alone, the well-formed one is blamed for its error.
+    let e = sinter::scene::load(&good_scene(), &sets[..1]).unwrap_err();
+    assert!(e.to_string().contains("integer"), "{e}");
+}

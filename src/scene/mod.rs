@@ -252,48 +252,9 @@ pub fn apply_sets_noting(
     let mut t = text.to_string();
     let mut issues = Vec::new();
     for s in sets {
-        let Some((p, v)) = s.split_once('=') else {
-            issues.push(SceneIssue {
-                file: PathBuf::from("--set"),
-                at: None,
-                field: None,
-                message: format!("`{s}` is not of the form path.to.field=VALUE"),
-            });
-            continue;
-        };
-        let segs = match ron_cst::parse_path(p.trim()) {
-            Ok(s) => s,
-            Err(e) => {
-                issues.push(SceneIssue {
-                    file: PathBuf::from("--set"),
-                    at: None,
-                    field: Some(p.trim().to_string()),
-                    message: e.to_string(),
-                });
-                continue;
-            }
-        };
-        let defaults = defaults_tree(path, &t);
-        match ron_cst::set_value_with(&t, &segs, v.trim(), defaults.as_ref()) {
-            Ok(n) => {
-                if let Some((dropped, kept)) = ron_cst::dropped_fields(&t, &segs, v.trim()) {
-                    warnings.push(format!(
-                        "`--set {s}` replaces all of `{}`, dropping {} that {} gives; to change one field only, set that field (e.g. --set {}.{}=…)",
-                        p.trim(),
-                        dropped.iter().map(|f| format!("`{f}`")).collect::<Vec<_>>().join(", "),
-                        path.display(),
-                        p.trim(),
-                        kept.unwrap_or_else(|| dropped[0].clone())
-                    ));
-                }
-                t = n
-            }
-            Err(e) => issues.push(SceneIssue {
-                file: PathBuf::from("--set"),
-                at: None,
-                field: Some(p.trim().to_string()),
-                message: format!("{} (in {})", e.message, path.display()),
-            }),
+        match apply_one(path, &t, s, || defaults_tree(path, &t), warnings) {
+            Ok(n) => t = n,
+            Err(i) => issues.push(i),
         }
     }
     if issues.is_empty() {
@@ -303,12 +264,61 @@ pub fn apply_sets_noting(
     }
 }
 
+/// One `--set` applied to `t`. `defaults`: `t`'s scene as serde writes it
+/// back (asked for only once the path parses).
+fn apply_one(
+    path: &Path,
+    t: &str,
+    s: &str,
+    defaults: impl FnOnce() -> Option<ron_cst::Node>,
+    warnings: &mut Vec<String>,
+) -> Result<String, SceneIssue> {
+    let Some((p, v)) = s.split_once('=') else {
+        return Err(SceneIssue {
+            file: PathBuf::from("--set"),
+            at: None,
+            field: None,
+            message: format!("`{s}` is not of the form path.to.field=VALUE"),
+        });
+    };
+    let segs = ron_cst::parse_path(p.trim()).map_err(|e| SceneIssue {
+        file: PathBuf::from("--set"),
+        at: None,
+        field: Some(p.trim().to_string()),
+        message: e.to_string(),
+    })?;
+    let defaults = defaults();
+    match ron_cst::set_value_with(t, &segs, v.trim(), defaults.as_ref()) {
+        Ok(n) => {
+            if let Some((dropped, kept)) = ron_cst::dropped_fields(t, &segs, v.trim()) {
+                warnings.push(format!(
+                    "`--set {s}` replaces all of `{}`, dropping {} that {} gives; to change one field only, set that field (e.g. --set {}.{}=…)",
+                    p.trim(),
+                    dropped.iter().map(|f| format!("`{f}`")).collect::<Vec<_>>().join(", "),
+                    path.display(),
+                    p.trim(),
+                    kept.unwrap_or_else(|| dropped[0].clone())
+                ));
+            }
+            Ok(n)
+        }
+        Err(e) => Err(SceneIssue {
+            file: PathBuf::from("--set"),
+            at: None,
+            field: Some(p.trim().to_string()),
+            message: format!("{} (in {})", e.message, path.display()),
+        }),
+    }
+}
+
 /// The scene as serde writes it back, with every defaulted field spelt out:
 /// it tells `--set` which missing blocks are structs it may create.
 fn defaults_tree(path: &Path, text: &str) -> Option<ron_cst::Node> {
-    let scene: Scene = parse(path, text).ok()?;
-    let written = ron::to_string(&scene).ok()?;
-    ron_cst::parse(&written).ok()
+    scene_tree(&parse(path, text).ok()?)
+}
+
+fn scene_tree(scene: &Scene) -> Option<ron_cst::Node> {
+    ron_cst::parse(&ron::to_string(scene).ok()?).ok()
 }
 
 /// Load, override, validate and build a scene. Errors caused by an
@@ -322,25 +332,25 @@ pub fn load(path: &Path, sets: &[String]) -> Result<Loaded, SceneError> {
 /// relative to `path`'s directory). Tests and generated scenes use this.
 pub fn load_str(path: &Path, original: &str, sets: &[String]) -> Result<Loaded, SceneError> {
     let mut warnings = Vec::new();
-    let text = if sets.is_empty() {
-        original.to_string()
-    } else {
-        // The file must stand on its own; every malformed override is
-        // reported at once; then each is applied and re-parsed in turn so an
-        // error it causes is blamed on that `--set`.
-        parse::<Scene>(path, original)?;
-        apply_sets(path, original, sets)?;
-        let mut t = original.to_string();
-        for s in sets {
-            let next = apply_sets_noting(path, &t, std::slice::from_ref(s), &mut warnings)?;
-            if let Err(e) = parse::<Scene>(path, &next) {
-                return Err(blame_sets(e, std::slice::from_ref(s), path, original, true));
-            }
-            t = next;
+    // The file must stand on its own; then each override is applied and
+    // re-parsed in turn, so an error it causes is blamed on that `--set`.
+    let mut scene: Scene = parse(path, original)?;
+    let mut text = original.to_string();
+    for s in sets {
+        let step = apply_one(path, &text, s, || scene_tree(&scene), &mut warnings)
+            .map_err(|i| SceneError { issues: vec![i] })
+            .and_then(|next| match parse::<Scene>(path, &next) {
+                Ok(sc) => Ok((next, sc)),
+                Err(e) => Err(blame_sets(e, std::slice::from_ref(s), path, original, true)),
+            });
+        match step {
+            Ok((next, sc)) => (text, scene) = (next, sc),
+            // Every malformed override is reported at once, before any
+            // error one of them causes (the sweep of all of them fails
+            // where this one did, or earlier).
+            Err(e) => return Err(apply_sets(path, original, sets).err().unwrap_or(e)),
         }
-        t
-    };
-    let scene: Scene = parse(path, &text)?;
+    }
     let source = SceneSource {
         path: path.to_path_buf(),
         text,
