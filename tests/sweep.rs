@@ -566,6 +566,43 @@ fn a_resumed_sweep_keeps_every_digit_of_its_runs() {
     let _ = std::fs::remove_dir_all(&d);
 }
 
+/// A finished run's folder as a resume or `sinter run` finds it: the summary
+/// (written last, after the one flush) whole, the manifest already listing
+/// it at its length, and no temporary left.
+#[test]
+fn a_finished_run_folder_lists_its_summary_and_holds_no_temporaries() {
+    let d = tmp("folder");
+    let file = small_sweep(&d);
+    let out = d.join("out");
+    let o = sweep(&file, &out, "2");
+    assert!(o.status.success(), "{}", text(&o));
+    let dirs = run_dirs(&out);
+    assert_eq!(dirs.len(), 4);
+    for dir in dirs {
+        let summary = std::fs::read(dir.join("summary.json")).unwrap();
+        let doc: serde_json::Value = serde_json::from_slice(&summary).unwrap();
+        assert_eq!(doc["status"], "completed", "{}", dir.display());
+        let m: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(dir.join("manifest.json")).unwrap()).unwrap();
+        assert_eq!(m["state"], "finished", "{}", dir.display());
+        assert_eq!(
+            m["files"]["summary.json"].as_u64(),
+            Some(summary.len() as u64),
+            "{}",
+            dir.display()
+        );
+        for e in std::fs::read_dir(&dir).unwrap() {
+            let n = e.unwrap().file_name().to_string_lossy().into_owned();
+            assert!(
+                !n.ends_with(".tmp") && !n.starts_with(".tmp-"),
+                "{n} left in {}",
+                dir.display()
+            );
+        }
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
+
 #[test]
 fn two_sweeps_can_share_one_output_folder() {
     let d = tmp("shared");

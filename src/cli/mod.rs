@@ -418,7 +418,7 @@ fn drive(mut sim: Simulation, dir: &RunDir, quiet: bool) -> ExitCode {
         return ExitCode::from(4);
     }
     let word = status.split(':').next().unwrap_or("finished");
-    if let Err(e) = dir.record(&AFTER_RUN, word) {
+    if let Err(e) = dir.record(&AFTER_RUN, &[], word) {
         eprintln!("error: {e}");
         return ExitCode::from(4);
     }

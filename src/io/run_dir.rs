@@ -273,7 +273,13 @@ impl RunDir {
     }
 
     /// Add files written after the run (the analysis) to the manifest.
-    pub fn record(&self, names: &[&str], state: &str) -> Result<(), IoError> {
+    /// `coming`: files about to be written, with their lengths.
+    pub fn record(
+        &self,
+        names: &[&str],
+        coming: &[(&str, u64)],
+        state: &str,
+    ) -> Result<(), IoError> {
         let Ok(Some(mut m)) = Manifest::read(&self.path) else {
             return Ok(());
         };
@@ -281,6 +287,9 @@ impl RunDir {
             if let Ok(meta) = std::fs::metadata(self.path.join(n)) {
                 m.files.insert((*n).to_string(), meta.len());
             }
+        }
+        for (n, len) in coming {
+            m.files.insert((*n).to_string(), *len);
         }
         m.state = state.to_string();
         m.write(&self.path)

@@ -253,6 +253,7 @@ fn work(world: &impl Communicator, sweep: &Path, opts: &Options) -> ExitCode {
                 "error: rank {rank}: rank 0 handed out run {i} of a {}-run sweep",
                 plan.runs.len()
             );
+            flush_own(rank, &out);
             return ExitCode::from(4);
         }
         let report = match execute(&plan, i, &out) {
@@ -273,11 +274,14 @@ fn work(world: &impl Communicator, sweep: &Path, opts: &Options) -> ExitCode {
         };
         send(&report);
     }
-    // The manifests written after each summary were left to this flush (the
-    // summaries themselves are durable already); another node's file system
-    // is not rank 0's to flush.
-    if let Err(e) = crate::io::atomic::flush_filesystem(&out) {
+    flush_own(rank, &out);
+    ExitCode::SUCCESS
+}
+
+/// The names of this rank's last summaries were left to the next flush;
+/// another node's file system is not rank 0's to flush.
+fn flush_own(rank: i32, out: &Path) {
+    if let Err(e) = crate::io::atomic::flush_filesystem(out) {
         eprintln!("warning: rank {rank}: {e}");
     }
-    ExitCode::SUCCESS
 }

@@ -105,7 +105,7 @@ const AFTER_RUN: [&str; 5] = [
 /// (`crate::io::atomic::deferred`): a run is redone whole unless that
 /// summary is there, so its other files need no flush of their own.
 pub(super) fn execute(plan: &Plan, i: usize, out: &Path) -> Attempt {
-    crate::io::atomic::deferred(|| execute_deferred(plan, i, out))
+    crate::io::atomic::deferred(out, || execute_deferred(plan, i, out))
 }
 
 fn execute_deferred(plan: &Plan, i: usize, out: &Path) -> Attempt {
@@ -124,17 +124,20 @@ fn execute_deferred(plan: &Plan, i: usize, out: &Path) -> Attempt {
     if let Err(e) = lock.clear() {
         return Attempt::Ran(State::Failed(format!("cannot clear the run's folder: {e}")));
     }
-    match run_in(plan, i, &dir, t0) {
-        Some(state) => match lock.record(&AFTER_RUN, "finished") {
-            Ok(()) => Attempt::Ran(state),
-            Err(e) => Attempt::Ran(State::Failed(e.to_string())),
-        },
+    match run_in(plan, i, &dir, t0, &lock) {
+        Some(state) => Attempt::Ran(state),
         None => Attempt::Interrupted,
     }
 }
 
 /// The run itself, in its claimed and emptied folder. None: interrupted.
-fn run_in(plan: &Plan, i: usize, dir: &Path, t0: Instant) -> Option<State> {
+fn run_in(
+    plan: &Plan,
+    i: usize,
+    dir: &Path,
+    t0: Instant,
+    lock: &crate::io::run_dir::RunDir,
+) -> Option<State> {
     let run = &plan.runs[i];
     let dir = dir.to_path_buf();
     let loaded = match crate::scene::load_str(&plan.base, &plan.base_text, &run.sets) {
@@ -197,6 +200,15 @@ fn run_in(plan: &Plan, i: usize, dir: &Path, t0: Instant) -> Option<State> {
         "wall_seconds": t0.elapsed().as_secs_f64(),
     });
     let text = serde_json::to_string_pretty(&doc).expect("summary serialises");
+    // The manifest lists the summary before it exists, so that the summary
+    // stays the last file the run writes (the one flush covers the manifest).
+    if let Err(e) = lock.record(
+        &AFTER_RUN,
+        &[("summary.json", text.len() as u64)],
+        "finished",
+    ) {
+        return Some(State::Failed(e.to_string()));
+    }
     if let Err(e) = crate::io::atomic::write_after_flush(&dir.join("summary.json"), text.as_bytes())
     {
         return Some(State::Failed(e.to_string()));
@@ -301,10 +313,16 @@ impl Book {
             return Ok(());
         }
         self.written = Some(Instant::now());
+        // The runs' summaries reach the disk before a table that lists them
+        // (a deferred run's summary is renamed after its one flush); the
+        // table is written even if that flush fails, and the failure told.
+        let flushed =
+            crate::io::atomic::flush_filesystem(self.file.parent().unwrap_or(Path::new(".")));
         crate::io::output::atomic_write(
             &self.file,
             csv_text(plan, &self.states, self.shard).as_bytes(),
-        )
+        )?;
+        flushed.map_err(|e| std::io::Error::other(e.to_string()))
     }
 }
 

@@ -91,17 +91,8 @@ impl<'a> Tally<'a> {
     pub(super) fn finish(self, t0: Instant, label: &str, interrupted: bool) -> ExitCode {
         self.bar.finish_and_clear();
         let mut b = self.book.into_inner().expect("lock");
-        // The runs' last writes (their manifests) were left to this flush.
-        if let Err(e) =
-            crate::io::atomic::flush_filesystem(b.file.parent().unwrap_or(Path::new(".")))
-        {
-            eprintln!("error: {e}");
-            return ExitCode::from(4);
-        }
-        if let Err(e) = b.write(self.plan, true) {
-            eprintln!("error: writing {}: {e}", b.file.display());
-            return ExitCode::from(4);
-        }
+        // Also the flush that makes the last runs' summaries durable.
+        let unwritten = b.write(self.plan, true).err();
         let (mut stopped, mut failed, mut pending) = (0, 0, 0);
         for (i, st) in b.states.iter().enumerate() {
             if b.shard.is_some_and(|s| !s.owns(i)) {
@@ -142,6 +133,10 @@ impl<'a> Tally<'a> {
             },
             b.file.display()
         );
+        if let Some(e) = unwritten {
+            eprintln!("error: writing {}: {e}", b.file.display());
+            return ExitCode::from(4);
+        }
         if pending > 0 {
             if interrupted || crate::engine::signals::stop_requested() {
                 eprintln!("interrupted: rerun the same command to resume (finished runs are kept)");
