@@ -9,9 +9,15 @@
 //! thread skip their flushes; the run then makes its summary — the file that
 //! marks it finished — durable with [`write_after_flush`], which flushes the
 //! whole file system once *before* the summary gets its name, so a summary
-//! that survives a crash never names outputs that did not. Only on Linux
-//! from 5.8 (when `syncfs` began to report write-back errors) and not on
-//! FUSE (whose servers may not implement it); elsewhere nothing is deferred.
+//! that survives a crash never names outputs that did not.
+//!
+//! The flush goes through an *anchor*: a file opened before the deferred
+//! writes began (the run's lock file). `syncfs` reports a write-back error
+//! to every descriptor opened before it, even when another thread's flush
+//! saw it first, so a run cannot miss the loss of its own outputs. Only on
+//! Linux from 5.8 (when `syncfs` began to report such errors) and not on
+//! FUSE or overlayfs (which may not pass them on); elsewhere nothing is
+//! deferred.
 
 use std::cell::Cell;
 use std::fs::File;
@@ -30,20 +36,21 @@ pub fn deferring() -> bool {
     DEFERRED.with(|d| d.get() > 0)
 }
 
-/// Run `f` with this thread's flushes deferred, if one flush of the file
-/// system holding `dir` can stand in for them. Whatever `f` writes is renamed
-/// into place (atomic for readers) but reaches the disk only with the next
-/// [`flush_filesystem`] or [`write_after_flush`] on that file system: a crash
-/// before then may lose it, so only output that is redone whole when its
-/// marker is missing (a sweep run) belongs here.
-pub fn deferred<T>(dir: &Path, f: impl FnOnce() -> T) -> T {
+/// Run `f` with this thread's flushes deferred, if one flush through
+/// `anchor` can stand in for them ([`whole_flush_reliable`]). `anchor` must
+/// be open before `f` writes anything and be on the file system `f` writes
+/// to. Whatever `f` writes is renamed into place (atomic for readers) but
+/// reaches the disk only with the next flush there: a crash before then may
+/// lose it, so only output that is redone whole when its marker is missing
+/// (a sweep run) belongs here.
+pub fn deferred<T>(anchor: &File, f: impl FnOnce() -> T) -> T {
     struct Depth;
     impl Drop for Depth {
         fn drop(&mut self) {
             DEFERRED.with(|d| d.set(d.get() - 1));
         }
     }
-    if !whole_flush_reliable(dir) {
+    if !whole_flush_reliable(anchor) {
         return f();
     }
     DEFERRED.with(|d| d.set(d.get() + 1));
@@ -51,80 +58,83 @@ pub fn deferred<T>(dir: &Path, f: impl FnOnce() -> T) -> T {
     f()
 }
 
+/// Whether one `syncfs` on the file system holding `anchor` makes earlier
+/// writes durable and reports their errors: Linux ≥ 5.8, not FUSE (whose
+/// servers need not implement it) or overlayfs (which may not pass on the
+/// upper layer's errors).
 #[cfg(target_os = "linux")]
-fn whole_flush_reliable(dir: &Path) -> bool {
-    use std::os::unix::ffi::OsStrExt;
+pub fn whole_flush_reliable(anchor: &File) -> bool {
+    use std::os::fd::AsRawFd;
     static KERNEL: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
     let recent = *KERNEL.get_or_init(|| {
         let release = std::fs::read_to_string("/proc/sys/kernel/osrelease").unwrap_or_default();
-        let mut v = release
-            .split(|c: char| !c.is_ascii_digit())
-            .map(|x| x.parse::<u32>().unwrap_or(0));
-        (v.next().unwrap_or(0), v.next().unwrap_or(0)) >= (5, 8)
+        kernel_at_least(&release, (5, 8))
     });
     const FUSE_SUPER_MAGIC: i64 = 0x6573_5546;
-    let Ok(c) = std::ffi::CString::new(dir.as_os_str().as_bytes()) else {
-        return false;
-    };
-    // SAFETY: `c` is a NUL-terminated path and `st` a writable statfs.
+    const OVERLAYFS_SUPER_MAGIC: i64 = 0x794c_7630;
+    // SAFETY: statfs is plain data, zero is a valid value of it, and the
+    // descriptor is open for the call's duration.
     let mut st: libc::statfs = unsafe { std::mem::zeroed() };
-    let ok = unsafe { libc::statfs(c.as_ptr(), &mut st) } == 0;
+    if unsafe { libc::fstatfs(anchor.as_raw_fd(), &mut st) } != 0 {
+        return false;
+    }
     #[allow(clippy::unnecessary_cast)]
-    let fuse = st.f_type as i64 == FUSE_SUPER_MAGIC;
-    recent && ok && !fuse
+    let kind = st.f_type as i64;
+    recent && kind != FUSE_SUPER_MAGIC && kind != OVERLAYFS_SUPER_MAGIC
 }
 
 #[cfg(not(target_os = "linux"))]
-fn whole_flush_reliable(_: &Path) -> bool {
+pub fn whole_flush_reliable(_: &File) -> bool {
     false
 }
 
-/// `syncfs` on the file system holding the open file `f`.
-#[cfg(target_os = "linux")]
-fn syncfs(f: &File) -> std::io::Result<()> {
-    use std::os::fd::AsRawFd;
-    // SAFETY: `f` is an open descriptor for the call's whole duration.
-    if unsafe { libc::syncfs(f.as_raw_fd()) } != 0 {
-        return Err(std::io::Error::last_os_error());
+/// Whether a kernel release string (`6.18.44-fc`, `5.8.0`) is at least
+/// `want`; an unreadable one is not.
+#[cfg_attr(not(target_os = "linux"), allow(dead_code))]
+fn kernel_at_least(release: &str, want: (u32, u32)) -> bool {
+    let mut v = release.trim().split(['.', '-']);
+    let mut num = || v.next().and_then(|x| x.parse::<u32>().ok());
+    match (num(), num()) {
+        (Some(major), Some(minor)) => (major, minor) >= want,
+        _ => false,
     }
-    Ok(())
 }
 
-/// Make everything written so far on the file system holding `dir` durable:
-/// one `syncfs` (Linux). Elsewhere writes were flushed as they were made and
-/// this does nothing.
-pub fn flush_filesystem(dir: &Path) -> Result<(), IoError> {
+/// Flush the file system holding `anchor` (`syncfs`), reporting any
+/// write-back error there since `anchor` was opened. Off Linux, a no-op:
+/// nothing was deferred.
+pub fn flush_through(anchor: &File) -> std::io::Result<()> {
     #[cfg(target_os = "linux")]
-    File::open(dir)
-        .and_then(|d| syncfs(&d))
-        .map_err(|e| IoError::new("flushing", dir, e))?;
+    {
+        use std::os::fd::AsRawFd;
+        // SAFETY: `anchor` is an open descriptor for the call's duration.
+        if unsafe { libc::syncfs(anchor.as_raw_fd()) } != 0 {
+            return Err(std::io::Error::last_os_error());
+        }
+    }
     #[cfg(not(target_os = "linux"))]
-    let _ = dir;
+    let _ = anchor;
     Ok(())
 }
 
 /// Write `path` atomically as the marker of what was written before it:
-/// its bytes go to the temporary, the file system is flushed (that
-/// temporary and every deferred write with it), and only then is it renamed.
-/// The new name itself reaches the disk with the next flush. Outside
-/// [`deferred`] this is [`write`].
-pub fn write_after_flush(path: &Path, bytes: &[u8]) -> Result<(), IoError> {
-    #[cfg(target_os = "linux")]
-    if deferring() {
-        let tmp = temp_name(path);
-        let result = (|| {
-            let mut f = File::create(&tmp)?;
-            f.write_all(bytes)?;
-            syncfs(&f)?;
-            std::fs::rename(&tmp, path)
-        })()
-        .map_err(|e| IoError::new("writing", path, e));
-        if result.is_err() {
-            let _ = std::fs::remove_file(&tmp);
-        }
-        return result;
+/// its bytes go to the temporary, the file system is flushed through
+/// `anchor` (that temporary and every deferred write with it), and only
+/// then is it renamed. The new name itself reaches the disk with the next
+/// flush. Outside [`deferred`] this is [`write`].
+pub fn write_after_flush(path: &Path, bytes: &[u8], anchor: &File) -> Result<(), IoError> {
+    if !deferring() {
+        return write(path, bytes);
     }
-    write(path, bytes)
+    let tmp = temp_name(path);
+    let result = std::fs::write(&tmp, bytes)
+        .and_then(|()| flush_through(anchor))
+        .and_then(|()| std::fs::rename(&tmp, path))
+        .map_err(|e| IoError::new("writing", path, e));
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
 }
 
 /// The temporary name `path` is written under first (hidden, per process).
@@ -194,54 +204,81 @@ mod tests {
         v
     }
 
+    fn anchor(dir: &Path) -> File {
+        std::fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(dir.join(".lock"))
+            .unwrap()
+    }
+
+    #[test]
+    fn kernel_releases_are_read_as_major_minor() {
+        assert!(kernel_at_least("6.18.44-fc-v4990\n", (5, 8)));
+        assert!(kernel_at_least("5.8.0", (5, 8)));
+        assert!(kernel_at_least("5.10", (5, 8)));
+        assert!(!kernel_at_least("5.4.0-150-generic", (5, 8)));
+        assert!(!kernel_at_least("4.19.0-foo", (5, 8)));
+        assert!(!kernel_at_least("", (5, 8)));
+        assert!(!kernel_at_least("garbled", (5, 8)));
+    }
+
     #[test]
     fn deferral_is_scoped_to_its_thread_and_nests() {
+        let d = scratch("scope");
+        let a = anchor(&d);
+        let on = whole_flush_reliable(&a);
         assert!(!deferring());
-        let here = std::env::temp_dir();
-        let on = whole_flush_reliable(&here);
-        deferred(&here, || {
+        deferred(&a, || {
             assert_eq!(deferring(), on);
             // Another thread (a rayon worker running someone else's job)
             // keeps flushing its own writes.
             assert!(!std::thread::spawn(deferring).join().unwrap());
-            deferred(&here, || assert_eq!(deferring(), on));
+            deferred(&a, || assert_eq!(deferring(), on));
             assert_eq!(deferring(), on, "the inner scope's end keeps the outer");
         });
         assert!(!deferring());
         // A panic inside the scope still closes it.
-        let _ = std::panic::catch_unwind(|| deferred(&here, || panic!("inside")));
+        let _ = std::panic::catch_unwind(|| deferred(&a, || panic!("inside")));
         assert!(!deferring());
+        std::fs::remove_dir_all(&d).unwrap();
     }
 
     #[test]
     fn deferred_writes_and_the_marker_land_whole_with_no_temporary_left() {
         let d = scratch("deferred");
-        deferred(&d, || {
+        let a = anchor(&d);
+        deferred(&a, || {
             write(&d.join("particles.csv"), b"x,y\n1,2\n").unwrap();
             write(&d.join("particles.csv"), b"x,y\n3,4\n").unwrap();
-            write_after_flush(&d.join("summary.json"), b"{}").unwrap();
+            write_after_flush(&d.join("summary.json"), b"{}", &a).unwrap();
         });
         assert_eq!(
             std::fs::read(d.join("particles.csv")).unwrap(),
             b"x,y\n3,4\n"
         );
         assert_eq!(std::fs::read(d.join("summary.json")).unwrap(), b"{}");
-        assert_eq!(names(&d), ["particles.csv", "summary.json"]);
+        assert_eq!(names(&d), [".lock", "particles.csv", "summary.json"]);
         // Outside a scope the marker is an ordinary atomic write.
-        write_after_flush(&d.join("summary.json"), b"{\"a\":1}").unwrap();
+        write_after_flush(&d.join("summary.json"), b"{\"a\":1}", &a).unwrap();
         assert_eq!(std::fs::read(d.join("summary.json")).unwrap(), b"{\"a\":1}");
-        flush_filesystem(&d).unwrap();
+        flush_through(&a).unwrap();
         std::fs::remove_dir_all(&d).unwrap();
     }
 
     #[test]
     fn a_marker_that_cannot_be_written_leaves_nothing_behind() {
         let d = scratch("marker-fail");
+        let a = anchor(&d);
         std::fs::create_dir(d.join("summary.json")).unwrap();
-        let e = deferred(&d, || write_after_flush(&d.join("summary.json"), b"{}")).unwrap_err();
+        let e = deferred(&a, || write_after_flush(&d.join("summary.json"), b"{}", &a)).unwrap_err();
         assert!(e.to_string().contains("summary.json"), "{e}");
-        assert_eq!(names(&d), ["summary.json"], "the temporary is removed");
-        assert!(flush_filesystem(&d.join("missing")).is_err());
+        assert_eq!(
+            names(&d),
+            [".lock", "summary.json"],
+            "the temporary is removed"
+        );
         std::fs::remove_dir_all(&d).unwrap();
     }
 }

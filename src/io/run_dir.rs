@@ -252,6 +252,12 @@ impl RunDir {
         }))
     }
 
+    /// The lock file, open since the claim: what a sweep run flushes its
+    /// deferred writes through (`crate::io::atomic::deferred`).
+    pub fn anchor(&self) -> &File {
+        &self._lock
+    }
+
     /// Empty the (locked) folder but for its lock: everything in a sweep
     /// run's folder is the sweep's, and one without a finished summary is redone.
     pub fn clear(&self) -> Result<(), IoError> {

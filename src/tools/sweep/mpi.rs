@@ -239,6 +239,12 @@ fn work(world: &impl Communicator, sweep: &Path, opts: &Options) -> ExitCode {
         }
     };
     let out = opts.out.clone().unwrap_or_else(|| default_out(sweep));
+    // Rank 0 made it before it said go; flushes through it report every
+    // write-back error from now on.
+    let anchor = std::fs::OpenOptions::new()
+        .write(true)
+        .open(out.join(crate::io::run_dir::LOCK))
+        .ok();
     crate::engine::signals::install();
     send(&Report::Ready {
         hash: plan.hash.clone(),
@@ -253,7 +259,7 @@ fn work(world: &impl Communicator, sweep: &Path, opts: &Options) -> ExitCode {
                 "error: rank {rank}: rank 0 handed out run {i} of a {}-run sweep",
                 plan.runs.len()
             );
-            flush_own(rank, &out);
+            flush_own(rank, anchor.as_ref());
             return ExitCode::from(4);
         }
         let report = match execute(&plan, i, &out) {
@@ -274,14 +280,16 @@ fn work(world: &impl Communicator, sweep: &Path, opts: &Options) -> ExitCode {
         };
         send(&report);
     }
-    flush_own(rank, &out);
+    flush_own(rank, anchor.as_ref());
     ExitCode::SUCCESS
 }
 
 /// The names of this rank's last summaries were left to the next flush;
 /// another node's file system is not rank 0's to flush.
-fn flush_own(rank: i32, out: &Path) {
-    if let Err(e) = crate::io::atomic::flush_filesystem(out) {
-        eprintln!("warning: rank {rank}: {e}");
+fn flush_own(rank: i32, anchor: Option<&std::fs::File>) {
+    if let Some(a) = anchor.filter(|a| crate::io::atomic::whole_flush_reliable(a))
+        && let Err(e) = crate::io::atomic::flush_through(a)
+    {
+        eprintln!("warning: rank {rank}: flushing the sweep's folder: {e}");
     }
 }

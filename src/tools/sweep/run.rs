@@ -101,14 +101,11 @@ const AFTER_RUN: [&str; 5] = [
 ];
 
 /// Execute run `i` into `OUT/runs/<folder>`, holding the folder's lock.
-/// Its files are flushed to disk once, just before its summary is named
-/// (`crate::io::atomic::deferred`): a run is redone whole unless that
-/// summary is there, so its other files need no flush of their own.
+/// Its files are flushed to disk once, through the lock file, just before
+/// its summary is named (`crate::io::atomic::deferred`): a run is redone
+/// whole unless that summary is there, so its other files need no flush of
+/// their own.
 pub(super) fn execute(plan: &Plan, i: usize, out: &Path) -> Attempt {
-    crate::io::atomic::deferred(out, || execute_deferred(plan, i, out))
-}
-
-fn execute_deferred(plan: &Plan, i: usize, out: &Path) -> Attempt {
     let t0 = Instant::now();
     let dir = out.join("runs").join(&plan.runs[i].folder);
     let lock = match crate::io::run_dir::RunDir::claim(&dir) {
@@ -120,14 +117,16 @@ fn execute_deferred(plan: &Plan, i: usize, out: &Path) -> Attempt {
     if let Some(doc) = finished(&dir, &plan.hash) {
         return Attempt::Elsewhere(State::Done(Row::of(&doc)));
     }
-    // Whatever is here lacks a finished summary: a killed or failed attempt.
-    if let Err(e) = lock.clear() {
-        return Attempt::Ran(State::Failed(format!("cannot clear the run's folder: {e}")));
-    }
-    match run_in(plan, i, &dir, t0, &lock) {
-        Some(state) => Attempt::Ran(state),
-        None => Attempt::Interrupted,
-    }
+    crate::io::atomic::deferred(lock.anchor(), || {
+        // Whatever is here lacks a finished summary: a killed or failed attempt.
+        if let Err(e) = lock.clear() {
+            return Attempt::Ran(State::Failed(format!("cannot clear the run's folder: {e}")));
+        }
+        match run_in(plan, i, &dir, t0, &lock) {
+            Some(state) => Attempt::Ran(state),
+            None => Attempt::Interrupted,
+        }
+    })
 }
 
 /// The run itself, in its claimed and emptied folder. None: interrupted.
@@ -209,8 +208,11 @@ fn run_in(
     ) {
         return Some(State::Failed(e.to_string()));
     }
-    if let Err(e) = crate::io::atomic::write_after_flush(&dir.join("summary.json"), text.as_bytes())
-    {
+    if let Err(e) = crate::io::atomic::write_after_flush(
+        &dir.join("summary.json"),
+        text.as_bytes(),
+        lock.anchor(),
+    ) {
         return Some(State::Failed(e.to_string()));
     }
     Some(State::Done(Row::of(&doc)))
@@ -294,16 +296,30 @@ pub(super) struct Book {
     /// `sweep.csv`, or the shard's own table.
     pub(super) file: PathBuf,
     pub(super) shard: Option<Shard>,
+    /// `OUT/.sinter.lock`, opened before any run: the table's flushes go
+    /// through it, so they report any write-back error of the sweep's.
+    anchor: Option<std::fs::File>,
+    /// The first flush that failed (sticky: a later flush need not see it again).
+    pub(super) flush_failed: Option<String>,
 }
 
 impl Book {
     pub(super) fn new(states: Vec<State>, out: &Path, shard: Option<Shard>) -> Book {
         let name = shard.map_or_else(|| "sweep.csv".to_string(), |s| s.csv_name());
+        // `open_out` made it. Where runs flush file by file (no deferral
+        // there) the table needs no flush of the whole file system.
+        let anchor = std::fs::OpenOptions::new()
+            .write(true)
+            .open(out.join(crate::io::run_dir::LOCK))
+            .ok()
+            .filter(crate::io::atomic::whole_flush_reliable);
         Book {
             states,
             written: None,
             file: out.join(name),
             shard,
+            anchor,
+            flush_failed: None,
         }
     }
 
@@ -314,15 +330,19 @@ impl Book {
         }
         self.written = Some(Instant::now());
         // The runs' summaries reach the disk before a table that lists them
-        // (a deferred run's summary is renamed after its one flush); the
-        // table is written even if that flush fails, and the failure told.
-        let flushed =
-            crate::io::atomic::flush_filesystem(self.file.parent().unwrap_or(Path::new(".")));
+        // (a deferred run's summary is renamed after its one flush). A failed
+        // flush is kept for `finish`; the table is written all the same.
+        if let Some(a) = &self.anchor
+            && let Err(e) = crate::io::atomic::flush_through(a)
+            && self.flush_failed.is_none()
+        {
+            let dir = self.file.parent().unwrap_or(Path::new("."));
+            self.flush_failed = Some(format!("flushing {}: {e}", dir.display()));
+        }
         crate::io::output::atomic_write(
             &self.file,
             csv_text(plan, &self.states, self.shard).as_bytes(),
-        )?;
-        flushed.map_err(|e| std::io::Error::other(e.to_string()))
+        )
     }
 }
 

@@ -93,6 +93,7 @@ impl<'a> Tally<'a> {
         let mut b = self.book.into_inner().expect("lock");
         // Also the flush that makes the last runs' summaries durable.
         let unwritten = b.write(self.plan, true).err();
+        let unflushed = b.flush_failed.take();
         let (mut stopped, mut failed, mut pending) = (0, 0, 0);
         for (i, st) in b.states.iter().enumerate() {
             if b.shard.is_some_and(|s| !s.owns(i)) {
@@ -133,15 +134,22 @@ impl<'a> Tally<'a> {
             },
             b.file.display()
         );
-        if let Some(e) = unwritten {
+        if let Some(e) = &unwritten {
             eprintln!("error: writing {}: {e}", b.file.display());
+        }
+        if let Some(e) = &unflushed {
+            eprintln!(
+                "error: {e} (a write to disk failed during the sweep: check the disk, then rerun the same command)"
+            );
+        }
+        if pending > 0 && (interrupted || crate::engine::signals::stop_requested()) {
+            eprintln!("interrupted: rerun the same command to resume (finished runs are kept)");
+            return ExitCode::from(130);
+        }
+        if unwritten.is_some() || unflushed.is_some() {
             return ExitCode::from(4);
         }
         if pending > 0 {
-            if interrupted || crate::engine::signals::stop_requested() {
-                eprintln!("interrupted: rerun the same command to resume (finished runs are kept)");
-                return ExitCode::from(130);
-            }
             // Only the MPI coordinator gets here unsignalled: no rank was left to run them.
             eprintln!("error: {pending} runs were not run; rerun the same command to resume");
             return ExitCode::from(4);
