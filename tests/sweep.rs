@@ -524,13 +524,19 @@ fn small_sweep(d: &Path) -> PathBuf {
     )
 }
 
-#[test]
-fn a_resumed_sweep_keeps_every_digit_of_its_runs() {
-    let d = tmp("digits");
+/// [`small_sweep`] run once on 2 threads into `out`: (folder, sweep file, out).
+fn small_sweep_run(tag: &str) -> (PathBuf, PathBuf, PathBuf) {
+    let d = tmp(tag);
     let file = small_sweep(&d);
     let out = d.join("out");
     let o = sweep(&file, &out, "2");
     assert!(o.status.success(), "{}", text(&o));
+    (d, file, out)
+}
+
+#[test]
+fn a_resumed_sweep_keeps_every_digit_of_its_runs() {
+    let (d, file, out) = small_sweep_run("digits");
     // Values whose decimal text the fast float parser reads 1 ulp off.
     let tricky = [
         "0.9555555555555557",
@@ -571,11 +577,7 @@ fn a_resumed_sweep_keeps_every_digit_of_its_runs() {
 /// it at its length, and no temporary left.
 #[test]
 fn a_finished_run_folder_lists_its_summary_and_holds_no_temporaries() {
-    let d = tmp("folder");
-    let file = small_sweep(&d);
-    let out = d.join("out");
-    let o = sweep(&file, &out, "2");
-    assert!(o.status.success(), "{}", text(&o));
+    let (d, _, out) = small_sweep_run("folder");
     let dirs = run_dirs(&out);
     assert_eq!(dirs.len(), 4);
     for dir in dirs {

@@ -160,20 +160,53 @@ pub fn write_with(
 ) -> Result<(), IoError> {
     let tmp = temp_name(path);
     let result = (|| {
-        let mut f = File::create(&tmp).map_err(|e| IoError::new("writing", path, e))?;
+        let mut f = File::create(&tmp)?;
         {
             let mut w = std::io::BufWriter::with_capacity(1 << 16, &mut f);
-            fill(&mut w)
-                .and_then(|()| w.flush())
-                .map_err(|e| IoError::new("writing", path, e))?;
+            fill(&mut w).and_then(|()| w.flush())?;
         }
         if !deferring() {
-            f.sync_all().map_err(|e| IoError::new("writing", path, e))?;
+            f.sync_all()?;
         }
-        std::fs::rename(&tmp, path).map_err(|e| IoError::new("writing", path, e))
-    })();
+        std::fs::rename(&tmp, path)
+    })()
+    .map_err(|e| IoError::new("writing", path, e));
+    settle(path, &tmp, result)
+}
+
+/// [`write`] for writers that need a file name rather than bytes (an
+/// encoder that streams to a path and picks the format from its extension):
+/// `fill` fills a temporary sibling whose name ends in `path`'s own name,
+/// which is then fsynced and renamed into place. The temporary name also
+/// carries a per-process counter, so two threads writing the same file never
+/// share one. On failure the temporary file is removed and `path` is left
+/// as it was.
+pub fn write_via_path<E: From<std::io::Error>>(
+    path: &Path,
+    fill: impl FnOnce(&Path) -> Result<(), E>,
+) -> Result<(), E> {
+    static COUNTER: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
+    let n = COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let tmp = dir.join(format!(".tmp-{}-{n}.{name}", std::process::id()));
+    let result = fill(&tmp).and_then(|()| {
+        if !deferring() {
+            File::open(&tmp)?.sync_all()?;
+        }
+        Ok(std::fs::rename(&tmp, path)?)
+    });
+    settle(path, &tmp, result)
+}
+
+/// After a write to `tmp` renamed (or not) to `path`: remove the temporary
+/// on failure; on success make the rename durable unless deferring.
+fn settle<E>(path: &Path, tmp: &Path, result: Result<(), E>) -> Result<(), E> {
     if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
+        let _ = std::fs::remove_file(tmp);
         return result;
     }
     if !deferring()
@@ -280,5 +313,37 @@ mod tests {
             "the temporary is removed"
         );
         std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn replaces_whole_or_not_at_all() {
+        let dir = std::env::temp_dir().join(format!("sinter-atomic-with-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("fig.v2.png");
+        write_via_path(&path, |tmp: &Path| {
+            // The encoder sees the real name's ending.
+            assert!(tmp.to_string_lossy().ends_with("fig.v2.png"), "{tmp:?}");
+            std::fs::write(tmp, b"first")
+        })
+        .unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), b"first");
+        let err = write_via_path(&path, |tmp: &Path| {
+            std::fs::write(tmp, b"half")?;
+            Err(std::io::Error::other("encoder failed"))
+        })
+        .unwrap_err();
+        assert_eq!(err.to_string(), "encoder failed");
+        assert_eq!(std::fs::read(&path).unwrap(), b"first", "old file kept");
+        let names: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(
+            names,
+            vec![std::ffi::OsString::from("fig.v2.png")],
+            "no temporary left"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -12,7 +12,8 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::{FIGURE_SIZE, FONT_BYTES, FONT_FAMILY, PlotError};
-use crate::io::output::{atomic_write, atomic_write_with};
+use crate::io::atomic::write_via_path;
+use crate::io::output::atomic_write;
 
 /// A drawing backend's failure, as text: plotters' error types are generic
 /// over the backend, and a figure is drawn on two of them.
@@ -93,7 +94,7 @@ impl From<std::io::Error> for PngFail {
 fn write_png(path: &Path, fig: &impl Drawing) -> Result<(), PlotError> {
     // plotters encodes PNGs only to a path (picking the format from its
     // extension), so the PNG is drawn straight into the temporary file.
-    atomic_write_with(path, |tmp: &Path| {
+    write_via_path(path, |tmp: &Path| {
         let root = BitMapBackend::new(tmp, FIGURE_SIZE).into_drawing_area();
         fig.draw(&root).map_err(|e| PngFail::Draw(e.0))?;
         root.present().map_err(|e| PngFail::Draw(e.to_string()))?;
