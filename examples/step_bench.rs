@@ -20,7 +20,7 @@
 //! wall time of the measured steps too. Trailing words: `exact` runs the
 //! workload with `run.contact_onset: Exact` (the default), `step` with
 //! `Step`; `serial` forces the serial
-//! kernels, whose work stays on the calling thread, where callgrind's
+//! kernels (`parallel` the parallel ones, whatever the scene's size), whose work stays on the calling thread, where callgrind's
 //! `--toggle-collect` counts it (rayon's workers are not counted).
 use std::time::Instant;
 
@@ -89,6 +89,9 @@ fn main() {
     }
     if args[1..].iter().any(|a| a == "serial") {
         sim.res.params.parallel = false;
+    }
+    if args[1..].iter().any(|a| a == "parallel") {
+        sim.res.params.parallel = true;
     }
     sim.prime().expect("primes");
     warm_up(&mut sim, warmup);

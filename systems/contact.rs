@@ -104,6 +104,7 @@ struct Ctx<'a> {
 }
 
 /// Result of one overlapping pair.
+#[derive(Default)]
 struct Hit {
     out: PairOut,
     /// Bonded pairs: what the bond slot's shear test reads.
@@ -129,11 +130,29 @@ impl<'a> Ctx<'a> {
         }
     }
 
-    /// Evaluate pair k. Returns None when it is not in contact.
+    /// Pair k's geometry when its surfaces overlap (most evaluated pairs:
+    /// the hot path), else its centre offset for [`Ctx::apart_pair`].
+    ///
+    /// The two outcomes are taken apart at the call site, each with its own
+    /// scatter: returned as one `Option<Hit>`, the touching path's result
+    /// was merged with the out-of-line paths' and went through the stack
+    /// (~30 instructions a touching pair).
     #[inline(always)]
-    fn eval<const RT: bool, const LEDGER: bool, const HOLD: bool>(
+    fn overlap(&self, k: usize, di: &Dyn, dj: &Dyn) -> Result<Geom, DVec3> {
+        let [ri, rj] = self.radii[k];
+        let d = dj.pos - di.pos;
+        Geom::spheres(d, ri, rj).ok_or(d)
+    }
+
+    /// Pair k apart at centre offset `d`: a contact that parted ends (or a
+    /// held one keeps acting), and `contact_onset: Exact` may give a window
+    /// force. None when the pair exerts nothing this step.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn apart_pair<const RT: bool, const LEDGER: bool, const HOLD: bool>(
         &self,
         k: usize,
+        d: DVec3,
         di: &Dyn,
         dj: &Dyn,
         hist: &mut ContactHistory,
@@ -141,33 +160,29 @@ impl<'a> Ctx<'a> {
         tally: &mut Tally,
     ) -> Option<Hit> {
         let [ri, rj] = self.radii[k];
-        let d = dj.pos - di.pos;
-        let Some(g) = Geom::spheres(d, ri, rj) else {
-            let parted = hist.active;
-            if HOLD && parted {
-                // Only a contact that was made can be held past touching, so
-                // the apart pairs that were never in contact (most listed
-                // pairs) pay nothing for it.
-                if let Some(hit) = self.held::<RT, LEDGER>(k, d, di, dj, hist, rt, tally) {
-                    return Some(hit);
-                }
+        let parted = hist.active;
+        if HOLD && parted {
+            // Only a contact that was made can be held past touching, so
+            // the apart pairs that were never in contact (most listed
+            // pairs) pay nothing for it.
+            if let Some(hit) = self.held::<RT, LEDGER>(k, d, di, dj, hist, rt, tally) {
+                return Some(hit);
             }
-            if parted {
-                if LEDGER {
-                    tally.powers.spring_work +=
-                        release_work(hist, di.vel, di.omega, ri, dj.vel, dj.omega, rj, self.h);
-                }
-                *hist = ContactHistory::default();
+        }
+        if parted {
+            if LEDGER {
+                tally.powers.spring_work +=
+                    release_work(hist, di.vel, di.omega, ri, dj.vel, dj.omega, rj, self.h);
             }
-            if self.exact
-                && self.bond[k] == NO_BOND
-                && (parted || self.may_touch(d, ri + rj, dj.vel_pred - di.vel_pred))
-            {
-                return self.apart::<LEDGER>(k, di, dj, tally);
-            }
-            return None;
-        };
-        self.touching::<RT, LEDGER, HOLD>(k, &g, di, dj, hist, rt, tally, self.exact)
+            *hist = ContactHistory::default();
+        }
+        if self.exact
+            && self.bond[k] == NO_BOND
+            && (parted || self.may_touch(d, ri + rj, dj.vel_pred - di.vel_pred))
+        {
+            return self.apart::<LEDGER>(k, di, dj, tally);
+        }
+        None
     }
 
     /// Pair k in contact at geometry `g`: the contact laws, the ledger
@@ -185,7 +200,7 @@ impl<'a> Ctx<'a> {
         rt: &mut RtHistory,
         tally: &mut Tally,
         exact: bool,
-    ) -> Option<Hit> {
+    ) -> Hit {
         let g = *g;
         let kin = Kin::spheres_over(
             &g,
@@ -247,7 +262,7 @@ impl<'a> Ctx<'a> {
         } else {
             BondedTrial::default()
         };
-        Some(Hit {
+        Hit {
             out: PairOut {
                 f: e.f,
                 m_i: e.m_i,
@@ -259,7 +274,7 @@ impl<'a> Ctx<'a> {
                 roll_cap: e.roll_cap,
                 twist_cap: e.twist_cap,
             },
-        })
+        }
     }
 }
 
@@ -294,7 +309,7 @@ impl Ctx<'_> {
         if g.x > -reach {
             // The neck's force is continuous, and `Exact`'s window is for
             // surfaces that meet or part inside a kick: not this contact's.
-            return self.touching::<RT, LEDGER, true>(k, &g, di, dj, hist, rt, tally, false);
+            return Some(self.touching::<RT, LEDGER, true>(k, &g, di, dj, hist, rt, tally, false));
         }
         if LEDGER {
             tally.snap_off += normal.energy(-reach, r);
@@ -417,32 +432,40 @@ fn serial<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &mut Resour
         let mut tally = Tally::default();
         for k in c * CHUNK..((c + 1) * CHUNK).min(n) {
             let (i, j) = (ctx.i[k] as usize, ctx.j[k] as usize);
-            // Shared borrows end with the call, so the scatter below needs no copies.
             let r = if RT { &mut rt[k] } else { &mut no_rt };
-            let hit = ctx.eval::<RT, LEDGER, HOLD>(k, &dy[i], &dy[j], &mut hist[k], r, &mut tally);
-            match hit {
-                Some(hit) => {
+            // Scatter in pair order: each particle receives its pairs in ascending key order.
+            // Shared borrows end with each call, so the scatter needs no copies.
+            macro_rules! put {
+                ($hit:expr) => {{
+                    let hit: Hit = $hit;
                     if ctx.bond[k] != NO_BOND {
                         trials[k] = hit.trial;
                     }
                     if want_orders {
                         friction[k] = hit.order;
                     }
-                    // Scatter in pair order: each particle receives its pairs in ascending key order.
                     let o = hit.out;
                     dy[i].force += o.f;
                     dy[i].torque += o.m_i;
                     dy[j].force -= o.f;
                     dy[j].torque += o.m_j;
-                }
-                None => {
-                    if ctx.bond[k] != NO_BOND {
-                        trials[k] = BondedTrial::default();
+                }};
+            }
+            match ctx.overlap(k, &dy[i], &dy[j]) {
+                Ok(g) => put!(ctx.touching::<RT, LEDGER, HOLD>(
+                    k, &g, &dy[i], &dy[j], &mut hist[k], r, &mut tally, ctx.exact
+                )),
+                Err(d) => match ctx.apart_pair::<RT, LEDGER, HOLD>(k, d, &dy[i], &dy[j], &mut hist[k], r, &mut tally) {
+                    Some(hit) => put!(hit),
+                    None => {
+                        if ctx.bond[k] != NO_BOND {
+                            trials[k] = BondedTrial::default();
+                        }
+                        if want_orders {
+                            friction[k] = FrictionOrder::default();
+                        }
                     }
-                    if want_orders {
-                        friction[k] = FrictionOrder::default();
-                    }
-                }
+                },
             }
         }
         total = total.merge(tally);
@@ -487,19 +510,20 @@ fn parallel_kernel<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &m
                         Some(r) => &mut r[q],
                         None => &mut no_rt,
                     };
-                    let hit = ctx.eval::<RT, LEDGER, HOLD>(q, &dy[i], &dy[j], &mut h[q], r, &mut t);
-                    let (po, trial, order) = match hit {
-                        Some(hit) => (hit.out, hit.trial, hit.order),
-                        None => (PairOut::default(), BondedTrial::default(), FrictionOrder::default()),
+                    let hit = match ctx.overlap(q, &dy[i], &dy[j]) {
+                        Ok(g) => ctx.touching::<RT, LEDGER, HOLD>(q, &g, &dy[i], &dy[j], &mut h[q], r, &mut t, ctx.exact),
+                        Err(d) => ctx
+                            .apart_pair::<RT, LEDGER, HOLD>(q, d, &dy[i], &dy[j], &mut h[q], r, &mut t)
+                            .unwrap_or_default(),
                     };
-                    o[q] = po;
+                    o[q] = hit.out;
                     if ctx.bond[q] != NO_BOND
                         && let Some(tr) = tr.as_deref_mut()
                     {
-                        tr[q] = trial;
+                        tr[q] = hit.trial;
                     }
                     if let Some(f) = fr.as_deref_mut() {
-                        f[q] = order;
+                        f[q] = hit.order;
                     }
                 }
                 t
