@@ -421,6 +421,10 @@ fn serial<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &mut Resour
     let (ctx, hist, rt, _out, trials, friction, dy, want_orders) = split_ctx!(res);
     let n = hist.len();
     let ctx = ctx.sub(0, n);
+    // Slices, not the vectors: the scatter's stores would otherwise make the
+    // compiler reload each vector's pointer and length for every pair.
+    let (dy, hist, rt): (&mut [Dyn], &mut [ContactHistory], &mut [RtHistory]) = (dy, hist, rt);
+    let (trials, friction): (&mut [BondedTrial], &mut [FrictionOrder]) = (trials, friction);
     // Stands in for the rolling/twisting column a scene without those laws
     // does not have (the kernel then never touches it).
     let mut no_rt = RtHistory::default();

@@ -206,6 +206,9 @@ fn friction_impulses(res: &mut Resources, order: &mut ImpulseOrder, h: f64) {
     let mut removed = (0.0, 0.0);
     let st = &mut res.state;
     let pl = &res.contacts.pairs;
+    // A slice, not the vector: the spin stores would otherwise make the
+    // compiler reload its pointer and length for every pair.
+    let (dy, inv_inertia): (&mut [Dyn], &[f64]) = (&mut st.dy, &st.inv_inertia);
     for &k in &order.pairs {
         let k = k as usize;
         let o = &pl.friction[k];
@@ -213,12 +216,12 @@ fn friction_impulses(res: &mut Resources, order: &mut ImpulseOrder, h: f64) {
             continue;
         }
         let (i, j) = (pl.i[k] as usize, pl.j[k] as usize);
-        let (ii, ij) = (st.inv_inertia[i], st.inv_inertia[j]);
-        let mut wi = st.dy[i].omega;
-        let mut wj = st.dy[j].omega;
+        let (ii, ij) = (inv_inertia[i], inv_inertia[j]);
+        let mut wi = dy[i].omega;
+        let mut wj = dy[j].omega;
         order.removed[k] = apply_impulse(o, &mut wi, Some(&mut wj), ii, ij, h);
-        st.dy[i].omega = wi;
-        st.dy[j].omega = wj;
+        dy[i].omega = wi;
+        dy[j].omega = wj;
     }
     for k in 0..pl.friction.len() {
         let o = &pl.friction[k];

@@ -20,7 +20,7 @@ use crate::laws::contact::{
 use crate::laws::normal::OnsetSpeed;
 use crate::engine::error::SimError;
 use crate::engine::par::CHUNK;
-use crate::engine::resources::{ContactHistory, FrictionOrder, PairOut, Resources, RtHistory};
+use crate::engine::resources::{ContactHistory, Dyn, FrictionOrder, PairOut, Resources, RtHistory};
 use crate::engine::schedule::{Need, Stage, System};
 use crate::engine::walls::WallShape;
 
@@ -285,14 +285,22 @@ fn run<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &mut Resources
     // Apply in (particle, wall) order on one thread: wall pairs are few, and
     // the wall sums then have one fixed order whatever the kernel path.
     let slots = std::mem::take(&mut res.contacts.wall_pairs.slot);
-    for k in 0..n {
-        let o = out[k];
-        let s = slots[k] as usize;
-        res.state.dy[s].force += o.f;
-        res.state.dy[s].torque += o.m_i;
-        let w = res.contacts.wall_pairs.wall[k] as usize;
-        res.walls.force[w] -= o.f;
-        res.walls.torque[w] += (at[k] - res.walls.point[w]).cross(-o.f) + o.m_j;
+    {
+        // Slices, not the vectors: the stores would otherwise make the
+        // compiler reload each vector's pointer and length for every pair.
+        let dy: &mut [Dyn] = &mut res.state.dy;
+        let (wf, wt, wp): (&mut [DVec3], &mut [DVec3], &[DVec3]) =
+            (&mut res.walls.force, &mut res.walls.torque, &res.walls.point);
+        let wall: &[u16] = &res.contacts.wall_pairs.wall;
+        for k in 0..n {
+            let o = out[k];
+            let s = slots[k] as usize;
+            dy[s].force += o.f;
+            dy[s].torque += o.m_i;
+            let w = wall[k] as usize;
+            wf[w] -= o.f;
+            wt[w] += (at[k] - wp[w]).cross(-o.f) + o.m_j;
+        }
     }
     let wl = &mut res.contacts.wall_pairs;
     wl.slot = slots;

@@ -244,19 +244,25 @@ impl<L: PairLaw> System for PairForceSystem<L> {
             crate::engine::par::gather(&mut st.dy, inc, &self.outs);
         } else {
             // Summed per CHUNK and folded in chunk order, as in parallel.
+            // Local slices, each exactly n long where indexed by pair: the
+            // scatter's stores would otherwise make the compiler reload the
+            // vectors' pointers and recheck their bounds for every pair.
+            let dy: &mut [Dyn] = &mut st.dy;
+            let (states, flags) = (&mut self.states[..n], &mut self.flags[..n]);
+            let (is, js) = (&is[..n], &js[..n]);
             for c in 0..n.div_ceil(CHUNK) {
                 let (mut e, mut d) = (0.0, 0.0);
                 for k in c * CHUNK..((c + 1) * CHUNK).min(n) {
                     let (i, j) = (is[k] as usize, js[k] as usize);
-                    let r = env.eval(k, &st.dy[i], &st.dy[j], &mut self.states[k]);
-                    self.flags[k] = (r.flag, r.value, r.aux);
+                    let r = env.eval(k, &dy[i], &dy[j], &mut states[k]);
+                    flags[k] = (r.flag, r.value, r.aux);
                     e += r.energy;
                     d += r.dissipation;
                     // Scatter in key order: each particle receives its pairs in ascending key order.
-                    st.dy[i].force += r.f;
-                    st.dy[i].torque += r.m_i;
-                    st.dy[j].force -= r.f;
-                    st.dy[j].torque += r.m_j;
+                    dy[i].force += r.f;
+                    dy[i].torque += r.m_i;
+                    dy[j].force -= r.f;
+                    dy[j].torque += r.m_j;
                 }
                 energy += e;
                 dissipation += d;
@@ -273,10 +279,17 @@ impl<L: PairLaw> System for PairForceSystem<L> {
             }
         }
         if source == PairSource::Bonds {
-            for (k, &(flag, value, aux)) in self.flags.iter().enumerate() {
-                res.bonds.table.tensile_break[k] = flag;
-                res.bonds.table.strain[k] = value;
-                res.bonds.table.force[k] = aux;
+            let bt = &mut res.bonds.table;
+            for (((&(flag, value, aux), t), s), f) in self
+                .flags
+                .iter()
+                .zip(&mut bt.tensile_break)
+                .zip(&mut bt.strain)
+                .zip(&mut bt.force)
+            {
+                *t = flag;
+                *s = value;
+                *f = aux;
             }
         }
         Ok(())
