@@ -194,10 +194,15 @@ impl Schedule {
 
     /// One step: every system once, in order, each timed.
     pub fn step(&mut self, world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
+        // One clock read per system boundary: a system's time runs from the
+        // previous system's end (a read costs ~40 ns here, and a small
+        // scene's step runs ten systems in ~40 µs).
+        let mut t = Instant::now();
         for (k, s) in self.systems.iter_mut().enumerate() {
-            let t0 = Instant::now();
             let r = s.run(world, res);
-            res.diag.timers.nanos[k] += t0.elapsed().as_nanos();
+            let now = Instant::now();
+            res.diag.timers.nanos[k] += now.duration_since(t).as_nanos();
+            t = now;
             r?;
         }
         Ok(())
