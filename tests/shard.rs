@@ -202,3 +202,27 @@ fn mpi_without_the_feature_says_how_to_build_it() {
     assert!(!out.exists());
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// Two shards started at once each probe `--out` for writability while the
+/// other may be setting it up; the one setting up saw the other's probe
+/// file and refused the folder as "not empty" (a race the pair test above
+/// met about one run in ten). A probe is not content; a stranger's file is.
+#[test]
+fn another_process_write_probe_does_not_make_out_foreign() {
+    let d = tmp("shard-probe");
+    let file = six_run_sweep(&d, "Steps(300)");
+    let out = d.join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join(".sinter-write-test.4242"), b"").unwrap();
+    let o = sweep(&file, &out, &["--shard", "1/2"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(out.join("sweep.json").is_file());
+
+    let stranger = d.join("stranger");
+    std::fs::create_dir_all(&stranger).unwrap();
+    std::fs::write(stranger.join("notes.txt"), b"mine").unwrap();
+    let o = sweep(&file, &stranger, &["--shard", "1/2"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("holds no sweep.json"), "{}", text(&o));
+    assert!(!stranger.join("sweep.json").exists());
+}

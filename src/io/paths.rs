@@ -205,6 +205,17 @@ pub fn output_name(name: &str) -> Result<String, NameError> {
 
 /// Fail early, naming the directory, when `dir` (or the first existing
 /// folder above it, which the run would create it in) cannot be written.
+/// The name [`check_writable`]'s probe file starts with: it exists for a
+/// moment in the folder another process may be inspecting.
+pub const WRITE_PROBE: &str = ".sinter-write-test.";
+
+/// Whether `name` is some process's [`check_writable`] probe, gone a moment
+/// later: a folder holding one is not thereby non-empty (two sweep shards
+/// started at once each probe the `--out` the other is setting up).
+pub fn is_write_probe(name: &std::ffi::OsStr) -> bool {
+    name.to_str().is_some_and(|n| n.starts_with(WRITE_PROBE))
+}
+
 pub fn check_writable(dir: &Path) -> Result<(), IoError> {
     let mut probe_in = dir;
     while !probe_in.exists() {
@@ -216,7 +227,7 @@ pub fn check_writable(dir: &Path) -> Result<(), IoError> {
             }
         }
     }
-    let probe = probe_in.join(format!(".sinter-write-test.{}", std::process::id()));
+    let probe = probe_in.join(format!("{WRITE_PROBE}{}", std::process::id()));
     match std::fs::OpenOptions::new()
         .write(true)
         .create_new(true)

@@ -401,9 +401,12 @@ pub(super) fn open_out(out: &Path, plan: &Plan) -> Result<(), (String, u8)> {
         }
         return std::fs::create_dir_all(out.join("runs")).map_err(io);
     }
+    // The lock and a starting shard's write probe are not content.
     let holds_more = std::fs::read_dir(out).is_ok_and(|d| {
-        d.flatten()
-            .any(|e| e.file_name() != crate::io::run_dir::LOCK)
+        d.flatten().any(|e| {
+            let name = e.file_name();
+            name != crate::io::run_dir::LOCK && !crate::io::paths::is_write_probe(&name)
+        })
     });
     if holds_more {
         return Err((
