@@ -131,7 +131,10 @@ pub fn apply_impulse(
         let m = wn.abs();
         if m > 0.0 {
             let j = (order.twist_cap * h).min(m / k);
-            let dl = -j * wn.signum() * n;
+            // −j sign(w_n) as a sign copy (m > 0 here, so w_n is not 0 or
+            // NaN): the same bits as `signum`, whose NaN test sat on the
+            // pass's dependency chain.
+            let dl = -j.copysign(wn) * n;
             *omega_i += dl * inv_i;
             if let Some(oj) = omega_j {
                 *oj -= dl * inv_j;
