@@ -213,7 +213,13 @@ fn another_process_write_probe_does_not_make_out_foreign() {
     let file = six_run_sweep(&d, "Steps(300)");
     let out = d.join("out");
     std::fs::create_dir_all(&out).unwrap();
-    std::fs::write(out.join(".sinter-write-test.4242"), b"").unwrap();
+    // Not a number after the prefix: the probe of the sinter spawned here
+    // (named by its pid) must not collide with it.
+    std::fs::write(
+        out.join(format!("{}other", sinter::io::paths::WRITE_PROBE)),
+        b"",
+    )
+    .unwrap();
     let o = sweep(&file, &out, &["--shard", "1/2"]);
     assert!(o.status.success(), "{}", text(&o));
     assert!(out.join("sweep.json").is_file());
@@ -225,4 +231,5 @@ fn another_process_write_probe_does_not_make_out_foreign() {
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("holds no sweep.json"), "{}", text(&o));
     assert!(!stranger.join("sweep.json").exists());
+    let _ = std::fs::remove_dir_all(&d);
 }

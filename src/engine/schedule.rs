@@ -195,8 +195,8 @@ impl Schedule {
     /// One step: every system once, in order, each timed.
     pub fn step(&mut self, world: &mut hecs::World, res: &mut Resources) -> Result<(), SimError> {
         // One clock read per system boundary: a system's time runs from the
-        // previous system's end (a read costs ~40 ns here, and a small
-        // scene's step runs ten systems in ~40 µs).
+        // previous system's end (a read costs ~40 ns here, and the
+        // 91-particle impact's step runs nine systems in ~40 µs).
         let mut t = Instant::now();
         for (k, s) in self.systems.iter_mut().enumerate() {
             let r = s.run(world, res);

@@ -203,8 +203,6 @@ pub fn output_name(name: &str) -> Result<String, NameError> {
     Ok(norm)
 }
 
-/// Fail early, naming the directory, when `dir` (or the first existing
-/// folder above it, which the run would create it in) cannot be written.
 /// The name [`check_writable`]'s probe file starts with: it exists for a
 /// moment in the folder another process may be inspecting.
 pub const WRITE_PROBE: &str = ".sinter-write-test.";
@@ -216,6 +214,8 @@ pub fn is_write_probe(name: &std::ffi::OsStr) -> bool {
     name.to_str().is_some_and(|n| n.starts_with(WRITE_PROBE))
 }
 
+/// Fail early, naming the directory, when `dir` (or the first existing
+/// folder above it, which the run would create it in) cannot be written.
 pub fn check_writable(dir: &Path) -> Result<(), IoError> {
     let mut probe_in = dir;
     while !probe_in.exists() {

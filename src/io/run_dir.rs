@@ -273,7 +273,11 @@ impl RunDir {
             } else {
                 std::fs::remove_file(&p)
             };
-            r.map_err(|err| IoError::new("removing", &p, err))?;
+            match r {
+                // Gone already: another process's write probe, removed by its owner.
+                Err(err) if err.kind() == std::io::ErrorKind::NotFound => {}
+                r => r.map_err(|err| IoError::new("removing", &p, err))?,
+            }
         }
         Ok(())
     }

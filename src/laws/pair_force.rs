@@ -280,6 +280,8 @@ impl<L: PairLaw> System for PairForceSystem<L> {
         }
         if source == PairSource::Bonds {
             let bt = &mut res.bonds.table;
+            // Aligned with the table by key, so the zip below drops nothing.
+            debug_assert_eq!(self.flags.len(), bt.tensile_break.len());
             for (((&(flag, value, aux), t), s), f) in self
                 .flags
                 .iter()

@@ -132,7 +132,7 @@ pub fn apply_impulse(
         if m > 0.0 {
             let j = (order.twist_cap * h).min(m / k);
             // −j sign(w_n) as a sign copy (m > 0 here, so w_n is not 0 or
-            // NaN): the same bits as `signum`, whose NaN test sat on the
+            // NaN, and j ≥ 0): the same bits as `signum`, whose NaN test sat on the
             // pass's dependency chain.
             let dl = -j.copysign(wn) * n;
             *omega_i += dl * inv_i;
