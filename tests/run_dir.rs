@@ -543,3 +543,44 @@ fn an_unwritable_output_directory_is_named_before_the_run() {
     assert!(!stderr(&o).contains("summary.json"), "{}", stderr(&o));
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// A finished run's directory is what its manifest says, with no
+/// temporaries, and the summary is the last file named: the final outputs
+/// skip their own flushes and one flush before the summary stands for them,
+/// which is only sound if nothing is written after it.
+#[test]
+fn a_finished_run_names_its_summary_last_and_its_manifest_lists_every_file() {
+    let d = tmp("last-named");
+    let scene = write(&d, "scene.ron", &block_scene(400, 200, 100));
+    let out = d.join("out");
+    ok(&sinter(&[&"run", &"--quiet", &"--out", &out, &scene], &d));
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(m["state"], "completed");
+    let listed = m["files"].as_object().unwrap();
+    for (name, len) in listed {
+        let meta = std::fs::metadata(out.join(name))
+            .unwrap_or_else(|e| panic!("the manifest lists {name}, which is not there: {e}"));
+        assert_eq!(Some(meta.len()), len.as_u64(), "{name}'s length");
+    }
+    let summary_time = std::fs::metadata(out.join("summary.json"))
+        .unwrap()
+        .modified()
+        .unwrap();
+    let mut seen = 0;
+    for e in std::fs::read_dir(&out).unwrap().flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        if name == ".sinter.lock" || !e.file_type().unwrap().is_file() {
+            continue;
+        }
+        assert!(!name.starts_with('.'), "a temporary is left: {name}");
+        if name != "manifest.json" {
+            assert!(listed.contains_key(&name), "{name} is not in the manifest");
+            seen += 1;
+        }
+        let t = e.metadata().unwrap().modified().unwrap();
+        assert!(t <= summary_time, "{name} was written after summary.json");
+    }
+    assert!(seen >= 8, "only {seen} files");
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -349,7 +349,6 @@ const AFTER_RUN: [&str; 6] = [
 /// Run with a progress bar, then write `summary.json` and the analysis, and
 /// say how it ended. Shared by `run` and `resume`.
 fn drive(mut sim: Simulation, dir: &RunDir, quiet: bool) -> ExitCode {
-    let out = dir.path.clone();
     let nthreads = rayon::current_num_threads();
     for w in &sim.dt.warnings {
         eprintln!("warning: {w}");
@@ -369,8 +368,31 @@ fn drive(mut sim: Simulation, dir: &RunDir, quiet: bool) -> ExitCode {
     let step0 = sim.res.clock.step;
     let bar = crate::io::progress::StepBar::new(len, quiet, step0);
     bar.update(pos(&sim), sim.res.clock.step, sim.res.clock.time);
-    let r = sim.run(|s| bar.update(pos(s), s.res.clock.step, s.res.clock.time));
+    let r = sim.run_steps(|s| bar.update(pos(s), s.res.clock.step, s.res.clock.time));
     bar.finish();
+    // The final outputs, the analysis, the manifest and the summary skip
+    // their own flushes (about twenty device flushes: as long as a small
+    // scene's whole simulation); one flush of the file system, through the
+    // lock file open since the run began, covers them just before the
+    // summary is named, so a summary that survives a crash never names an
+    // output that did not. A checkpoint written during the steps was flushed
+    // on its own, so a run that loses its final outputs resumes from it.
+    crate::io::atomic::deferred_when_cheap(dir.anchor(), || {
+        finish(sim, r, dir, quiet, step0, nthreads)
+    })
+}
+
+/// The end of [`drive`]: final outputs, summary, analysis, manifest.
+fn finish(
+    mut sim: Simulation,
+    r: Result<(), SimError>,
+    dir: &RunDir,
+    quiet: bool,
+    step0: u64,
+    nthreads: usize,
+) -> ExitCode {
+    let out = dir.path.clone();
+    let r = sim.finish_run(r);
     let walls = sim.res.walls.name.clone();
     let (status, code) = match &r {
         Ok(()) => ("completed".to_string(), ExitCode::SUCCESS),
@@ -413,12 +435,16 @@ fn drive(mut sim: Simulation, dir: &RunDir, quiet: bool) -> ExitCode {
         }
     }
     let text = serde_json::to_string_pretty(&doc).expect("summary serialises");
-    if let Err(e) = crate::io::atomic::write(&out.join("summary.json"), text.as_bytes()) {
+    // The manifest lists the summary before it exists, so that the summary
+    // stays the last file the run writes (the one flush covers the manifest).
+    let word = status.split(':').next().unwrap_or("finished");
+    if let Err(e) = dir.record(&AFTER_RUN, &[("summary.json", text.len() as u64)], word) {
         eprintln!("error: {e}");
         return ExitCode::from(4);
     }
-    let word = status.split(':').next().unwrap_or("finished");
-    if let Err(e) = dir.record(&AFTER_RUN, &[], word) {
+    if let Err(e) =
+        crate::io::atomic::write_last(&out.join("summary.json"), text.as_bytes(), dir.anchor())
+    {
         eprintln!("error: {e}");
         return ExitCode::from(4);
     }

@@ -409,7 +409,15 @@ impl Simulation {
     }
 
     /// Run to the end (or the stop rule), calling `progress` every so often.
-    pub fn run(&mut self, mut progress: impl FnMut(&Simulation)) -> Result<(), SimError> {
+    pub fn run(&mut self, progress: impl FnMut(&Simulation)) -> Result<(), SimError> {
+        let r = self.run_steps(progress);
+        self.finish_run(r)
+    }
+
+    /// The steps of [`run`](Self::run) without its final outputs: the caller
+    /// hands the result to [`finish_run`](Self::finish_run), which `sinter
+    /// run` does with the outputs' flushes deferred to one.
+    pub fn run_steps(&mut self, mut progress: impl FnMut(&Simulation)) -> Result<(), SimError> {
         let t0 = Instant::now();
         if !self.primed {
             self.prime()?;
@@ -448,6 +456,12 @@ impl Simulation {
             }
         }
         self.wall_seconds += t0.elapsed().as_secs_f64();
+        result
+    }
+
+    /// The final outputs after [`run_steps`](Self::run_steps); `result` is
+    /// what it returned (its error comes first).
+    pub fn finish_run(&mut self, result: Result<(), SimError>) -> Result<(), SimError> {
         // Final outputs describe the last good state even after an error.
         crate::engine::sync::write_back(&mut self.world, &self.res);
         let f = self.schedule.finish(&mut self.world, &mut self.res);

@@ -58,6 +58,39 @@ pub fn deferred<T>(anchor: &File, f: impl FnOnce() -> T) -> T {
     f()
 }
 
+/// [`deferred`] when a flush of the whole file system costs about one
+/// file's: when the machine holds little unwritten data ([`little_dirty`]).
+/// A `syncfs` also waits for every other process's unwritten data there (a
+/// run right after a build waited 0.3 s behind 800 MB of it, against
+/// 2-3 ms a file), so with much of it about, each write flushes on its own.
+pub fn deferred_when_cheap<T>(anchor: &File, f: impl FnOnce() -> T) -> T {
+    if little_dirty() {
+        deferred(anchor, f)
+    } else {
+        f()
+    }
+}
+
+/// Unwritten (dirty or in-flight) page-cache data below 32 MB, from
+/// `/proc/meminfo`; false where that cannot be read.
+pub fn little_dirty() -> bool {
+    let Ok(text) = std::fs::read_to_string("/proc/meminfo") else {
+        return false;
+    };
+    dirty_kb(&text).is_some_and(|kb| kb < 32 * 1024)
+}
+
+/// `Dirty` + `Writeback` of a `/proc/meminfo` text, in kB.
+fn dirty_kb(meminfo: &str) -> Option<u64> {
+    let field = |name: &str| {
+        meminfo.lines().find_map(|l| {
+            let rest = l.strip_prefix(name)?.strip_prefix(':')?;
+            rest.trim().strip_suffix("kB")?.trim().parse::<u64>().ok()
+        })
+    };
+    Some(field("Dirty")? + field("Writeback")?)
+}
+
 /// Whether one `syncfs` on the file system holding `anchor` makes earlier
 /// writes durable and reports their errors: Linux ≥ 5.8, not FUSE (whose
 /// servers need not implement it) or overlayfs (which may not pass on the
@@ -135,6 +168,19 @@ pub fn write_after_flush(path: &Path, bytes: &[u8], anchor: &File) -> Result<(),
         let _ = std::fs::remove_file(&tmp);
     }
     result
+}
+
+/// [`write_after_flush`], then the marker's new name made durable too (its
+/// directory flushed): for a marker nothing would redo if a crash lost it
+/// (a `sinter run`'s summary), where a sweep run's is redone. Two device
+/// flushes in all, whatever was deferred before it.
+pub fn write_last(path: &Path, bytes: &[u8], anchor: &File) -> Result<(), IoError> {
+    let deferred = deferring();
+    write_after_flush(path, bytes, anchor)?;
+    if deferred && let Ok(d) = File::open(path.parent().unwrap_or(Path::new("."))) {
+        let _ = d.sync_all();
+    }
+    Ok(())
 }
 
 /// The temporary name `path` is written under first (hidden, per process).
@@ -244,6 +290,14 @@ mod tests {
             .write(true)
             .open(dir.join(".lock"))
             .unwrap()
+    }
+
+    #[test]
+    fn unwritten_data_is_read_from_meminfo() {
+        let text = "MemFree:  100 kB\nDirty:            5120 kB\nWriteback:          12 kB\nWritebackTmp: 7 kB\n";
+        assert_eq!(dirty_kb(text), Some(5132));
+        assert_eq!(dirty_kb("Dirty: 5 kB\n"), None, "no Writeback line");
+        assert_eq!(dirty_kb("Dirty: x kB\nWriteback: 0 kB\n"), None);
     }
 
     #[test]
