@@ -250,6 +250,7 @@ impl Simulation {
             fine_steps: 0,
             coarse_steps: 0,
             ticks: 0,
+            flush_anchor: None,
         })
     }
 }

@@ -366,18 +366,20 @@ fn drive(mut sim: Simulation, dir: &RunDir, quiet: bool) -> ExitCode {
         None => s.progress_steps(),
     };
     let step0 = sim.res.clock.step;
-    let bar = crate::io::progress::StepBar::new(len, quiet, step0);
-    bar.update(pos(&sim), sim.res.clock.step, sim.res.clock.time);
-    let r = sim.run_steps(|s| bar.update(pos(s), s.res.clock.step, s.res.clock.time));
-    bar.finish();
-    // The final outputs, the analysis, the manifest and the summary skip
-    // their own flushes (about twenty device flushes: as long as a small
-    // scene's whole simulation); one flush of the file system, through the
-    // lock file open since the run began, covers them just before the
-    // summary is named, so a summary that survives a crash never names an
-    // output that did not. A checkpoint written during the steps was flushed
-    // on its own, so a run that loses its final outputs resumes from it.
-    crate::io::atomic::deferred_when_cheap(dir.anchor(), || {
+    // The run's files skip their own flushes (the 90-bead impact's
+    // snapshots and final files were ~60 device flushes, a third of its
+    // wall time). Each checkpoint, and at the end the summary, is a marker:
+    // everything written before it is made durable just before it is named
+    // (one flush of the file system through the lock file, open since
+    // before the first write, or file by file when much unwritten data is
+    // about), so a checkpoint or summary that survives a crash never names
+    // an output, or a stream length, that did not.
+    sim.flush_anchor = dir.anchor().try_clone().ok();
+    crate::io::atomic::deferred(dir.anchor(), || {
+        let bar = crate::io::progress::StepBar::new(len, quiet, step0);
+        bar.update(pos(&sim), sim.res.clock.step, sim.res.clock.time);
+        let r = sim.run_steps(|s| bar.update(pos(s), s.res.clock.step, s.res.clock.time));
+        bar.finish();
         finish(sim, r, dir, quiet, step0, nthreads)
     })
 }
@@ -442,9 +444,11 @@ fn finish(
         eprintln!("error: {e}");
         return ExitCode::from(4);
     }
-    if let Err(e) =
-        crate::io::atomic::write_last(&out.join("summary.json"), text.as_bytes(), dir.anchor())
-    {
+    if let Err(e) = crate::io::atomic::write_last(
+        &out.join("summary.json"),
+        text.as_bytes(),
+        sim.flush_anchor.as_ref(),
+    ) {
         eprintln!("error: {e}");
         return ExitCode::from(4);
     }

@@ -103,6 +103,11 @@ pub struct Simulation {
     /// adaptive run ends, and changes rung, on exact tick counts
     /// (checkpointed; unused by staged runs, whose time is not a tick count).
     pub ticks: u64,
+    /// A file open since before the run's first deferred write, on the file
+    /// system it writes to (the run directory's lock): what a checkpoint
+    /// flushes the deferred writes through (`io::atomic::write_marker`).
+    /// None: they are flushed file by file.
+    pub flush_anchor: Option<std::fs::File>,
 }
 
 /// The components every particle entity carries, in one bundle: each

@@ -9,7 +9,11 @@
 //! thread skip their flushes; the run then makes its summary — the file that
 //! marks it finished — durable with [`write_after_flush`], which flushes the
 //! whole file system once *before* the summary gets its name, so a summary
-//! that survives a crash never names outputs that did not.
+//! that survives a crash never names outputs that did not. `sinter run`
+//! defers the same way, with each checkpoint as a marker too
+//! ([`write_marker`]). When much unwritten data is about, a whole flush
+//! would wait for it, and a marker flushes the files written since the
+//! last one by one instead ([`flush_pending`]).
 //!
 //! The flush goes through an *anchor*: a file opened before the deferred
 //! writes began (the run's lock file). `syncfs` reports a write-back error
@@ -19,7 +23,7 @@
 //! FUSE or overlayfs (which may not pass them on); elsewhere nothing is
 //! deferred.
 
-use std::cell::Cell;
+use std::cell::{Cell, RefCell};
 use std::fs::File;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -29,6 +33,50 @@ use crate::io::paths::IoError;
 thread_local! {
     /// Depth of [`deferred`] scopes open on this thread.
     static DEFERRED: Cell<u32> = const { Cell::new(0) };
+    /// Files written on this thread without their flush since the last
+    /// [`flush_pending`]: what it flushes one by one when it does not flush
+    /// the whole file system.
+    static PENDING: RefCell<Vec<PathBuf>> = const { RefCell::new(Vec::new()) };
+}
+
+/// Record `path` as written without its flush, when deferring.
+pub fn note_pending(path: &Path) {
+    if deferring() {
+        PENDING.with(|p| p.borrow_mut().push(path.to_path_buf()));
+    }
+}
+
+/// Make every write deferred on this thread since the last call durable:
+/// one `syncfs` through `anchor` when that is reliable and cheap (little
+/// unwritten data about: a `syncfs` waits for every other process's too,
+/// 0.3 s behind 800 MB of it against 2-3 ms a file), otherwise each file
+/// and then each of their folders flushed on its own. A file gone since
+/// (replaced or removed) is skipped: what replaced it was noted too.
+pub fn flush_pending(anchor: Option<&File>) -> std::io::Result<()> {
+    let mut paths = PENDING.with(|p| std::mem::take(&mut *p.borrow_mut()));
+    if let Some(a) = anchor
+        && whole_flush_reliable(a)
+        && little_dirty()
+    {
+        return flush_through(a);
+    }
+    paths.sort();
+    paths.dedup();
+    let mut dirs: Vec<PathBuf> = Vec::new();
+    for p in &paths {
+        match File::open(p) {
+            Ok(f) => f.sync_all()?,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => continue,
+            Err(e) => return Err(e),
+        }
+        dirs.push(p.parent().unwrap_or(Path::new(".")).to_path_buf());
+    }
+    dirs.sort();
+    dirs.dedup();
+    for d in dirs {
+        File::open(&d)?.sync_all()?;
+    }
+    Ok(())
 }
 
 /// Whether writes on this thread may skip their flush (inside [`deferred`]).
@@ -40,14 +88,22 @@ pub fn deferring() -> bool {
 /// `anchor` can stand in for them ([`whole_flush_reliable`]). `anchor` must
 /// be open before `f` writes anything and be on the file system `f` writes
 /// to. Whatever `f` writes is renamed into place (atomic for readers) but
-/// reaches the disk only with the next flush there: a crash before then may
-/// lose it, so only output that is redone whole when its marker is missing
-/// (a sweep run) belongs here.
+/// reaches the disk only with the next marker ([`write_marker`]): a crash
+/// before then may lose it, so only output that a marker written after it
+/// stands for (a run's checkpoints and summary) belongs here.
 pub fn deferred<T>(anchor: &File, f: impl FnOnce() -> T) -> T {
     struct Depth;
     impl Drop for Depth {
         fn drop(&mut self) {
-            DEFERRED.with(|d| d.set(d.get() - 1));
+            let left = DEFERRED.with(|d| {
+                d.set(d.get() - 1);
+                d.get()
+            });
+            // Writes no marker followed (a failed run) are not carried into
+            // the next scope's flush.
+            if left == 0 {
+                PENDING.with(|p| p.borrow_mut().clear());
+            }
         }
     }
     if !whole_flush_reliable(anchor) {
@@ -56,19 +112,6 @@ pub fn deferred<T>(anchor: &File, f: impl FnOnce() -> T) -> T {
     DEFERRED.with(|d| d.set(d.get() + 1));
     let _depth = Depth;
     f()
-}
-
-/// [`deferred`] when a flush of the whole file system costs about one
-/// file's: when the machine holds little unwritten data ([`little_dirty`]).
-/// A `syncfs` also waits for every other process's unwritten data there (a
-/// run right after a build waited 0.3 s behind 800 MB of it, against
-/// 2-3 ms a file), so with much of it about, each write flushes on its own.
-pub fn deferred_when_cheap<T>(anchor: &File, f: impl FnOnce() -> T) -> T {
-    if little_dirty() {
-        deferred(anchor, f)
-    } else {
-        f()
-    }
 }
 
 /// Unwritten (dirty or in-flight) page-cache data below 32 MB, from
@@ -156,12 +199,22 @@ pub fn flush_through(anchor: &File) -> std::io::Result<()> {
 /// then is it renamed. The new name itself reaches the disk with the next
 /// flush. Outside [`deferred`] this is [`write`].
 pub fn write_after_flush(path: &Path, bytes: &[u8], anchor: &File) -> Result<(), IoError> {
+    write_marker(path, bytes, Some(anchor))
+}
+
+/// [`write_after_flush`] with the deferred writes made durable by
+/// [`flush_pending`] (`anchor`: a file open since before them, for one
+/// flush of the file system; None flushes them one by one).
+pub fn write_marker(path: &Path, bytes: &[u8], anchor: Option<&File>) -> Result<(), IoError> {
     if !deferring() {
         return write(path, bytes);
     }
     let tmp = temp_name(path);
     let result = std::fs::write(&tmp, bytes)
-        .and_then(|()| flush_through(anchor))
+        .and_then(|()| {
+            note_pending(&tmp);
+            flush_pending(anchor)
+        })
         .and_then(|()| std::fs::rename(&tmp, path))
         .map_err(|e| IoError::new("writing", path, e));
     if result.is_err() {
@@ -170,13 +223,13 @@ pub fn write_after_flush(path: &Path, bytes: &[u8], anchor: &File) -> Result<(),
     result
 }
 
-/// [`write_after_flush`], then the marker's new name made durable too (its
+/// [`write_marker`], then the marker's new name made durable too (its
 /// directory flushed): for a marker nothing would redo if a crash lost it
 /// (a `sinter run`'s summary), where a sweep run's is redone. Two device
 /// flushes in all, whatever was deferred before it.
-pub fn write_last(path: &Path, bytes: &[u8], anchor: &File) -> Result<(), IoError> {
+pub fn write_last(path: &Path, bytes: &[u8], anchor: Option<&File>) -> Result<(), IoError> {
     let deferred = deferring();
-    write_after_flush(path, bytes, anchor)?;
+    write_marker(path, bytes, anchor)?;
     if deferred && let Ok(d) = File::open(path.parent().unwrap_or(Path::new("."))) {
         let _ = d.sync_all();
     }
@@ -214,7 +267,9 @@ pub fn write_with(
         if !deferring() {
             f.sync_all()?;
         }
-        std::fs::rename(&tmp, path)
+        std::fs::rename(&tmp, path)?;
+        note_pending(path);
+        Ok(())
     })()
     .map_err(|e| IoError::new("writing", path, e));
     settle(path, &tmp, result)
@@ -243,7 +298,9 @@ pub fn write_via_path<E: From<std::io::Error>>(
         if !deferring() {
             File::open(&tmp)?.sync_all()?;
         }
-        Ok(std::fs::rename(&tmp, path)?)
+        std::fs::rename(&tmp, path)?;
+        note_pending(path);
+        Ok(())
     });
     settle(path, &tmp, result)
 }
@@ -351,6 +408,43 @@ mod tests {
         write_after_flush(&d.join("summary.json"), b"{\"a\":1}", &a).unwrap();
         assert_eq!(std::fs::read(d.join("summary.json")).unwrap(), b"{\"a\":1}");
         flush_through(&a).unwrap();
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    fn pending() -> Vec<PathBuf> {
+        PENDING.with(|p| p.borrow().clone())
+    }
+
+    #[test]
+    fn without_an_anchor_a_marker_flushes_each_deferred_file_and_forgets_them() {
+        let d = scratch("pending");
+        let a = anchor(&d);
+        if !whole_flush_reliable(&a) {
+            // Nothing is deferred here: every write flushes on its own.
+            std::fs::remove_dir_all(&d).unwrap();
+            return;
+        }
+        deferred(&a, || {
+            write(&d.join("a.csv"), b"1\n").unwrap();
+            write_via_path(&d.join("b.png"), |p| std::fs::write(p, b"png")).unwrap();
+            write(&d.join("gone.csv"), b"x\n").unwrap();
+            std::fs::remove_file(d.join("gone.csv")).unwrap();
+            assert_eq!(
+                pending(),
+                [d.join("a.csv"), d.join("b.png"), d.join("gone.csv")]
+            );
+            // A file removed since is skipped, not an error.
+            write_marker(&d.join("checkpoint.bin"), b"c", None).unwrap();
+            assert!(pending().is_empty(), "{:?}", pending());
+            write(&d.join("c.csv"), b"2\n").unwrap();
+            assert_eq!(pending(), [d.join("c.csv")]);
+        });
+        // A scope that ends without a marker does not hand its files on.
+        assert!(pending().is_empty());
+        assert_eq!(
+            names(&d),
+            [".lock", "a.csv", "b.png", "c.csv", "checkpoint.bin"]
+        );
         std::fs::remove_dir_all(&d).unwrap();
     }
 

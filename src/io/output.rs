@@ -131,6 +131,7 @@ impl Stream {
     /// Flush and return the file length (for checkpoints).
     pub fn flush(&mut self) -> std::io::Result<u64> {
         self.w.flush().map_err(at("writing", &self.path))?;
+        crate::io::atomic::note_pending(&self.path);
         Ok(self.written)
     }
     /// Bytes written so far (on disk after `flush`).
@@ -156,6 +157,7 @@ impl Stream {
         let path = &self.path;
         self.w.flush().map_err(at("writing", path))?;
         if crate::io::atomic::deferring() {
+            crate::io::atomic::note_pending(path);
             return Ok(());
         }
         self.w.get_ref().sync_data().map_err(at("writing", path))
