@@ -336,7 +336,8 @@ impl System for Output {
             if let Some(scene) = &self.scene {
                 self.run_id = crate::io::run_dir::new_run_id(scene, &dir);
             }
-            // The manifest names the run before any of its files exist.
+            // The manifest names the run before any of its files exist (and
+            // is flushed with its folder even in a deferred run).
             self.write_manifest("running", res.clock.step, &[])?;
         }
         let mut streams = Vec::new();

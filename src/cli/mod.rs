@@ -366,22 +366,28 @@ fn drive(mut sim: Simulation, dir: &RunDir, quiet: bool) -> ExitCode {
         None => s.progress_steps(),
     };
     let step0 = sim.res.clock.step;
-    // The run's files skip their own flushes (the 90-bead impact's
-    // snapshots and final files were ~60 device flushes, a third of its
-    // wall time). Each checkpoint, and at the end the summary, is a marker:
-    // everything written before it is made durable just before it is named
-    // (one flush of the file system through the lock file, open since
-    // before the first write, or file by file when much unwritten data is
-    // about), so a checkpoint or summary that survives a crash never names
-    // an output, or a stream length, that did not.
-    sim.flush_anchor = dir.anchor().try_clone().ok();
-    crate::io::atomic::deferred(dir.anchor(), || {
+    // The run's new files skip their own flushes while little unwritten data
+    // is about (the 90-bead impact's snapshots and final files were ~60
+    // device flushes, a third of its wall time). Each checkpoint, and at the
+    // end the summary, is a marker: everything written before it is made
+    // durable, by one flush of the file system through the lock file (open
+    // since before the first write), just before it is named, so a
+    // checkpoint or summary that survives a crash never names an output, or
+    // a stream length, that did not (`io::atomic::deferred_resumable`).
+    let go = move |mut sim: Simulation| {
         let bar = crate::io::progress::StepBar::new(len, quiet, step0);
         bar.update(pos(&sim), sim.res.clock.step, sim.res.clock.time);
         let r = sim.run_steps(|s| bar.update(pos(s), s.res.clock.step, s.res.clock.time));
         bar.finish();
         finish(sim, r, dir, quiet, step0, nthreads)
-    })
+    };
+    match dir.anchor().try_clone() {
+        Ok(anchor) => {
+            sim.flush_anchor = Some(anchor);
+            crate::io::atomic::deferred_resumable(dir.anchor(), || go(sim))
+        }
+        Err(_) => go(sim),
+    }
 }
 
 /// The end of [`drive`]: final outputs, summary, analysis, manifest.
@@ -444,11 +450,12 @@ fn finish(
         eprintln!("error: {e}");
         return ExitCode::from(4);
     }
-    if let Err(e) = crate::io::atomic::write_last(
-        &out.join("summary.json"),
-        text.as_bytes(),
-        sim.flush_anchor.as_ref(),
-    ) {
+    let path = out.join("summary.json");
+    let written = match &sim.flush_anchor {
+        Some(a) => crate::io::atomic::write_last(&path, text.as_bytes(), a),
+        None => crate::io::atomic::write(&path, text.as_bytes()),
+    };
+    if let Err(e) = written {
         eprintln!("error: {e}");
         return ExitCode::from(4);
     }

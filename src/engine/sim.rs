@@ -105,8 +105,8 @@ pub struct Simulation {
     pub ticks: u64,
     /// A file open since before the run's first deferred write, on the file
     /// system it writes to (the run directory's lock): what a checkpoint
-    /// flushes the deferred writes through (`io::atomic::write_marker`).
-    /// None: they are flushed file by file.
+    /// flushes the deferred writes through (`io::atomic::write_checkpoint`).
+    /// None: nothing is deferred, every file flushes as it is written.
     pub flush_anchor: Option<std::fs::File>,
 }
 

@@ -1,7 +1,8 @@
 //! Whole-file writes that a crash cannot leave half done: a temporary file
 //! in the same directory, fsynced, renamed over the target, the directory
-//! fsynced. The temporary is removed if anything fails, and every error
-//! names the file that was being written.
+//! fsynced (inside a deferred scope, some of those flushes wait for a
+//! marker: below). The temporary is removed if anything fails, and every
+//! error names the file that was being written.
 //!
 //! A sweep run writes about ten files, and flushing each (file and
 //! directory) cost more wall time than its simulation on a small scene:
@@ -9,11 +10,19 @@
 //! thread skip their flushes; the run then makes its summary — the file that
 //! marks it finished — durable with [`write_after_flush`], which flushes the
 //! whole file system once *before* the summary gets its name, so a summary
-//! that survives a crash never names outputs that did not. `sinter run`
-//! defers the same way, with each checkpoint as a marker too
-//! ([`write_marker`]). When much unwritten data is about, a whole flush
-//! would wait for it, and a marker flushes the files written since the
-//! last one by one instead ([`flush_pending`]).
+//! that survives a crash never names outputs that did not. A sweep run is
+//! redone whole when its summary is missing, so nothing else needs a flush.
+//!
+//! `sinter run` is resumed from its checkpoints instead, so inside
+//! [`deferred_resumable`] fewer writes skip their flush: only those that
+//! create a new file (a snapshot, the final state), and only while little
+//! unwritten data is about ([`little_dirty`]: a `syncfs` waits for every
+//! other process's too). A file that replaces one (the snapshot index, the
+//! manifest) is flushed before it is renamed, so a power cut cannot leave
+//! it empty on a file system that does not order the rename after the data
+//! (XFS); the manifest is always flushed with its folder. Each checkpoint
+//! is a marker like a sweep's summary ([`write_checkpoint`]), and the
+//! summary one whose name is made durable too ([`write_last`]).
 //!
 //! The flush goes through an *anchor*: a file opened before the deferred
 //! writes began (the run's lock file). `syncfs` reports a write-back error
@@ -23,100 +32,127 @@
 //! FUSE or overlayfs (which may not pass them on); elsewhere nothing is
 //! deferred.
 
-use std::cell::{Cell, RefCell};
+use std::cell::Cell;
 use std::fs::File;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use crate::io::paths::IoError;
 
+/// What a deferred scope's output is redone from after a crash.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Redo {
+    /// Nothing: the whole scope is redone unless its marker is there (a sweep run).
+    Whole,
+    /// Its last checkpoint (a `sinter run`).
+    FromCheckpoint,
+}
+
 thread_local! {
-    /// Depth of [`deferred`] scopes open on this thread.
-    static DEFERRED: Cell<u32> = const { Cell::new(0) };
-    /// Files written on this thread without their flush since the last
-    /// [`flush_pending`]: what it flushes one by one when it does not flush
-    /// the whole file system.
-    static PENDING: RefCell<Vec<PathBuf>> = const { RefCell::new(Vec::new()) };
+    /// Depth of the deferred scopes open on this thread, and the outermost's kind.
+    static DEFERRED: Cell<(u32, Redo)> = const { Cell::new((0, Redo::Whole)) };
+    /// Whether a write skipped its flush since the last marker on this
+    /// thread: a marker with nothing deferred before it needs no `syncfs`.
+    static SKIPPED: Cell<bool> = const { Cell::new(false) };
+    /// Tests force [`little_dirty`]'s answer.
+    static DIRTY_FOR_TESTS: Cell<Option<bool>> = const { Cell::new(None) };
 }
 
-/// Record `path` as written without its flush, when deferring.
-pub fn note_pending(path: &Path) {
-    if deferring() {
-        PENDING.with(|p| p.borrow_mut().push(path.to_path_buf()));
-    }
-}
-
-/// Make every write deferred on this thread since the last call durable:
-/// one `syncfs` through `anchor` when that is reliable and cheap (little
-/// unwritten data about: a `syncfs` waits for every other process's too,
-/// 0.3 s behind 800 MB of it against 2-3 ms a file), otherwise each file
-/// and then each of their folders flushed on its own. A file gone since
-/// (replaced or removed) is skipped: what replaced it was noted too.
-pub fn flush_pending(anchor: Option<&File>) -> std::io::Result<()> {
-    let mut paths = PENDING.with(|p| std::mem::take(&mut *p.borrow_mut()));
-    if let Some(a) = anchor
-        && whole_flush_reliable(a)
-        && little_dirty()
-    {
-        return flush_through(a);
-    }
-    paths.sort();
-    paths.dedup();
-    let mut dirs: Vec<PathBuf> = Vec::new();
-    for p in &paths {
-        match File::open(p) {
-            Ok(f) => f.sync_all()?,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => continue,
-            Err(e) => return Err(e),
-        }
-        dirs.push(p.parent().unwrap_or(Path::new(".")).to_path_buf());
-    }
-    dirs.sort();
-    dirs.dedup();
-    for d in dirs {
-        File::open(&d)?.sync_all()?;
-    }
-    Ok(())
-}
-
-/// Whether writes on this thread may skip their flush (inside [`deferred`]).
+/// Whether writes on this thread are inside a deferred scope.
 pub fn deferring() -> bool {
-    DEFERRED.with(|d| d.get() > 0)
+    DEFERRED.with(|d| d.get().0 > 0)
+}
+
+fn resumable() -> bool {
+    DEFERRED.with(|d| d.get().1 == Redo::FromCheckpoint)
+}
+
+/// How a write of `path` on this thread flushes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Flush {
+    /// The file and then its folder (outside deferral; a manifest).
+    Full,
+    /// The file only: it replaces one, whose name is already durable.
+    File,
+    /// Neither: the next marker covers it.
+    Skip,
+}
+
+fn flush_for(path: &Path) -> Flush {
+    if !deferring() {
+        return Flush::Full;
+    }
+    if !resumable() {
+        SKIPPED.with(|s| s.set(true));
+        return Flush::Skip;
+    }
+    if path.exists() {
+        Flush::File
+    } else if little_dirty() {
+        SKIPPED.with(|s| s.set(true));
+        Flush::Skip
+    } else {
+        Flush::Full
+    }
+}
+
+/// Whether a streamed file's flush (`fdatasync`) may wait for the next
+/// marker: inside a deferred scope, which a checkpoint or summary closes
+/// with a flush of the whole file system.
+pub fn stream_flush_deferred() -> bool {
+    if deferring() {
+        SKIPPED.with(|s| s.set(true));
+        true
+    } else {
+        false
+    }
+}
+
+struct Depth;
+impl Drop for Depth {
+    fn drop(&mut self) {
+        DEFERRED.with(|d| {
+            let (n, kind) = d.get();
+            d.set((n - 1, kind));
+        });
+    }
+}
+
+fn scope<T>(anchor: &File, kind: Redo, f: impl FnOnce() -> T) -> T {
+    if !whole_flush_reliable(anchor) {
+        return f();
+    }
+    DEFERRED.with(|d| {
+        let (n, outer) = d.get();
+        d.set((n + 1, if n == 0 { kind } else { outer }));
+    });
+    let _depth = Depth;
+    f()
 }
 
 /// Run `f` with this thread's flushes deferred, if one flush through
 /// `anchor` can stand in for them ([`whole_flush_reliable`]). `anchor` must
 /// be open before `f` writes anything and be on the file system `f` writes
 /// to. Whatever `f` writes is renamed into place (atomic for readers) but
-/// reaches the disk only with the next marker ([`write_marker`]): a crash
-/// before then may lose it, so only output that a marker written after it
-/// stands for (a run's checkpoints and summary) belongs here.
+/// reaches the disk only with the next flush there: a crash before then may
+/// lose it, so only output that is redone whole when its marker is missing
+/// (a sweep run) belongs here.
 pub fn deferred<T>(anchor: &File, f: impl FnOnce() -> T) -> T {
-    struct Depth;
-    impl Drop for Depth {
-        fn drop(&mut self) {
-            let left = DEFERRED.with(|d| {
-                d.set(d.get() - 1);
-                d.get()
-            });
-            // Writes no marker followed (a failed run) are not carried into
-            // the next scope's flush.
-            if left == 0 {
-                PENDING.with(|p| p.borrow_mut().clear());
-            }
-        }
-    }
-    if !whole_flush_reliable(anchor) {
-        return f();
-    }
-    DEFERRED.with(|d| d.set(d.get() + 1));
-    let _depth = Depth;
-    f()
+    scope(anchor, Redo::Whole, f)
+}
+
+/// [`deferred`] for a run that is resumed from its checkpoints (`sinter
+/// run`): see the module's documentation for which writes still flush.
+pub fn deferred_resumable<T>(anchor: &File, f: impl FnOnce() -> T) -> T {
+    scope(anchor, Redo::FromCheckpoint, f)
 }
 
 /// Unwritten (dirty or in-flight) page-cache data below 32 MB, from
 /// `/proc/meminfo`; false where that cannot be read.
 pub fn little_dirty() -> bool {
+    if let Some(forced) = DIRTY_FOR_TESTS.with(|d| d.get()) {
+        return forced;
+    }
     let Ok(text) = std::fs::read_to_string("/proc/meminfo") else {
         return false;
     };
@@ -199,41 +235,71 @@ pub fn flush_through(anchor: &File) -> std::io::Result<()> {
 /// then is it renamed. The new name itself reaches the disk with the next
 /// flush. Outside [`deferred`] this is [`write`].
 pub fn write_after_flush(path: &Path, bytes: &[u8], anchor: &File) -> Result<(), IoError> {
-    write_marker(path, bytes, Some(anchor))
+    marker(path, bytes, anchor, false)
 }
 
-/// [`write_after_flush`] with the deferred writes made durable by
-/// [`flush_pending`] (`anchor`: a file open since before them, for one
-/// flush of the file system; None flushes them one by one).
-pub fn write_marker(path: &Path, bytes: &[u8], anchor: Option<&File>) -> Result<(), IoError> {
+/// A checkpoint: inside [`deferred_resumable`], a marker whose name is made
+/// durable too (its folder flushed), so that a run resumes from the newest
+/// one; inside [`deferred`] (a sweep run, redone whole) and outside, an
+/// ordinary write.
+pub fn write_checkpoint(path: &Path, bytes: &[u8], anchor: &File) -> Result<(), IoError> {
+    if deferring() && resumable() {
+        marker(path, bytes, anchor, true)
+    } else {
+        write(path, bytes)
+    }
+}
+
+/// The last marker of a run that nothing would redo if a crash lost it (a
+/// `sinter run`'s summary): [`write_after_flush`], then its folder flushed.
+pub fn write_last(path: &Path, bytes: &[u8], anchor: &File) -> Result<(), IoError> {
+    marker(path, bytes, anchor, true)
+}
+
+fn marker(path: &Path, bytes: &[u8], anchor: &File, name_too: bool) -> Result<(), IoError> {
     if !deferring() {
         return write(path, bytes);
     }
     let tmp = temp_name(path);
+    let dir = path.parent().unwrap_or(Path::new("."));
     let result = std::fs::write(&tmp, bytes)
+        .map_err(|e| IoError::new("writing", path, e))
         .and_then(|()| {
-            note_pending(&tmp);
-            flush_pending(anchor)
+            if SKIPPED.with(|s| s.replace(false)) {
+                flush_through(anchor).map_err(|e| {
+                    IoError::new("flushing the run's files to disk before writing", path, e)
+                })
+            } else {
+                File::open(&tmp)
+                    .and_then(|f| f.sync_all())
+                    .map_err(|e| IoError::new("writing", path, e))
+            }
         })
-        .and_then(|()| std::fs::rename(&tmp, path))
-        .map_err(|e| IoError::new("writing", path, e));
+        .and_then(|()| std::fs::rename(&tmp, path).map_err(|e| IoError::new("writing", path, e)));
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
+        return result;
     }
-    result
-}
-
-/// [`write_marker`], then the marker's new name made durable too (its
-/// directory flushed): for a marker nothing would redo if a crash lost it
-/// (a `sinter run`'s summary), where a sweep run's is redone. Two device
-/// flushes in all, whatever was deferred before it.
-pub fn write_last(path: &Path, bytes: &[u8], anchor: Option<&File>) -> Result<(), IoError> {
-    let deferred = deferring();
-    write_marker(path, bytes, anchor)?;
-    if deferred && let Ok(d) = File::open(path.parent().unwrap_or(Path::new("."))) {
-        let _ = d.sync_all();
+    if name_too {
+        File::open(dir)
+            .and_then(|d| d.sync_all())
+            .map_err(|e| IoError::new("flushing the folder of", path, e))?;
     }
     Ok(())
+}
+
+/// Write `bytes` to `path` atomically and durably (the file, and its
+/// folder for a new name) inside a [`deferred_resumable`] scope too: for a file a rerun
+/// or a resume reads to decide what the folder holds (the manifest). Inside
+/// [`deferred`] (a sweep run, redone whole) it is deferred like any other.
+pub fn write_durable(path: &Path, bytes: &[u8]) -> Result<(), IoError> {
+    if deferring() && resumable() && !path.exists() {
+        write_flushed(path, |w| w.write_all(bytes), Flush::Full)
+    } else {
+        // A replacement in a resumable scope flushes the file (its name is
+        // durable already); in a sweep run's it is deferred.
+        write(path, bytes)
+    }
 }
 
 /// The temporary name `path` is written under first (hidden, per process).
@@ -257,6 +323,14 @@ pub fn write_with(
     path: &Path,
     fill: impl FnOnce(&mut std::io::BufWriter<&mut File>) -> std::io::Result<()>,
 ) -> Result<(), IoError> {
+    write_flushed(path, fill, flush_for(path))
+}
+
+fn write_flushed(
+    path: &Path,
+    fill: impl FnOnce(&mut std::io::BufWriter<&mut File>) -> std::io::Result<()>,
+    flush: Flush,
+) -> Result<(), IoError> {
     let tmp = temp_name(path);
     let result = (|| {
         let mut f = File::create(&tmp)?;
@@ -264,21 +338,19 @@ pub fn write_with(
             let mut w = std::io::BufWriter::with_capacity(1 << 16, &mut f);
             fill(&mut w).and_then(|()| w.flush())?;
         }
-        if !deferring() {
+        if flush != Flush::Skip {
             f.sync_all()?;
         }
-        std::fs::rename(&tmp, path)?;
-        note_pending(path);
-        Ok(())
+        std::fs::rename(&tmp, path)
     })()
     .map_err(|e| IoError::new("writing", path, e));
-    settle(path, &tmp, result)
+    settle(path, &tmp, result, flush)
 }
 
 /// [`write`] for writers that need a file name rather than bytes (an
 /// encoder that streams to a path and picks the format from its extension):
 /// `fill` fills a temporary sibling whose name ends in `path`'s own name,
-/// which is then fsynced and renamed into place. The temporary name also
+/// which is then fsynced (unless deferred) and renamed into place. The temporary name also
 /// carries a per-process counter, so two threads writing the same file never
 /// share one. On failure the temporary file is removed and `path` is left
 /// as it was.
@@ -294,25 +366,24 @@ pub fn write_via_path<E: From<std::io::Error>>(
         .unwrap_or_else(|| "out".into());
     let n = COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let tmp = dir.join(format!(".tmp-{}-{n}.{name}", std::process::id()));
+    let flush = flush_for(path);
     let result = fill(&tmp).and_then(|()| {
-        if !deferring() {
+        if flush != Flush::Skip {
             File::open(&tmp)?.sync_all()?;
         }
-        std::fs::rename(&tmp, path)?;
-        note_pending(path);
-        Ok(())
+        Ok(std::fs::rename(&tmp, path)?)
     });
-    settle(path, &tmp, result)
+    settle(path, &tmp, result, flush)
 }
 
 /// After a write to `tmp` renamed (or not) to `path`: remove the temporary
-/// on failure; on success make the rename durable unless deferring.
-fn settle<E>(path: &Path, tmp: &Path, result: Result<(), E>) -> Result<(), E> {
+/// on failure; on success make the rename durable when `flush` says so.
+fn settle<E>(path: &Path, tmp: &Path, result: Result<(), E>, flush: Flush) -> Result<(), E> {
     if result.is_err() {
         let _ = std::fs::remove_file(tmp);
         return result;
     }
-    if !deferring()
+    if flush == Flush::Full
         && let Ok(d) = File::open(path.parent().unwrap_or(Path::new(".")))
     {
         let _ = d.sync_all();
@@ -411,39 +482,64 @@ mod tests {
         std::fs::remove_dir_all(&d).unwrap();
     }
 
-    fn pending() -> Vec<PathBuf> {
-        PENDING.with(|p| p.borrow().clone())
-    }
-
     #[test]
-    fn without_an_anchor_a_marker_flushes_each_deferred_file_and_forgets_them() {
-        let d = scratch("pending");
+    fn a_resumable_scope_defers_only_new_files_and_only_while_little_is_unwritten() {
+        let d = scratch("resumable");
         let a = anchor(&d);
         if !whole_flush_reliable(&a) {
             // Nothing is deferred here: every write flushes on its own.
             std::fs::remove_dir_all(&d).unwrap();
             return;
         }
-        deferred(&a, || {
-            write(&d.join("a.csv"), b"1\n").unwrap();
-            write_via_path(&d.join("b.png"), |p| std::fs::write(p, b"png")).unwrap();
-            write(&d.join("gone.csv"), b"x\n").unwrap();
-            std::fs::remove_file(d.join("gone.csv")).unwrap();
-            assert_eq!(
-                pending(),
-                [d.join("a.csv"), d.join("b.png"), d.join("gone.csv")]
+        let (old, new) = (d.join("snapshots.csv"), d.join("particles-000001.csv"));
+        write(&old, b"a\n").unwrap();
+        assert_eq!(flush_for(&new), Flush::Full, "outside any scope");
+        deferred_resumable(&a, || {
+            DIRTY_FOR_TESTS.with(|t| t.set(Some(true)));
+            SKIPPED.with(|s| s.set(false));
+            assert_eq!(flush_for(&old), Flush::File, "a replacement is flushed");
+            assert!(!SKIPPED.with(|s| s.get()));
+            assert_eq!(flush_for(&new), Flush::Skip);
+            assert!(SKIPPED.with(|s| s.get()));
+            write(&new, b"x\n").unwrap();
+            // The checkpoint flushes what was skipped, and is named durably.
+            write_checkpoint(&d.join("checkpoint.bin"), b"c", &a).unwrap();
+            assert!(
+                !SKIPPED.with(|s| s.get()),
+                "the marker covered the skipped write"
             );
-            // A file removed since is skipped, not an error.
-            write_marker(&d.join("checkpoint.bin"), b"c", None).unwrap();
-            assert!(pending().is_empty(), "{:?}", pending());
-            write(&d.join("c.csv"), b"2\n").unwrap();
-            assert_eq!(pending(), [d.join("c.csv")]);
+            DIRTY_FOR_TESTS.with(|t| t.set(Some(false)));
+            assert_eq!(
+                flush_for(&d.join("new.csv")),
+                Flush::Full,
+                "much unwritten: no deferral"
+            );
+            // A sweep run inside keeps the outer scope's kind.
+            deferred(&a, || assert_eq!(flush_for(&d.join("n.csv")), Flush::Full));
+            DIRTY_FOR_TESTS.with(|t| t.set(None));
         });
-        // A scope that ends without a marker does not hand its files on.
-        assert!(pending().is_empty());
+        deferred(&a, || {
+            assert_eq!(
+                flush_for(&old),
+                Flush::Skip,
+                "a sweep run defers even a replacement"
+            );
+            // Its checkpoints are plain (deferred) writes, not markers.
+            write_checkpoint(&d.join("checkpoint.bin"), b"d", &a).unwrap();
+            assert!(SKIPPED.with(|s| s.get()));
+            write_after_flush(&d.join("summary.json"), b"{}", &a).unwrap();
+            assert!(!SKIPPED.with(|s| s.get()));
+        });
+        assert_eq!(std::fs::read(d.join("checkpoint.bin")).unwrap(), b"d");
         assert_eq!(
             names(&d),
-            [".lock", "a.csv", "b.png", "c.csv", "checkpoint.bin"]
+            [
+                ".lock",
+                "checkpoint.bin",
+                "particles-000001.csv",
+                "snapshots.csv",
+                "summary.json"
+            ]
         );
         std::fs::remove_dir_all(&d).unwrap();
     }

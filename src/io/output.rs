@@ -1,5 +1,6 @@
-//! Writers. Snapshot files are written whole to a temporary name, fsynced
-//! and renamed, so a crash never leaves a half-written snapshot; streamed
+//! Writers. Snapshot files are written whole to a temporary name and
+//! renamed (`io::atomic`, which says when they are flushed), so a crash
+//! never leaves a half-written snapshot; streamed
 //! files (`energy.csv`, `walls.csv`, `bonds_broken.csv`) are appended a
 //! whole row at a time and cut back to the checkpoint on resume.
 
@@ -131,7 +132,8 @@ impl Stream {
     /// Flush and return the file length (for checkpoints).
     pub fn flush(&mut self) -> std::io::Result<u64> {
         self.w.flush().map_err(at("writing", &self.path))?;
-        crate::io::atomic::note_pending(&self.path);
+        // The rows written reach the disk with the next marker's flush.
+        crate::io::atomic::stream_flush_deferred();
         Ok(self.written)
     }
     /// Bytes written so far (on disk after `flush`).
@@ -156,8 +158,7 @@ impl Stream {
     pub fn sync(&mut self) -> std::io::Result<()> {
         let path = &self.path;
         self.w.flush().map_err(at("writing", path))?;
-        if crate::io::atomic::deferring() {
-            crate::io::atomic::note_pending(path);
+        if crate::io::atomic::stream_flush_deferred() {
             return Ok(());
         }
         self.w.get_ref().sync_data().map_err(at("writing", path))

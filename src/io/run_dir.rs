@@ -90,7 +90,8 @@ impl Manifest {
     }
     pub fn write(&self, dir: &Path) -> Result<(), IoError> {
         let text = serde_json::to_string_pretty(self).expect("a manifest serialises");
-        crate::io::atomic::write(&dir.join(MANIFEST), text.as_bytes())
+        // A rerun or a resume reads it to decide what the folder holds.
+        crate::io::atomic::write_durable(&dir.join(MANIFEST), text.as_bytes())
     }
 }
 

@@ -164,9 +164,6 @@ fn run_in(
     // Parallelism is across runs: a large scene must not also fan out inside
     // the pool (results are the same either way; throughput is not).
     sim.res.params.parallel = false;
-    // A checkpoint the scene asks for flushes this run's deferred writes
-    // through the lock, as its summary does.
-    sim.flush_anchor = lock.anchor().try_clone().ok();
     let r = sim.run(|_| {});
     let status = match &r {
         Ok(()) => "completed".to_string(),
