@@ -54,8 +54,9 @@ thread_local! {
     /// Whether a write skipped its flush since the last marker on this
     /// thread: a marker with nothing deferred before it needs no `syncfs`.
     static SKIPPED: Cell<bool> = const { Cell::new(false) };
-    /// Tests force [`little_dirty`]'s answer.
+    /// Tests force [`little_dirty`]'s answer, and deferral on any file system.
     static DIRTY_FOR_TESTS: Cell<Option<bool>> = const { Cell::new(None) };
+    static RELIABLE_FOR_TESTS: Cell<bool> = const { Cell::new(false) };
 }
 
 /// Whether writes on this thread are inside a deferred scope.
@@ -97,37 +98,77 @@ fn flush_for(path: &Path) -> Flush {
 }
 
 /// Whether a streamed file's flush (`fdatasync`) may wait for the next
-/// marker: inside a deferred scope, which a checkpoint or summary closes
-/// with a flush of the whole file system.
+/// marker, which flushes the whole file system: inside a sweep run's
+/// scope always, inside a resumable one while little unwritten data is
+/// about (as for a new file).
 pub fn stream_flush_deferred() -> bool {
-    if deferring() {
+    let skip = deferring() && (!resumable() || little_dirty());
+    if skip {
         SKIPPED.with(|s| s.set(true));
-        true
-    } else {
-        false
     }
+    skip
 }
 
-struct Depth;
+/// Closes a scope: its depth, and the enclosing scope's skipped writes
+/// (a scope nested on the same thread, such as a sweep run a waiting
+/// worker picked up, must not clear the outer one's).
+struct Depth {
+    outer_skipped: bool,
+}
 impl Drop for Depth {
     fn drop(&mut self) {
         DEFERRED.with(|d| {
             let (n, kind) = d.get();
             d.set((n - 1, kind));
         });
+        let outer = self.outer_skipped;
+        SKIPPED.with(|s| s.set(s.get() || outer));
     }
 }
 
 fn scope<T>(anchor: &File, kind: Redo, f: impl FnOnce() -> T) -> T {
-    if !whole_flush_reliable(anchor) {
+    if !(whole_flush_reliable(anchor) || RELIABLE_FOR_TESTS.with(|r| r.get())) {
         return f();
     }
     DEFERRED.with(|d| {
         let (n, outer) = d.get();
         d.set((n + 1, if n == 0 { kind } else { outer }));
     });
-    let _depth = Depth;
+    let _depth = Depth {
+        outer_skipped: SKIPPED.with(|s| s.replace(false)),
+    };
     f()
+}
+
+// Counts of the flushes this thread made, for tests: (file fsyncs,
+// folder fsyncs, whole-file-system flushes).
+#[cfg(test)]
+thread_local! {
+    static COUNTS: Cell<(u32, u32, u32)> = const { Cell::new((0, 0, 0)) };
+}
+
+fn counted(kind: usize) {
+    #[cfg(test)]
+    COUNTS.with(|c| {
+        let mut v = c.get();
+        match kind {
+            0 => v.0 += 1,
+            1 => v.1 += 1,
+            _ => v.2 += 1,
+        }
+        c.set(v);
+    });
+    let _ = kind;
+}
+
+fn sync_file(f: &File) -> std::io::Result<()> {
+    counted(0);
+    f.sync_all()
+}
+
+fn sync_dir(dir: &Path) -> std::io::Result<()> {
+    counted(1);
+    File::open(dir)?.sync_all()
 }
 
 /// Run `f` with this thread's flushes deferred, if one flush through
@@ -219,6 +260,7 @@ pub fn flush_through(anchor: &File) -> std::io::Result<()> {
     #[cfg(target_os = "linux")]
     {
         use std::os::fd::AsRawFd;
+        counted(2);
         // SAFETY: `anchor` is an open descriptor for the call's duration.
         if unsafe { libc::syncfs(anchor.as_raw_fd()) } != 0 {
             return Err(std::io::Error::last_os_error());
@@ -231,8 +273,9 @@ pub fn flush_through(anchor: &File) -> std::io::Result<()> {
 
 /// Write `path` atomically as the marker of what was written before it:
 /// its bytes go to the temporary, the file system is flushed through
-/// `anchor` (that temporary and every deferred write with it), and only
-/// then is it renamed. The new name itself reaches the disk with the next
+/// `anchor` (that temporary and every deferred write with it; only the
+/// temporary when no write since the last marker skipped its flush), and
+/// only then is it renamed. The new name itself reaches the disk with the next
 /// flush. Outside [`deferred`] this is [`write`].
 pub fn write_after_flush(path: &Path, bytes: &[u8], anchor: &File) -> Result<(), IoError> {
     marker(path, bytes, anchor, false)
@@ -267,11 +310,13 @@ fn marker(path: &Path, bytes: &[u8], anchor: &File, name_too: bool) -> Result<()
         .and_then(|()| {
             if SKIPPED.with(|s| s.replace(false)) {
                 flush_through(anchor).map_err(|e| {
+                    // Still to flush: a retry's marker must flush again.
+                    SKIPPED.with(|s| s.set(true));
                     IoError::new("flushing the run's files to disk before writing", path, e)
                 })
             } else {
                 File::open(&tmp)
-                    .and_then(|f| f.sync_all())
+                    .and_then(|f| sync_file(&f))
                     .map_err(|e| IoError::new("writing", path, e))
             }
         })
@@ -281,9 +326,7 @@ fn marker(path: &Path, bytes: &[u8], anchor: &File, name_too: bool) -> Result<()
         return result;
     }
     if name_too {
-        File::open(dir)
-            .and_then(|d| d.sync_all())
-            .map_err(|e| IoError::new("flushing the folder of", path, e))?;
+        sync_dir(dir).map_err(|e| IoError::new("flushing the folder of", path, e))?;
     }
     Ok(())
 }
@@ -294,7 +337,9 @@ fn marker(path: &Path, bytes: &[u8], anchor: &File, name_too: bool) -> Result<()
 /// [`deferred`] (a sweep run, redone whole) it is deferred like any other.
 pub fn write_durable(path: &Path, bytes: &[u8]) -> Result<(), IoError> {
     if deferring() && resumable() && !path.exists() {
-        write_flushed(path, |w| w.write_all(bytes), Flush::Full)
+        write_flushed(path, |w| w.write_all(bytes), Flush::File)?;
+        sync_dir(path.parent().unwrap_or(Path::new(".")))
+            .map_err(|e| IoError::new("flushing the folder of", path, e))
     } else {
         // A replacement in a resumable scope flushes the file (its name is
         // durable already); in a sweep run's it is deferred.
@@ -339,7 +384,7 @@ fn write_flushed(
             fill(&mut w).and_then(|()| w.flush())?;
         }
         if flush != Flush::Skip {
-            f.sync_all()?;
+            sync_file(&f)?;
         }
         std::fs::rename(&tmp, path)
     })()
@@ -369,7 +414,7 @@ pub fn write_via_path<E: From<std::io::Error>>(
     let flush = flush_for(path);
     let result = fill(&tmp).and_then(|()| {
         if flush != Flush::Skip {
-            File::open(&tmp)?.sync_all()?;
+            sync_file(&File::open(&tmp)?)?;
         }
         Ok(std::fs::rename(&tmp, path)?)
     });
@@ -383,10 +428,8 @@ fn settle<E>(path: &Path, tmp: &Path, result: Result<(), E>, flush: Flush) -> Re
         let _ = std::fs::remove_file(tmp);
         return result;
     }
-    if flush == Flush::Full
-        && let Ok(d) = File::open(path.parent().unwrap_or(Path::new(".")))
-    {
-        let _ = d.sync_all();
+    if flush == Flush::Full {
+        let _ = sync_dir(path.parent().unwrap_or(Path::new(".")));
     }
     Ok(())
 }
@@ -482,60 +525,86 @@ mod tests {
         std::fs::remove_dir_all(&d).unwrap();
     }
 
+    /// The flushes `f` makes on this thread: (file fsyncs, folder fsyncs, syncfs).
+    fn flushes(f: impl FnOnce()) -> (u32, u32, u32) {
+        COUNTS.with(|c| c.set((0, 0, 0)));
+        f();
+        COUNTS.with(|c| c.get())
+    }
+
     #[test]
     fn a_resumable_scope_defers_only_new_files_and_only_while_little_is_unwritten() {
         let d = scratch("resumable");
         let a = anchor(&d);
-        if !whole_flush_reliable(&a) {
-            // Nothing is deferred here: every write flushes on its own.
-            std::fs::remove_dir_all(&d).unwrap();
-            return;
-        }
+        // On any file system (overlayfs in a container included).
+        RELIABLE_FOR_TESTS.with(|r| r.set(true));
         let (old, new) = (d.join("snapshots.csv"), d.join("particles-000001.csv"));
-        write(&old, b"a\n").unwrap();
-        assert_eq!(flush_for(&new), Flush::Full, "outside any scope");
+        assert_eq!(
+            flushes(|| write(&old, b"a\n").unwrap()),
+            (1, 1, 0),
+            "outside any scope"
+        );
         deferred_resumable(&a, || {
             DIRTY_FOR_TESTS.with(|t| t.set(Some(true)));
-            SKIPPED.with(|s| s.set(false));
-            assert_eq!(flush_for(&old), Flush::File, "a replacement is flushed");
+            let n = flushes(|| write(&old, b"b\n").unwrap());
+            assert_eq!(n, (1, 0, 0), "a replacement flushes itself, not its folder");
             assert!(!SKIPPED.with(|s| s.get()));
-            assert_eq!(flush_for(&new), Flush::Skip);
+            assert_eq!(flushes(|| write(&new, b"x\n").unwrap()), (0, 0, 0));
             assert!(SKIPPED.with(|s| s.get()));
-            write(&new, b"x\n").unwrap();
-            // The checkpoint flushes what was skipped, and is named durably.
-            write_checkpoint(&d.join("checkpoint.bin"), b"c", &a).unwrap();
-            assert!(
-                !SKIPPED.with(|s| s.get()),
-                "the marker covered the skipped write"
-            );
+            // The checkpoint flushes what was skipped, then names itself durably.
+            let n = flushes(|| write_checkpoint(&d.join("checkpoint.bin"), b"c", &a).unwrap());
+            assert_eq!(n, (0, 1, 1));
+            // With nothing skipped since, the next flushes only its own bytes.
+            let n = flushes(|| write_checkpoint(&d.join("checkpoint.bin"), b"c2", &a).unwrap());
+            assert_eq!(n, (1, 1, 0));
+            // A new manifest is flushed with its folder, a replaced one alone.
+            let m = d.join("manifest.json");
+            assert_eq!(flushes(|| write_durable(&m, b"{}").unwrap()), (1, 1, 0));
+            assert_eq!(flushes(|| write_durable(&m, b"{ }").unwrap()), (1, 0, 0));
+            // Much unwritten data: no deferral, for files and streams alike.
             DIRTY_FOR_TESTS.with(|t| t.set(Some(false)));
             assert_eq!(
-                flush_for(&d.join("new.csv")),
-                Flush::Full,
-                "much unwritten: no deferral"
+                flushes(|| write(&d.join("new.csv"), b"n\n").unwrap()),
+                (1, 1, 0)
             );
-            // A sweep run inside keeps the outer scope's kind.
-            deferred(&a, || assert_eq!(flush_for(&d.join("n.csv")), Flush::Full));
+            assert!(!stream_flush_deferred());
+            DIRTY_FOR_TESTS.with(|t| t.set(Some(true)));
+            assert!(
+                stream_flush_deferred(),
+                "a stream's rows wait for the marker"
+            );
+            // A scope nested on this thread neither clears nor loses the outer's skips.
+            deferred(&a, || {
+                assert!(!SKIPPED.with(|s| s.get()));
+                write_after_flush(&d.join("inner.json"), b"{}", &a).unwrap();
+            });
+            assert!(
+                SKIPPED.with(|s| s.get()),
+                "the stream's skip survives the inner scope"
+            );
+            let n = flushes(|| write_last(&d.join("summary.json"), b"{}", &a).unwrap());
+            assert_eq!(n, (0, 1, 1));
             DIRTY_FOR_TESTS.with(|t| t.set(None));
         });
         deferred(&a, || {
-            assert_eq!(
-                flush_for(&old),
-                Flush::Skip,
-                "a sweep run defers even a replacement"
-            );
+            let n = flushes(|| write(&old, b"c\n").unwrap());
+            assert_eq!(n, (0, 0, 0), "a sweep run defers even a replacement");
             // Its checkpoints are plain (deferred) writes, not markers.
-            write_checkpoint(&d.join("checkpoint.bin"), b"d", &a).unwrap();
-            assert!(SKIPPED.with(|s| s.get()));
-            write_after_flush(&d.join("summary.json"), b"{}", &a).unwrap();
-            assert!(!SKIPPED.with(|s| s.get()));
+            let n = flushes(|| write_checkpoint(&d.join("checkpoint.bin"), b"d", &a).unwrap());
+            assert_eq!(n, (0, 0, 0));
+            let n = flushes(|| write_after_flush(&d.join("summary.json"), b"{}", &a).unwrap());
+            assert_eq!(n, (0, 0, 1));
         });
+        RELIABLE_FOR_TESTS.with(|r| r.set(false));
         assert_eq!(std::fs::read(d.join("checkpoint.bin")).unwrap(), b"d");
         assert_eq!(
             names(&d),
             [
                 ".lock",
                 "checkpoint.bin",
+                "inner.json",
+                "manifest.json",
+                "new.csv",
                 "particles-000001.csv",
                 "snapshots.csv",
                 "summary.json"

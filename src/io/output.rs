@@ -132,8 +132,14 @@ impl Stream {
     /// Flush and return the file length (for checkpoints).
     pub fn flush(&mut self) -> std::io::Result<u64> {
         self.w.flush().map_err(at("writing", &self.path))?;
-        // The rows written reach the disk with the next marker's flush.
-        crate::io::atomic::stream_flush_deferred();
+        // A checkpoint records this length: the rows must be on disk before
+        // it is, by the checkpoint's own flush of the file system or here.
+        if !crate::io::atomic::stream_flush_deferred() {
+            self.w
+                .get_ref()
+                .sync_data()
+                .map_err(at("writing", &self.path))?;
+        }
         Ok(self.written)
     }
     /// Bytes written so far (on disk after `flush`).
