@@ -942,4 +942,9 @@ fn duplicate_map_keys_are_found_at_the_second_key() {
     let d = duplicate_key(&parse(src).unwrap()).unwrap();
     assert_eq!((d.key.as_str(), display_path(&d.map).as_str()), ("x", "a"));
     assert!(duplicate_key(&parse("{a: 1, b: {a: 1}}").unwrap()).is_none());
+    // The map's path through structs, lists and map keys.
+    let src = "(bodies: [(n: 1), (n: 2, m: {\"s\": {q: 1, q: 2}})])";
+    let d = duplicate_key(&parse(src).unwrap()).unwrap();
+    assert_eq!(d.key, "q");
+    assert_eq!(display_path(&d.map), "bodies[1].m.s");
 }
