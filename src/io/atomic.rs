@@ -73,7 +73,8 @@ fn resumable() -> bool {
 enum Flush {
     /// The file and then its folder (outside deferral; a manifest).
     Full,
-    /// The file only: it replaces one, whose name is already durable.
+    /// The file only: it replaces one, whose name is durable already or
+    /// made so by the next marker (which flushes after any skipped write).
     File,
     /// Neither: the next marker covers it.
     Skip,
