@@ -450,12 +450,11 @@ fn finish(
         eprintln!("error: {e}");
         return ExitCode::from(4);
     }
-    let path = out.join("summary.json");
-    let written = match &sim.flush_anchor {
-        Some(a) => crate::io::atomic::write_last(&path, text.as_bytes(), a),
-        None => crate::io::atomic::write(&path, text.as_bytes()),
-    };
-    if let Err(e) = written {
+    if let Err(e) = crate::io::atomic::write_last(
+        &out.join("summary.json"),
+        text.as_bytes(),
+        sim.flush_anchor.as_ref(),
+    ) {
         eprintln!("error: {e}");
         return ExitCode::from(4);
     }

@@ -328,12 +328,8 @@ pub fn write(sim: &mut Simulation, path: &Path) -> std::io::Result<()> {
     // their marker: everything written before it, the streams' rows up to
     // the lengths it records included, is made durable before it is named,
     // so a checkpoint that survives a crash never points past its outputs.
-    let bytes = encode(&c);
-    match &sim.flush_anchor {
-        Some(a) => crate::io::atomic::write_checkpoint(path, &bytes, a),
-        None => crate::io::atomic::write(path, &bytes),
-    }
-    .map_err(|e| e.into_io())?;
+    crate::io::atomic::write_checkpoint(path, &encode(&c), sim.flush_anchor.as_ref())
+        .map_err(|e| e.into_io())?;
     if let Some(o) = output_of(sim) {
         let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
         let own = name.as_deref().filter(|_| o.dir() == path.parent());

@@ -286,18 +286,22 @@ pub fn write_after_flush(path: &Path, bytes: &[u8], anchor: &File) -> Result<(),
 /// durable too (its folder flushed), so that a run resumes from the newest
 /// one; inside [`deferred`] (a sweep run, redone whole) and outside, an
 /// ordinary write.
-pub fn write_checkpoint(path: &Path, bytes: &[u8], anchor: &File) -> Result<(), IoError> {
-    if deferring() && resumable() {
-        marker(path, bytes, anchor, true)
-    } else {
-        write(path, bytes)
+/// Without an anchor nothing was deferred: an ordinary write.
+pub fn write_checkpoint(path: &Path, bytes: &[u8], anchor: Option<&File>) -> Result<(), IoError> {
+    match anchor {
+        Some(a) if deferring() && resumable() => marker(path, bytes, a, true),
+        _ => write(path, bytes),
     }
 }
 
 /// The last marker of a run that nothing would redo if a crash lost it (a
 /// `sinter run`'s summary): [`write_after_flush`], then its folder flushed.
-pub fn write_last(path: &Path, bytes: &[u8], anchor: &File) -> Result<(), IoError> {
-    marker(path, bytes, anchor, true)
+/// Without an anchor nothing was deferred: an ordinary write.
+pub fn write_last(path: &Path, bytes: &[u8], anchor: Option<&File>) -> Result<(), IoError> {
+    match anchor {
+        Some(a) => marker(path, bytes, a, true),
+        None => write(path, bytes),
+    }
 }
 
 fn marker(path: &Path, bytes: &[u8], anchor: &File, name_too: bool) -> Result<(), IoError> {
@@ -553,10 +557,12 @@ mod tests {
             assert_eq!(flushes(|| write(&new, b"x\n").unwrap()), (0, 0, 0));
             assert!(SKIPPED.with(|s| s.get()));
             // The checkpoint flushes what was skipped, then names itself durably.
-            let n = flushes(|| write_checkpoint(&d.join("checkpoint.bin"), b"c", &a).unwrap());
+            let n =
+                flushes(|| write_checkpoint(&d.join("checkpoint.bin"), b"c", Some(&a)).unwrap());
             assert_eq!(n, (0, 1, 1));
             // With nothing skipped since, the next flushes only its own bytes.
-            let n = flushes(|| write_checkpoint(&d.join("checkpoint.bin"), b"c2", &a).unwrap());
+            let n =
+                flushes(|| write_checkpoint(&d.join("checkpoint.bin"), b"c2", Some(&a)).unwrap());
             assert_eq!(n, (1, 1, 0));
             // A new manifest is flushed with its folder, a replaced one alone.
             let m = d.join("manifest.json");
@@ -583,7 +589,7 @@ mod tests {
                 SKIPPED.with(|s| s.get()),
                 "the stream's skip survives the inner scope"
             );
-            let n = flushes(|| write_last(&d.join("summary.json"), b"{}", &a).unwrap());
+            let n = flushes(|| write_last(&d.join("summary.json"), b"{}", Some(&a)).unwrap());
             assert_eq!(n, (0, 1, 1));
             DIRTY_FOR_TESTS.with(|t| t.set(None));
         });
@@ -591,7 +597,8 @@ mod tests {
             let n = flushes(|| write(&old, b"c\n").unwrap());
             assert_eq!(n, (0, 0, 0), "a sweep run defers even a replacement");
             // Its checkpoints are plain (deferred) writes, not markers.
-            let n = flushes(|| write_checkpoint(&d.join("checkpoint.bin"), b"d", &a).unwrap());
+            let n =
+                flushes(|| write_checkpoint(&d.join("checkpoint.bin"), b"d", Some(&a)).unwrap());
             assert_eq!(n, (0, 0, 0));
             let n = flushes(|| write_after_flush(&d.join("summary.json"), b"{}", &a).unwrap());
             assert_eq!(n, (0, 0, 1));
