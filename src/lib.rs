@@ -21,9 +21,11 @@
 //!
 //! ## The determinism promise
 //! Same scene and seed ⇒ bit-identical results for any thread count and after
-//! a checkpoint/restart. Particles sit in slots in `ParticleId` order; pair
-//! lists are sorted by pair key; each pair is evaluated once and per-particle
-//! sums always run over partners in ascending id order (a serial scatter for
+//! a checkpoint/restart. Particles sit in slots in rank order (`ParticleId`
+//! order, or along a space-filling curve through the initial state:
+//! `neighbour.order`, `engine::order`); pair lists are sorted by pair key,
+//! built from ranks; each pair is evaluated once and per-particle sums
+//! always run over partners in ascending rank order (a serial scatter for
 //! small scenes, a CSR gather for large ones — same numbers, same order);
 //! chunk sizes are constants; random draws are keyed by (ids, seed).
 

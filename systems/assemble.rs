@@ -113,6 +113,11 @@ impl Simulation {
             parallel: crate::engine::par::parallel_pays(built.particles.len()),
         });
         res.contacts.friction_orders = friction_orders;
+        if scene.neighbour.order.sorts(built.particles.len()) {
+            res.state.order = Some(std::sync::Arc::new(crate::engine::order::ranks(
+                built.particles.iter().map(|p| (p.id, p.position)),
+            )));
+        }
         // Effects become systems; their needs decide the engine systems.
         let mut effects: Vec<&crate::systems::Effect> = scene.effects.iter().collect();
         effects.sort_by_key(|e| e.order());

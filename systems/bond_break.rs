@@ -151,7 +151,8 @@ pub fn apply_break(
     let r_pair = ri * rj / (ri + rj);
     let f_ssdem = params.normal_force_at(bt.c_n[b], x, r_pair, un);
     let key = bt.key[b];
-    let (id_a, id_b) = (st.id[i], st.id[j]);
+    // Lower id first, as bonds.csv lists a bond, whatever order the slots are in.
+    let (id_a, id_b) = (st.id[i].min(st.id[j]), st.id[i].max(st.id[j]));
     let after = params.bond.after_break;
     // Under `ContactRadii` the overlap vanishes with the bond; otherwise its
     // spring stays and pushes the pair apart (its energy stays stored).

@@ -339,7 +339,7 @@ fn merge_pairs(i: Vec<u32>, j: Vec<u32>, mut old: PairList, res: &Resources) -> 
     let key: Vec<u64> = i
         .iter()
         .zip(&j)
-        .map(|(&a, &b)| pair_key(st.id[a as usize], st.id[b as usize]))
+        .map(|(&a, &b)| pair_key(st.rank[a as usize], st.rank[b as usize]))
         .collect();
     // Where each new pair's history is in the old list (both are sorted by key).
     let mut src = Vec::with_capacity(p);

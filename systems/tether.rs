@@ -158,13 +158,15 @@ impl Tether {
                 )));
             }
         }
+        // In id order, whatever order the slots are in.
+        list.sort_unstable_by_key(|a| a.0);
         self.anchors = Some(list);
         self.slots.clear();
         Ok(())
     }
 
-    /// Map anchors to slots; slots follow `ParticleId` order, so a check of
-    /// the ids is enough to know the cached map still holds.
+    /// Map anchors to slots; a check of the ids is enough to know the
+    /// cached map still holds.
     fn align(&mut self, res: &Resources) {
         let st = &res.state;
         let anchors = self.anchors.as_deref().unwrap_or(&[]);
@@ -181,7 +183,7 @@ impl Tether {
         // anchor list keeps it so a later re-entry would not be re-anchored.
         self.slots = anchors
             .iter()
-            .map(|a| st.id.binary_search(&a.0).map_or(u32::MAX, |s| s as u32))
+            .map(|a| st.slot_of_id(a.0).map_or(u32::MAX, |s| s as u32))
             .collect();
     }
 }

@@ -10,14 +10,15 @@ use std::time::{Duration, Instant};
 /// twisting friction, fragments and every output, so every piece of state
 /// must survive the checkpoint.
 fn scene(dir: &Path, steps: u64, checkpoint: u64) -> PathBuf {
-    scene_with(dir, steps, checkpoint, "Step")
+    scene_with(dir, steps, checkpoint, "Step", "Auto")
 }
 
-fn scene_with(dir: &Path, steps: u64, checkpoint: u64, onset: &str) -> PathBuf {
+fn scene_with(dir: &Path, steps: u64, checkpoint: u64, onset: &str, order: &str) -> PathBuf {
     let text = format!(
         r#"(
     run: (duration: Steps({steps}), dt: Auto(steps_per_collision: 50), output_interval: Steps(500),
           log_interval: Steps(50), checkpoint_every: Steps({checkpoint}), contact_onset: {onset}),
+    neighbour: (order: {order}),
     materials: {{
         "glass": (density: 2500.0, normal: Linear(k_n: 5.91e4), damping: Coefficient(1.16),
                   tangential: Spring(mu_s: 0.14, c_t: 1.3), rolling: ConstantTorque(mu_r: 0.1), twisting: Beta(mu_t: 0.05)),
@@ -83,17 +84,25 @@ fn run_to_end(scene: &Path, out: &Path) {
 
 #[test]
 fn resumed_run_is_bit_identical_to_an_uninterrupted_one() {
-    resumed_run_is_bit_identical("Step");
+    resumed_run_is_bit_identical("Step", "Auto");
 }
 
 #[test]
 fn resumed_run_is_bit_identical_with_exact_contact_onset() {
-    resumed_run_is_bit_identical("Exact");
+    resumed_run_is_bit_identical("Exact", "Auto");
 }
 
-fn resumed_run_is_bit_identical(onset: &str) {
-    let d = tmp(&format!("api-{onset}"));
-    let s = scene_with(&d, 3000, 1000, onset);
+/// The particles sorted along the space-filling curve (slots and pair keys
+/// by rank, not id): the resumed run must recompute the same ranks, or the
+/// restored contacts and bonds would not find their keys.
+#[test]
+fn resumed_run_is_bit_identical_with_particles_sorted_in_space() {
+    resumed_run_is_bit_identical("Exact", "SpaceFillingCurve");
+}
+
+fn resumed_run_is_bit_identical(onset: &str, order: &str) {
+    let d = tmp(&format!("api-{onset}-{order}"));
+    let s = scene_with(&d, 3000, 1000, onset, order);
     let full = d.join("full");
     run_to_end(&s, &full);
     // Run the first 1500 steps, checkpoint there, drop everything, resume.

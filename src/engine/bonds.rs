@@ -8,14 +8,14 @@ use crate::engine::resources::{BondTable, Incidence, Resources, pair_key};
 /// Rebuild `res.bonds.table` from the world. Bonds whose particles no longer exist are skipped.
 pub fn refresh(world: &hecs::World, res: &mut Resources) {
     let st = &res.state;
-    let slot_of_id = |id: u64| st.id.binary_search(&id).ok();
     let mut rows: Vec<(u64, hecs::Entity, Bond, usize, usize)> = world
         .query::<(hecs::Entity, &Bond)>()
         .iter()
         .filter_map(|(e, b)| {
-            let (i, j) = (slot_of_id(b.id_a.0)?, slot_of_id(b.id_b.0)?);
+            let (i, j) = (st.slot_of_id(b.id_a.0)?, st.slot_of_id(b.id_b.0)?);
             let (i, j) = if i < j { (i, j) } else { (j, i) };
-            Some((pair_key(b.id_a.0, b.id_b.0), e, b.clone(), i, j))
+            // By rank, as the contact pairs are, so a bond and its contact share a key.
+            Some((pair_key(st.rank[i], st.rank[j]), e, b.clone(), i, j))
         })
         .collect();
     rows.sort_by_key(|r| r.0);

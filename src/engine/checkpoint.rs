@@ -1,7 +1,7 @@
 //! Checkpoints: the full state of a run, written atomically, from which
 //! `sinter resume` continues bit-identically.
 //!
-//! ## Format (version 5)
+//! ## Format (version 6)
 //! `b"SINTERCK"`, the format version as a little-endian u32, a postcard
 //! (serde) encoding of [`Checkpoint`], then the SHA-256 of every byte before
 //! it. A file whose magic, version or checksum is wrong is refused (exit 2)
@@ -9,7 +9,9 @@
 //! match the scene hash stored beside it. Version 1 had no checksum; version 2 no
 //! pending contact-radii list; version 3 no ledger term for the energy held
 //! contacts (JKR necks) lose when they snap off; version 4 no tick count
-//! (the adaptive step's exact clock).
+//! (the adaptive step's exact clock); version 5 keyed the contact history
+//! of every scene by particle id, where a scene sorted in space
+//! (`neighbour.order`) now keys it by rank.
 //!
 //! ## What is in it, and why that is enough
 //! - the scene text (after `--set` overrides), its SHA-256, and its absolute
@@ -50,7 +52,7 @@ use crate::engine::sim::Simulation;
 use crate::io::output::StreamMark;
 
 pub const MAGIC: &[u8; 8] = b"SINTERCK";
-pub const VERSION: u32 = 5;
+pub const VERSION: u32 = 6;
 /// Bytes of the trailing checksum.
 const SUM: usize = 32;
 /// Largest checkpoint read (a guard against reading a disk image by mistake).
@@ -193,8 +195,12 @@ pub fn capture(sim: &mut Simulation) -> Checkpoint {
         .collect();
     let bonds = (0..res.bonds.table.len())
         .map(|k| {
-            let (a, b) = crate::engine::resources::key_ids(res.bonds.table.key[k]);
-            (a, b, res.bonds.table.intact[k])
+            // By particle id: a bond's key is built from ranks.
+            let (a, b) = (
+                st.id[res.bonds.table.i[k] as usize],
+                st.id[res.bonds.table.j[k] as usize],
+            );
+            (a.min(b), a.max(b), res.bonds.table.intact[k])
         })
         .collect();
     let pl = &res.contacts.pairs;

@@ -2,95 +2,41 @@
 //! with their contact history, walls, bonds, the energy ledger, counters.
 //!
 //! Layout rules (docs/architecture.md "Data layout"): particles sit in slots
-//! ordered by `ParticleId`, so a pair list sorted by pair key is also sorted
-//! by (lower slot, higher slot) and every per-particle sum runs over partners
-//! in ascending id order — the same order whichever thread computed a pair.
+//! ordered by their *rank* — their `ParticleId`, or, in a scene sorted in
+//! space (`neighbour.order`, [`crate::engine::order`]), their place along a
+//! space-filling curve through the initial state. Pair keys are built from
+//! ranks, so a pair list sorted by pair key is also sorted by (lower slot,
+//! higher slot) and every per-particle sum runs over partners in ascending
+//! rank order — the same order whichever thread computed a pair.
 
 use std::collections::BTreeMap;
 
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
-use crate::engine::components::{Motion, TensileLimit};
+use crate::engine::components::TensileLimit;
 use crate::engine::guards::GuardSpec;
 use crate::laws::materials::MaterialTable;
 
 /// Marker for "this contact pair has no bond".
 pub const NO_BOND: u32 = u32::MAX;
 
-/// Pair key of two particle ids: (lower << 32) | higher. Total and unique.
+/// Pair key of two particle ranks (`ParticleState::rank`: the ids unless
+/// the scene is sorted in space) or ids: (lower << 32) | higher. Total and unique.
 #[inline]
 pub fn pair_key(a: u64, b: u64) -> u64 {
     let (lo, hi) = if a < b { (a, b) } else { (b, a) };
-    debug_assert!(hi < (1 << 32), "particle ids are limited to 2^32");
+    debug_assert!(hi < (1 << 32), "particle ids and ranks are limited to 2^32");
     (lo << 32) | hi
 }
 
-/// The two ids of a pair key.
+/// The two ranks (or ids) of a pair key.
 #[inline]
 pub fn key_ids(k: u64) -> (u64, u64) {
     (k >> 32, k & 0xffff_ffff)
 }
 
-/// The integrator's per-particle state, kept together because drift, kick
-/// and the pair kernels touch all of it for the same particle.
-#[derive(Debug, Default, Clone, Copy, PartialEq)]
-pub struct Dyn {
-    /// x \[m\]: x_n between steps, x_{n+1} after the drift.
-    pub pos: DVec3,
-    /// v \[m/s\]: synchronised between steps, v_{n+½} between drift and kick.
-    pub vel: DVec3,
-    /// Predicted v_{n+1} = v_{n+½} + (h/2) a_n, used by every velocity-dependent force (docs/physics.md §4).
-    pub vel_pred: DVec3,
-    /// ω \[rad/s\], like `vel`.
-    pub omega: DVec3,
-    pub omega_pred: DVec3,
-    /// Accumulated force \[N\] and torque \[N m\] of the current evaluation.
-    pub force: DVec3,
-    pub torque: DVec3,
-}
-
-/// Dense particle arrays, one entry per slot (slots in ParticleId order).
-#[derive(Debug, Default, Clone)]
-pub struct ParticleState {
-    pub entity: Vec<hecs::Entity>,
-    pub id: Vec<u64>,
-    /// The current state. Between steps it is the state after the last step.
-    pub dy: Vec<Dyn>,
-    /// The state before the current step: `drift` swaps the buffers and
-    /// computes `dy` from it, so when a step fails this still holds the last
-    /// good state (nothing is copied to get that guarantee).
-    pub dy_prev: Vec<Dyn>,
-    pub radius: Vec<f64>,
-    pub mass: Vec<f64>,
-    /// 1/m for free particles, 0 for fixed or prescribed ones (so kicks leave them alone).
-    pub inv_mass: Vec<f64>,
-    pub inertia: Vec<f64>,
-    /// 1/I when the spin is free, 0 when held or prescribed.
-    pub inv_inertia: Vec<f64>,
-    pub material: Vec<u16>,
-    pub motion: Vec<Motion>,
-    pub projectile: Vec<bool>,
-    pub body: Vec<u32>,
-    /// slot of an entity, indexed by `Entity::id()`; u32::MAX if not a particle.
-    pub slot_of: Vec<u32>,
-}
-
-impl ParticleState {
-    pub fn len(&self) -> usize {
-        self.id.len()
-    }
-    pub fn is_empty(&self) -> bool {
-        self.id.is_empty()
-    }
-    pub fn slot(&self, e: hecs::Entity) -> Option<usize> {
-        self.slot_of
-            .get(e.id() as usize)
-            .copied()
-            .filter(|&s| s != u32::MAX && self.entity[s as usize] == e)
-            .map(|s| s as usize)
-    }
-}
+pub use crate::engine::particles::{Dyn, ParticleState};
 
 /// Per-contact history, carried across neighbour rebuilds by pair key:
 /// what every contact law reads. The rolling and twisting laws' part is

@@ -2,7 +2,7 @@
 //!
 //! The entities (hecs) are the scene's record: what a user, a test or a
 //! tool reads and edits. The step runs on the dense arrays of
-//! [`ParticleState`] in ParticleId order. The direction is fixed:
+//! [`ParticleState`] in rank order (`ParticleState::rank`). The direction is fixed:
 //! entities → dense state only when something outside the step changed them
 //! ([`rebuild_state`] when the particle set changed, [`gather`] and
 //! [`gather_walls`] when components were edited — `Resources::structure_dirty`
@@ -94,18 +94,25 @@ pub fn write_back(world: &mut hecs::World, res: &Resources) {
     }
 }
 
-/// Rebuild the dense arrays from scratch in ParticleId order and rewrite every `Slot`.
+/// Rebuild the dense arrays from scratch in rank order (ParticleId order
+/// unless the scene is sorted in space) and rewrite every `Slot`.
 pub fn rebuild_state(world: &mut hecs::World, st: &mut ParticleState) {
-    let mut rows: Vec<(u64, hecs::Entity)> = world
+    let order = st.order.take();
+    let rank = |id: u64| match &order {
+        Some(o) => crate::engine::order::rank_of(o, id),
+        None => id,
+    };
+    let mut rows: Vec<(u64, u64, hecs::Entity)> = world
         .query::<(hecs::Entity, &ParticleId)>()
         .iter()
-        .map(|(e, id)| (id.0, e))
+        .map(|(e, id)| (rank(id.0), id.0, e))
         .collect();
     rows.sort_unstable_by_key(|r| r.0);
     *st = ParticleState::default();
+    st.order = order;
     let max_eid = rows
         .iter()
-        .map(|r| r.1.id() as usize + 1)
+        .map(|r| r.2.id() as usize + 1)
         .max()
         .unwrap_or(0);
     st.slot_of = vec![u32::MAX; max_eid];
@@ -122,8 +129,10 @@ pub fn rebuild_state(world: &mut hecs::World, st: &mut ParticleState) {
     st.motion.reserve_exact(n);
     st.projectile.reserve_exact(n);
     st.body.reserve_exact(n);
-    for (s, &(id, e)) in rows.iter().enumerate() {
+    st.rank.reserve_exact(n);
+    for (s, &(rank, id, e)) in rows.iter().enumerate() {
         st.slot_of[e.id() as usize] = s as u32;
+        st.rank.push(rank);
         let ent = world.entity(e).expect("queried");
         let motion = *ent.get::<&Motion>().expect("particles carry Motion");
         let mass = ent.get::<&Mass>().expect("particles carry Mass").0;
@@ -162,7 +171,12 @@ pub fn rebuild_state(world: &mut hecs::World, st: &mut ParticleState) {
             .push(ent.get::<&BodyId>().map(|b| b.0).unwrap_or(u32::MAX));
     }
     st.dy_prev = st.dy.clone();
-    for (s, &(_, e)) in rows.iter().enumerate() {
+    if st.order.is_some() {
+        let mut by_id: Vec<u32> = (0..n as u32).collect();
+        by_id.sort_unstable_by_key(|&s| st.id[s as usize]);
+        st.by_id = by_id;
+    }
+    for (s, &(_, _, e)) in rows.iter().enumerate() {
         // In place when the entity has its slot already (no archetype move).
         let placed = match world.get::<&mut Slot>(e) {
             Ok(mut slot) => {

@@ -219,7 +219,7 @@ pub fn write_particles_csv(
     w.write_all(
         b"id,x,y,z,vx,vy,vz,wx,wy,wz,radius,mass,material,body,projectile,bonds,fragment\n",
     )?;
-    for k in 0..st.len() {
+    for k in st.id_order() {
         let d = &st.dy[k];
         write!(
             w,
@@ -256,13 +256,30 @@ pub fn write_particles_csv(
     Ok(())
 }
 
-/// `bonds.csv` text: one row per bond in key order.
-pub fn bonds_csv(res: &Resources) -> String {
+/// The bonds in the order of their particles' ids (lower id first), and
+/// each one's (lower, higher) id: the bond table's own order is by rank,
+/// which is id order only when the scene is not sorted in space.
+pub fn bonds_by_id(res: &Resources) -> Vec<(usize, u64, u64)> {
     let b = &res.bonds.table;
     let st = &res.state;
+    let mut rows: Vec<(usize, u64, u64)> = (0..b.len())
+        .map(|k| {
+            let (x, y) = (st.id[b.i[k] as usize], st.id[b.j[k] as usize]);
+            (k, x.min(y), x.max(y))
+        })
+        .collect();
+    if !st.in_id_order() {
+        rows.sort_unstable_by_key(|r| (r.1, r.2));
+    }
+    rows
+}
+
+/// `bonds.csv` text: one row per bond, by the ids of its particles.
+pub fn bonds_csv(res: &Resources) -> String {
+    let b = &res.bonds.table;
     let mut s = String::with_capacity(b.len() * 160 + 100);
     s.push_str("a,b,z,rho0,youngs,area,damping,limit_kind,limit,strain,intact\n");
-    for k in 0..b.len() {
+    for (k, id_a, id_b) in bonds_by_id(res) {
         let (kind, v) = match b.limit[k] {
             crate::engine::components::TensileLimit::Strain(v) => ("strain", v),
             crate::engine::components::TensileLimit::Stress(v) => ("stress", v),
@@ -270,8 +287,8 @@ pub fn bonds_csv(res: &Resources) -> String {
         let _ = writeln!(
             s,
             "{},{},{},{},{},{},{},{kind},{},{},{}",
-            st.id[b.i[k] as usize],
-            st.id[b.j[k] as usize],
+            id_a,
+            id_b,
             Num(b.z[k]),
             Num(b.rho0[k]),
             Num(b.youngs[k]),
@@ -292,7 +309,8 @@ pub fn body_file_text(world: &hecs::World, res: &Resources, name: &str) -> Strin
     use crate::scene::body_file::{BodyBond, BodyFile, BodyParticle};
     let st = &res.state;
     let m = &res.params.materials;
-    let particles = (0..st.len())
+    let particles = st
+        .id_order()
         .filter(|&k| !st.projectile[k])
         .map(|k| BodyParticle {
             id: st.id[k],
@@ -306,10 +324,11 @@ pub fn body_file_text(world: &hecs::World, res: &Resources, name: &str) -> Strin
         .collect();
     let _ = world;
     let b = &res.bonds.table;
-    let bonds = (0..b.len())
-        .map(|k| BodyBond {
-            a: st.id[b.i[k] as usize],
-            b: st.id[b.j[k] as usize],
+    let bonds = bonds_by_id(res)
+        .into_iter()
+        .map(|(k, a, c)| BodyBond {
+            a,
+            b: c,
             z: b.z[k],
             rho0: b.rho0[k],
             youngs: b.youngs[k],

@@ -4,8 +4,8 @@
 //! Per snapshot `k` (the output index, as in `particles-k.csv`):
 //!
 //! * `vtk/particles_{k:06}.vtp`: one point (and vertex cell) per particle in
-//!   slot order, which is id order, so point `n` is row `n` of the snapshot
-//!   CSV. Point data `radius`, `velocity`, `angular_velocity`, `fragment`
+//!   id order (whatever order the slots are in), so point `n` is row `n` of
+//!   the snapshot CSV. Point data `radius`, `velocity`, `angular_velocity`, `fragment`
 //!   (I64, -1 unless the labels describe this very step), `bonds` (I32,
 //!   intact bonds), `material` (I32, index into the scene's material
 //!   table), `id` (I64), `projectile` (I32 0/1). Every intact bond is a line
@@ -121,20 +121,27 @@ pub fn particles_polydata(res: &Resources) -> PolyData {
         .filter(|f| f.step == res.clock.step && f.labels.len() == n)
         .map(|f| f.labels.as_slice());
 
+    // Points in id order, as the rows of particles.csv; `row` maps a slot to its point.
+    let order: Vec<usize> = st.id_order().collect();
+    let mut row = vec![0u32; n];
+    for (r, &s) in order.iter().enumerate() {
+        row[s] = r as u32;
+    }
     let mut points = Vec::with_capacity(n);
     let mut velocity = Vec::with_capacity(n * 3);
     let mut omega = Vec::with_capacity(n * 3);
-    for d in &st.dy {
+    for &s in &order {
+        let d = &st.dy[s];
         points.push(d.pos.to_array());
         velocity.extend_from_slice(&d.vel.to_array());
         omega.extend_from_slice(&d.omega.to_array());
     }
     let fragment = match labels {
-        Some(l) => l.iter().map(|&v| v as i64).collect(),
+        Some(l) => order.iter().map(|&s| l[s] as i64).collect(),
         None => vec![-1; n],
     };
     let point_data = vec![
-        DataArray::scalars_f64("radius", st.radius.clone()),
+        DataArray::scalars_f64("radius", order.iter().map(|&s| st.radius[s]).collect()),
         DataArray::F64 {
             name: "velocity".into(),
             components: 3,
@@ -146,12 +153,15 @@ pub fn particles_polydata(res: &Resources) -> PolyData {
             values: omega,
         },
         DataArray::scalars_i64("fragment", fragment),
-        DataArray::scalars_i32("bonds", counts.iter().map(|&c| c as i32).collect()),
-        DataArray::scalars_i32("material", st.material.iter().map(|&m| m as i32).collect()),
-        DataArray::scalars_i64("id", st.id.iter().map(|&id| id as i64).collect()),
+        DataArray::scalars_i32("bonds", order.iter().map(|&s| counts[s] as i32).collect()),
+        DataArray::scalars_i32(
+            "material",
+            order.iter().map(|&s| st.material[s] as i32).collect(),
+        ),
+        DataArray::scalars_i64("id", order.iter().map(|&s| st.id[s] as i64).collect()),
         DataArray::scalars_i32(
             "projectile",
-            st.projectile.iter().map(|&p| i32::from(p)).collect(),
+            order.iter().map(|&s| i32::from(st.projectile[s])).collect(),
         ),
     ];
 
@@ -160,7 +170,7 @@ pub fn particles_polydata(res: &Resources) -> PolyData {
     let mut strain = Vec::new();
     for k in 0..b.len() {
         if b.intact[k] {
-            lines.push([b.i[k], b.j[k]]);
+            lines.push([row[b.i[k] as usize], row[b.j[k] as usize]]);
             strain.push(b.strain[k]);
         }
     }

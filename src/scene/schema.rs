@@ -180,6 +180,11 @@ pub struct NeighbourSpec {
     /// Verlet skin as a fraction of the smallest radius. Default 0.3.
     #[serde(default = "default_skin")]
     pub skin: f64,
+    /// The order particles sit in memory: `Auto` (sorted in space from 4096
+    /// particles on), `Id` or `SpaceFillingCurve`. Only speed depends on it:
+    /// the outputs list particles by id either way.
+    #[serde(default)]
+    pub order: crate::engine::order::ParticleOrder,
 }
 
 fn default_skin() -> f64 {
@@ -190,6 +195,7 @@ impl Default for NeighbourSpec {
     fn default() -> Self {
         NeighbourSpec {
             skin: default_skin(),
+            order: Default::default(),
         }
     }
 }
