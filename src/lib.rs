@@ -22,7 +22,7 @@
 //! ## The determinism promise
 //! Same scene and seed ⇒ bit-identical results for any thread count and after
 //! a checkpoint/restart. Particles sit in slots in rank order (`ParticleId`
-//! order, or along a space-filling curve through the initial state:
+//! order, or by cell through the initial state:
 //! `neighbour.order`, `engine::order`); pair lists are sorted by pair key,
 //! built from ranks; each pair is evaluated once and per-particle sums
 //! always run over partners in ascending rank order (a serial scatter for

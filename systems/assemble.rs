@@ -115,7 +115,7 @@ impl Simulation {
         res.contacts.friction_orders = friction_orders;
         if scene.neighbour.order.sorts(built.particles.len()) {
             res.state.order = Some(std::sync::Arc::new(crate::engine::order::ranks(
-                built.particles.iter().map(|p| (p.id, p.position)),
+                built.particles.iter().map(|p| (p.id, p.position, p.radius)),
             )));
         }
         // Effects become systems; their needs decide the engine systems.

@@ -69,9 +69,13 @@ impl System for BondBreak {
         self.pending
             .sort_by_key(|p| (p.0, p.1 == BreakMode::Tensile));
         self.pending.dedup_by_key(|p| p.0);
+        let first = res.bonds.breaks.len();
         for &(b, mode, trial) in &self.pending {
             apply_break(world, res, b, mode, trial);
         }
+        // Listed by the ids of the pair, as bonds.csv lists bonds: the table
+        // (and so the order breaks are applied in) is by rank.
+        res.bonds.breaks[first..].sort_by_key(|e| (e.id_a, e.id_b));
         Ok(())
     }
 }

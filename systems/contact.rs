@@ -1,6 +1,6 @@
 //! `contact`: SSDEM particle–particle contacts over the neighbour list.
 //!
-//! Each listed pair is evaluated from the lower-id side exactly once. The
+//! Each listed pair is evaluated from the lower-rank (lower-slot) side exactly once. The
 //! serial kernel scatters each pair's force to both particles in pair-key
 //! order; the parallel kernel (large scenes) writes each pair's force into its
 //! own slot and then sums per particle over the CSR incidence, which lists a
@@ -250,7 +250,12 @@ impl<'a> Ctx<'a> {
         } else {
             g.x
         };
-        tally.guard_scaled(over, rmin, || (self.id[i], self.id[j]), self.guards);
+        tally.guard_scaled(
+            over,
+            rmin,
+            || (self.id[i].min(self.id[j]), self.id[i].max(self.id[j])),
+            self.guards,
+        );
         let trial = if bonded {
             BondedTrial {
                 spring: e.trial_spring,

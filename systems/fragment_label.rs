@@ -130,10 +130,19 @@ impl System for FragmentLabel {
 /// beyond touching; `build` always resolves it.)
 pub fn label(res: &Resources, link: Link) -> FragmentState {
     let st = &res.state;
-    let mut uf = UnionFind::new(st.id.clone());
+    // Everything below runs over particles in id order (`row`), whatever
+    // order the slots are in, so that the sums come out as `sinter analyze`
+    // makes them from particles.csv, bit for bit.
+    let order: Vec<usize> = st.id_order().collect();
+    let mut row = vec![0usize; order.len()];
+    for (r, &s) in order.iter().enumerate() {
+        row[s] = r;
+    }
+    let mut uf = UnionFind::new(order.iter().map(|&s| st.id[s]).collect());
     for k in 0..res.bonds.table.len() {
         if res.bonds.table.intact[k] {
-            let _ = uf.union(res.bonds.table.i[k] as usize, res.bonds.table.j[k] as usize);
+            let (i, j) = (res.bonds.table.i[k] as usize, res.bonds.table.j[k] as usize);
+            let _ = uf.union(row[i], row[j]);
         }
     }
     if let Link::BondsAndTouching { factor } | Link::Bound { factor, .. } = link {
@@ -144,23 +153,26 @@ pub fn label(res: &Resources, link: Link) -> FragmentState {
             }
             let cut = factor * (st.radius[i] + st.radius[j]);
             if (st.dy[j].pos - st.dy[i].pos).length_squared() <= cut * cut {
-                let _ = uf.union(i, j);
+                let _ = uf.union(row[i], row[j]);
             }
         }
     }
-    let include: Vec<bool> = st.projectile.iter().map(|p| !p).collect();
+    let include: Vec<bool> = order.iter().map(|&s| !st.projectile[s]).collect();
+    let mass: Vec<f64> = order.iter().map(|&s| st.mass[s]).collect();
     if let Link::Bound {
         g_const: Some(g), ..
     } = link
     {
-        let pos: Vec<glam::DVec3> = st.dy.iter().map(|d| d.pos).collect();
-        let vel: Vec<glam::DVec3> = st.dy.iter().map(|d| d.vel).collect();
-        crate::analysis::bound::merge_bound(&mut uf, &st.mass, &pos, &vel, &include, g);
+        let pos: Vec<glam::DVec3> = order.iter().map(|&s| st.dy[s].pos).collect();
+        let vel: Vec<glam::DVec3> = order.iter().map(|&s| st.dy[s].vel).collect();
+        crate::analysis::bound::merge_bound(&mut uf, &mass, &pos, &vel, &include, g);
     }
-    let labels = uf.labels();
-    let pos: Vec<[f64; 3]> = st.dy.iter().map(|d| d.pos.to_array()).collect();
-    let vel: Vec<[f64; 3]> = st.dy.iter().map(|d| d.vel.to_array()).collect();
-    let list = fragments_from_labels(&labels, &st.mass, &pos, &vel, &include).unwrap_or_default();
+    let by_row = uf.labels();
+    let pos: Vec<[f64; 3]> = order.iter().map(|&s| st.dy[s].pos.to_array()).collect();
+    let vel: Vec<[f64; 3]> = order.iter().map(|&s| st.dy[s].vel.to_array()).collect();
+    let list = fragments_from_labels(&by_row, &mass, &pos, &vel, &include).unwrap_or_default();
+    // Labels per slot, as the outputs index them.
+    let labels: Vec<u64> = row.iter().map(|&r| by_row[r]).collect();
     let summary = FragmentSummary::from_fragments(&list);
     FragmentState {
         step: res.clock.step,

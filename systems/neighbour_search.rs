@@ -160,7 +160,7 @@ impl NeighbourSearch {
     }
 
     /// Candidate (i, j) slot pairs with i < j, sorted by (i, j) — which is
-    /// pair-key order because slots follow ParticleId order — as the two
+    /// pair-key order because slots follow rank order — as the two
     /// slot columns of the new list, without spare capacity.
     fn build_pairs(&mut self, res: &Resources, held: f64) -> (Vec<u32>, Vec<u32>) {
         let st = &res.state;
@@ -545,18 +545,24 @@ fn merge_wall_pairs(new: Vec<(u32, u16)>, old: WallPairList, res: &Resources) ->
         },
         at: vec![DVec3::ZERO; p],
     };
-    // Old entries are matched by (particle id, wall), never by slot: slots
-    // change when the particle set changes.
+    // Old entries are matched by (particle rank, wall), never by slot: slots
+    // change when the particle set changes. Both lists are in slot order,
+    // which is rank order (a restored list too: the checkpoint keeps the
+    // order it was captured in), so the merge walks them side by side.
+    let rank_of = |id: u64| match &st.order {
+        Some(o) => crate::engine::order::rank_of(o, id),
+        None => id,
+    };
     let old_keys: Vec<(u64, u16)> = old
         .id
         .iter()
-        .copied()
+        .map(|&id| rank_of(id))
         .zip(old.wall.iter().copied())
         .collect();
     let mut o = 0usize;
     for &(s, w) in &new {
         let su = s as usize;
-        let key = (st.id[su], w);
+        let key = (st.rank[su], w);
         let mu = st.mass[su];
         let mat = m.pair_index(st.material[su], res.walls.material[w as usize]);
         let pp = m.by_index(mat);

@@ -6,7 +6,7 @@
 //! l_n = 0, along the normal of the wall's closest feature (a plane's
 //! normal; a primitive's face, edge or rim: `crate::engine::walls`). Each
 //! wall's received force and torque about its anchor (the opposite of what
-//! it exerts) are summed in (particle id, wall) order — the Brazilian test
+//! it exerts) are summed in (particle rank, wall) order — the Brazilian test
 //! reads the force from `walls.csv`.
 
 use glam::DVec3;

@@ -92,12 +92,12 @@ fn resumed_run_is_bit_identical_with_exact_contact_onset() {
     resumed_run_is_bit_identical("Exact", "Auto");
 }
 
-/// The particles sorted along the space-filling curve (slots and pair keys
+/// The particles sorted by cell (slots and pair keys
 /// by rank, not id): the resumed run must recompute the same ranks, or the
 /// restored contacts and bonds would not find their keys.
 #[test]
-fn resumed_run_is_bit_identical_with_particles_sorted_in_space() {
-    resumed_run_is_bit_identical("Exact", "SpaceFillingCurve");
+fn resumed_run_is_bit_identical_with_particles_sorted_by_cell() {
+    resumed_run_is_bit_identical("Exact", "Cells");
 }
 
 fn resumed_run_is_bit_identical(onset: &str, order: &str) {

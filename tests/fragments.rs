@@ -37,14 +37,19 @@ fn scene(dir: &Path, speed: f64) -> std::path::PathBuf {
 }
 
 fn run(dir: &Path, speed: f64) -> serde_json::Value {
+    run_with(dir, speed, &[])
+}
+
+/// `sinter run` of the scene with `--set` overrides.
+fn run_with(dir: &Path, speed: f64, sets: &[&str]) -> serde_json::Value {
     let out = dir.join("out");
     let s = scene(dir, speed);
-    let o = Command::new(exe())
-        .args(["run", "--quiet", "--out"])
-        .arg(&out)
-        .arg(&s)
-        .output()
-        .unwrap();
+    let mut cmd = Command::new(exe());
+    cmd.args(["run", "--quiet", "--out"]).arg(&out).arg(&s);
+    for v in sets {
+        cmd.args(["--set", v]);
+    }
+    let o = cmd.output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
 }
@@ -87,8 +92,20 @@ fn an_unbroken_target_scores_the_closed_form_fidelity() {
 
 #[test]
 fn analyze_recomputes_the_run_s_own_fragments() {
-    let d = tmp("broken");
-    let s = run(&d, 78.0);
+    analyze_recomputes(&[]);
+}
+
+/// With the particles sorted by cell the run sums each fragment over its
+/// slots, which are not in id order; analyze sums over particles.csv's
+/// rows: the two must still agree to the last digit.
+#[test]
+fn analyze_recomputes_the_fragments_of_a_run_sorted_by_cell() {
+    analyze_recomputes(&["neighbour.order=Cells"]);
+}
+
+fn analyze_recomputes(sets: &[&str]) {
+    let d = tmp(&format!("broken{}", sets.len()));
+    let s = run_with(&d, 78.0, sets);
     let out = d.join("out");
     let in_run = std::fs::read_to_string(out.join("fragments.csv")).unwrap();
     assert!(

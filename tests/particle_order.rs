@@ -1,9 +1,9 @@
-//! `neighbour.order`: particles sorted along a space-filling curve sit
+//! `neighbour.order`: particles sorted by cell sit
 //! near their neighbours in memory, and nothing a user reads changes but
 //! round-off: the outputs list particles and bonds by id either way.
 //! (Thread-count determinism of sorted scenes: tests/determinism.rs, whose
 //! 10⁴-particle beds sort under `Auto`; checkpoint/restart:
-//! tests/checkpoint.rs `resumed_run_is_bit_identical_with_particles_sorted_in_space`.)
+//! tests/checkpoint.rs `resumed_run_is_bit_identical_with_particles_sorted_by_cell`.)
 
 mod common;
 use sinter::io::output::{ParticleExtras, bonds_csv, particles_csv};
@@ -51,7 +51,7 @@ fn column(csv: &str, c: usize) -> Vec<String> {
 #[test]
 fn a_sorted_scene_lists_the_same_particles_and_bonds_as_in_id_order() {
     let steps = 400;
-    let (a, b) = (run("Id", steps), run("SpaceFillingCurve", steps));
+    let (a, b) = (run("Id", steps), run("Cells", steps));
     assert!(a.res.state.in_id_order());
     assert!(
         !b.res.state.in_id_order(),
@@ -120,6 +120,56 @@ fn a_sorted_scene_lists_the_same_particles_and_bonds_as_in_id_order() {
     assert_eq!(frag(&a), frag(&b));
 }
 
+/// Every rebuild carries each contact's history over by key, walls' too
+/// (by rank and wall): so a smaller skin, with many more rebuilds, changes
+/// nothing, also when slots are not in id order. A falling bed of 2000
+/// beads with friction, sorted by cell, on its floor and side walls.
+#[test]
+fn a_sorted_scene_keeps_every_contact_history_across_rebuilds() {
+    let bed = |skin: &str| {
+        let mut s = common::sim_with(
+            &sinter::tools::bench::bed_scene(2000, false),
+            &["bodies[0].source.speed=2.0", "neighbour.order=Cells", skin],
+        );
+        s.prime().unwrap();
+        for _ in 0..600 {
+            s.step().unwrap();
+        }
+        assert!(!s.res.state.in_id_order());
+        s
+    };
+    let (a, b) = (bed("neighbour.skin=0.3"), bed("neighbour.skin=0.02"));
+    assert!(
+        b.res.diag.neighbour_rebuilds > 3 * a.res.diag.neighbour_rebuilds.max(1),
+        "{} against {} rebuilds",
+        b.res.diag.neighbour_rebuilds,
+        a.res.diag.neighbour_rebuilds
+    );
+    let walls = b
+        .res
+        .contacts
+        .wall_pairs
+        .hist
+        .iter()
+        .filter(|h| h.active)
+        .count();
+    let pairs = b
+        .res
+        .contacts
+        .pairs
+        .hist
+        .iter()
+        .filter(|h| h.active)
+        .count();
+    assert!(
+        walls > 20 && pairs > 100,
+        "{walls} wall and {pairs} particle contacts"
+    );
+    let csv =
+        |s: &sinter::engine::sim::Simulation| particles_csv(&s.res, &ParticleExtras::default());
+    assert!(csv(&a) == csv(&b), "particles.csv depends on the skin");
+}
+
 /// What the order is for: on particles listed in random order, the pairs
 /// the kernels read are close together in memory once sorted, and far
 /// apart in id order. Mean slot distance |i − j| of the listed pairs.
@@ -173,9 +223,9 @@ fn sorting_brings_the_pairs_of_a_shuffled_state_close_in_memory() {
                 .sum();
         d / pl.len() as f64
     };
-    let (id, sorted) = (spread("Id"), spread("SpaceFillingCurve"));
-    // In id order a partner is anywhere (~n/3 away on average); along the
-    // curve most partners sit within a few rows of the lattice's cells.
+    let (id, sorted) = (spread("Id"), spread("Cells"));
+    // In id order a partner is anywhere (~n/3 away on average); sorted,
+    // partners sit in the same, the next row or the next layer of cells.
     assert!(id > 300.0, "id order: mean slot distance {id}");
     assert!(
         sorted < id / 4.0,

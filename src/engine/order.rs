@@ -4,8 +4,8 @@
 //! neighbours of a particle from a file whose rows are not sorted in space
 //! sit anywhere in memory, and every pair misses the caches: a jittered
 //! lattice of 10⁵ beads listed in random order ran 2.9× slower than the
-//! same lattice listed row by row (docs/performance.md). Sorted along a
-//! space-filling curve (Morton's Z order) through the initial state, the
+//! same lattice listed row by row (docs/performance.md). Sorted by cell
+//! through the initial state, as LAMMPS sorts its atoms by bin, the
 //! particles a region holds are close in memory, and so are the pairs that
 //! read them, since pair keys are built from ranks.
 //!
@@ -25,9 +25,10 @@ pub enum ParticleOrder {
     Auto,
     /// By particle id, as the scene lists them.
     Id,
-    /// Sorted along Morton's Z-order curve through the initial positions,
-    /// whatever the scene's size.
-    SpaceFillingCurve,
+    /// Sorted by cell through the initial positions (cells one median
+    /// diameter wide, swept x fastest, then y, then z), whatever the
+    /// scene's size.
+    Cells,
 }
 
 /// `Auto` sorts scenes of at least this many particles: from here on the
@@ -41,51 +42,51 @@ impl ParticleOrder {
         match self {
             ParticleOrder::Auto => n >= AUTO_FROM,
             ParticleOrder::Id => false,
-            ParticleOrder::SpaceFillingCurve => true,
+            ParticleOrder::Cells => true,
         }
     }
 }
 
-/// Spreads the low 21 bits of `v` to every third bit.
-fn spread(v: u64) -> u64 {
-    let mut x = v & 0x1f_ffff;
-    x = (x | (x << 32)) & 0x001f_0000_0000_ffff;
-    x = (x | (x << 16)) & 0x001f_0000_ff00_00ff;
-    x = (x | (x << 8)) & 0x100f_00f0_0f00_f00f;
-    x = (x | (x << 4)) & 0x10c3_0c30_c30c_30c3;
-    x = (x | (x << 2)) & 0x1249_2492_4924_9249;
-    x
-}
+/// Cells a side at most (21 bits per axis in a 63-bit key).
+const MAX_CELLS: f64 = 2_097_151.0;
 
-/// Morton code of `p` in the box `lo`..`lo + span` on a 2²¹ grid a side.
-fn morton(p: DVec3, lo: DVec3, span: DVec3) -> u64 {
-    let q = |x: f64, lo: f64, span: f64| {
-        // NaN maps to 0 (`as` saturates): such a particle stops the run at
-        // its first neighbour search anyway, with its id named.
-        let t = if span > 0.0 { (x - lo) / span } else { 0.0 };
-        (t * 2_097_151.0).clamp(0.0, 2_097_151.0) as u64
-    };
-    spread(q(p.x, lo.x, span.x))
-        | (spread(q(p.y, lo.y, span.y)) << 1)
-        | (spread(q(p.z, lo.z, span.z)) << 2)
-}
-
-/// The ranks of particles (id, position): their places along the Z-order
-/// curve through the box that holds them (ties by id), as (id, rank) sorted
-/// by id. Ids must be distinct.
-pub fn ranks(particles: impl Iterator<Item = (u64, DVec3)>) -> Vec<(u64, u64)> {
-    let list: Vec<(u64, DVec3)> = particles.collect();
+/// The ranks of particles (id, position, radius): their places in a sweep
+/// of cubic cells one median diameter wide, x fastest, then y, then z (ties,
+/// within a cell, by id), as (id, rank) sorted by id. Ids must be distinct.
+///
+/// Row by row rather than along a Z-order curve: the pairs a kernel reads
+/// then come from three streams moving forward through memory (this cell
+/// row, the next row, the next layer), which the hardware prefetcher
+/// follows; Z order keeps each octant compact but jumps between them, and
+/// on an already layered settled bed it ran 10–15 % slower than the input
+/// order, where cell rows ran as fast or faster (docs/performance.md).
+pub fn ranks(particles: impl Iterator<Item = (u64, DVec3, f64)>) -> Vec<(u64, u64)> {
+    let list: Vec<(u64, DVec3, f64)> = particles.collect();
     let finite = || list.iter().map(|p| p.1).filter(|p| p.is_finite());
     let lo = finite().fold(DVec3::INFINITY, DVec3::min);
-    let hi = finite().fold(DVec3::NEG_INFINITY, DVec3::max);
-    let (lo, span) = if lo.is_finite() {
-        (lo, hi - lo)
+    let lo = if lo.is_finite() { lo } else { DVec3::ZERO };
+    let mut radii: Vec<f64> = list
+        .iter()
+        .map(|p| p.2)
+        .filter(|r| r.is_finite() && *r > 0.0)
+        .collect();
+    let cell = if radii.is_empty() {
+        1.0
     } else {
-        (DVec3::ZERO, DVec3::ZERO)
+        let mid = radii.len() / 2;
+        2.0 * *radii.select_nth_unstable_by(mid, f64::total_cmp).1
     };
+    // NaN maps to cell 0 (`as` saturates): such a particle stops the run at
+    // its first neighbour search anyway, with its id named.
+    let c = |x: f64, lo: f64| ((x - lo) / cell).floor().clamp(0.0, MAX_CELLS) as u64;
     let mut coded: Vec<(u64, u64)> = list
         .iter()
-        .map(|&(id, p)| (morton(p, lo, span), id))
+        .map(|&(id, p, _)| {
+            (
+                (c(p.z, lo.z) << 42) | (c(p.y, lo.y) << 21) | c(p.x, lo.x),
+                id,
+            )
+        })
         .collect();
     coded.sort_unstable();
     let mut out: Vec<(u64, u64)> = coded
@@ -112,32 +113,29 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_z_order_visits_a_lattice_cell_by_cell() {
-        // A 4 × 4 × 4 lattice listed with x slowest: the curve visits each
-        // 2 × 2 × 2 block whole before the next.
+    fn cells_are_swept_x_fastest_then_y_then_z() {
+        // A 4 × 4 × 4 lattice of touching beads listed with x slowest and
+        // ids scrambled: the ranks visit it x fastest.
         let mut list = Vec::new();
-        for x in 0..4 {
-            for y in 0..4 {
-                for z in 0..4 {
-                    let id = (x * 16 + y * 4 + z) as u64;
-                    list.push((id, DVec3::new(x as f64, y as f64, z as f64)));
+        for x in 0..4u64 {
+            for y in 0..4u64 {
+                for z in 0..4u64 {
+                    let id = ((x * 16 + y * 4 + z) * 37) % 64;
+                    let p = DVec3::new(x as f64, y as f64, z as f64) * 2e-3;
+                    // Cells of 1.6 mm: the beads' cells are x, y, z, far from any cell edge.
+                    list.push((id, p, 0.8e-3));
                 }
             }
         }
         let r = ranks(list.iter().copied());
         assert_eq!(r.len(), 64);
-        let mut by_rank: Vec<(u64, u64)> = r.iter().map(|&(id, k)| (k, id)).collect();
-        by_rank.sort_unstable();
-        let ranks_seen: Vec<u64> = by_rank.iter().map(|p| p.0).collect();
-        assert_eq!(ranks_seen, (0..64).collect::<Vec<_>>(), "ranks are 0..n");
-        for block in by_rank.chunks(8) {
-            let corner = |id: u64| (id / 16 / 2, id / 4 % 4 / 2, id % 4 / 2);
-            let c0 = corner(block[0].1);
-            assert!(block.iter().all(|p| corner(p.1) == c0), "{block:?}");
+        let rank = |id: u64| rank_of(&r, id);
+        for &(id, p, _) in &list {
+            let cell = (p / 2e-3).round();
+            assert_eq!(((p / 1.6e-3).floor()), cell);
+            let want = (cell.z * 16.0 + cell.y * 4.0 + cell.x) as u64;
+            assert_eq!(rank(id), want, "id {id} at {p:?}");
         }
-        // The first cell is the one at the box's low corner.
-        assert_eq!(by_rank[0].1, 0);
-        assert_eq!(rank_of(&r, 0), 0);
         assert_eq!(rank_of(&r, 1000), 64 + 1000, "a later particle ranks after");
     }
 
@@ -146,13 +144,13 @@ mod tests {
         assert!(!ParticleOrder::Auto.sorts(AUTO_FROM - 1));
         assert!(ParticleOrder::Auto.sorts(AUTO_FROM));
         assert!(!ParticleOrder::Id.sorts(1 << 20));
-        assert!(ParticleOrder::SpaceFillingCurve.sorts(2));
+        assert!(ParticleOrder::Cells.sorts(2));
         // A non-finite position does not poison the others' codes.
         let r = ranks(
             [
-                (5, DVec3::new(f64::NAN, 0.0, 0.0)),
-                (6, DVec3::ZERO),
-                (7, DVec3::ONE),
+                (5, DVec3::new(f64::NAN, 0.0, 0.0), 1.0),
+                (6, DVec3::ZERO, 1.0),
+                (7, DVec3::ONE * 3.0, 1.0),
             ]
             .into_iter(),
         );

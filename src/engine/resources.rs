@@ -3,8 +3,8 @@
 //!
 //! Layout rules (docs/architecture.md "Data layout"): particles sit in slots
 //! ordered by their *rank* — their `ParticleId`, or, in a scene sorted in
-//! space (`neighbour.order`, [`crate::engine::order`]), their place along a
-//! space-filling curve through the initial state. Pair keys are built from
+//! space (`neighbour.order`, [`crate::engine::order`]), their place in a
+//! sweep of cells through the initial state. Pair keys are built from
 //! ranks, so a pair list sorted by pair key is also sorted by (lower slot,
 //! higher slot) and every per-particle sum runs over partners in ascending
 //! rank order — the same order whichever thread computed a pair.
@@ -143,7 +143,7 @@ pub struct FrictionOrder {
     pub twist_cap: f64,
 }
 
-/// CSR incidence: for each particle, its pairs in ascending partner id
+/// CSR incidence: for each particle, its pairs in ascending partner rank
 /// (= pair index) order, each flagged i-side or j-side.
 #[derive(Debug, Default, Clone)]
 pub struct Incidence {
@@ -167,7 +167,7 @@ impl Incidence {
         let mut entries = vec![0u32; i.len() * 2];
         // Pairs are visited in key order, so each particle's list is filled in
         // ascending pair index: for particle p, pairs (k, p) with k < p come
-        // first (lower keys), then (p, j) by ascending j — ascending partner id.
+        // first (lower keys), then (p, j) by ascending j — ascending partner rank.
         for (k, (&a, &b)) in i.iter().zip(j).enumerate() {
             entries[fill[a as usize] as usize] = (k as u32) << 1;
             fill[a as usize] += 1;

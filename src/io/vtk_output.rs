@@ -9,7 +9,7 @@
 //!   (I64, -1 unless the labels describe this very step), `bonds` (I32,
 //!   intact bonds), `material` (I32, index into the scene's material
 //!   table), `id` (I64), `projectile` (I32 0/1). Every intact bond is a line
-//!   cell between its two particle points, in bond-table (pair-key) order,
+//!   cell between its two particle points, by the ids of its particles (as `bonds.csv`),
 //!   with cell data `strain`.
 //! * `vtk/walls_{k:06}.vtp` (only when the scene has walls): a finite wall
 //!   (rectangle, disk, cylinder, cone, mesh) as its triangles where it
@@ -168,7 +168,8 @@ pub fn particles_polydata(res: &Resources) -> PolyData {
     let b = &res.bonds.table;
     let mut lines = Vec::new();
     let mut strain = Vec::new();
-    for k in 0..b.len() {
+    // By the ids of their particles, as bonds.csv lists them.
+    for (k, _, _) in crate::io::output::bonds_by_id(res) {
         if b.intact[k] {
             lines.push([row[b.i[k] as usize], row[b.j[k] as usize]]);
             strain.push(b.strain[k]);

@@ -181,7 +181,7 @@ pub struct NeighbourSpec {
     #[serde(default = "default_skin")]
     pub skin: f64,
     /// The order particles sit in memory: `Auto` (sorted in space from 4096
-    /// particles on), `Id` or `SpaceFillingCurve`. Only speed depends on it:
+    /// particles on), `Id` or `Cells`. Only speed and round-off depend on it:
     /// the outputs list particles by id either way.
     #[serde(default)]
     pub order: crate::engine::order::ParticleOrder,
