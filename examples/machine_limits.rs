@@ -115,6 +115,13 @@ fn sqrt_div(iters: u64, div: bool, independent: bool) -> f64 {
     x.iter().sum()
 }
 
+/// a = b + s c, in whatever vectors the build allows.
+fn triad(a: &mut [f64], b: &[f64], c: &[f64], s: f64) {
+    for ((a, b), c) in a.iter_mut().zip(b).zip(c) {
+        *a = b + s * c;
+    }
+}
+
 fn main() {
     let mhz = std::fs::read_to_string("/proc/cpuinfo")
         .ok()
@@ -171,6 +178,30 @@ fn main() {
         );
     }
 
+    // Triad bandwidth from the cache levels: 3 arrays of 96 KiB (in L2)
+    // and of 2 MiB (in L3), one thread, many passes.
+    for (name, n) in [
+        ("L2 (3 × 96 KiB)", 12usize << 10),
+        ("L3 (3 × 2 MiB)", 256 << 10),
+    ] {
+        let mut a = vec![0.0f64; n];
+        let b = vec![1.0f64; n];
+        let c = vec![2.0f64; n];
+        let s = black_box(3.0);
+        let passes = (64usize << 20) / n;
+        let t = best(5, || {
+            for _ in 0..passes {
+                triad(&mut a, &b, &c, s);
+                black_box(&mut a);
+            }
+        });
+        println!(
+            "| triad a = b + s c, 1 thread, {name} | {:.1} GB/s (24 B an element) | {:.1} B |",
+            24.0 * (n * passes) as f64 / t / 1e9,
+            24.0 * (n * passes) as f64 / t / 1e9 / ghz
+        );
+    }
+
     // Streaming bandwidth: 3 arrays of 64 MiB, far beyond the 32 MiB L3.
     let n = 8 << 20;
     let mut a = vec![0.0f64; n];
@@ -188,11 +219,7 @@ fn main() {
                 a.par_chunks_mut(chunk)
                     .zip(b.par_chunks(chunk))
                     .zip(c.par_chunks(chunk))
-                    .for_each(|((a, b), c)| {
-                        for k in 0..a.len() {
-                            a[k] = b[k] + s * c[k];
-                        }
-                    })
+                    .for_each(|((a, b), c)| triad(a, b, c, s))
             })
         });
         // 24 bytes an element moved by the program; the write also reads its
