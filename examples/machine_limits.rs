@@ -6,7 +6,7 @@
 //! cargo run --release --example machine_limits
 //! ```
 //!
-//! Prints, best of several repeats: double-precision add + multiply
+//! Prints, best of several repeats (3 to 8): double-precision add + multiply
 //! throughput (scalar and in the widest vectors the build allows),
 //! square-root and division throughput and latency, streaming memory
 //! bandwidth on 1 and 2 threads, and the latency of a dependent load from
@@ -29,75 +29,64 @@ fn best(reps: usize, mut f: impl FnMut()) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
-/// `x = x * a + b` over 12 independent chains of 8-wide arrays, which the
-/// compiler keeps in vector registers: 2 flops an element an iteration,
-/// enough chains to cover the multiply and add latencies.
+/// `x = x * a + b` over 96 independent chains, which the compiler packs
+/// into vectors (12 of 8 lanes with AVX-512): 2 flops an element an
+/// iteration.
 #[inline(never)]
 fn vector_chains(iters: u64) -> f64 {
-    #[inline(always)]
-    fn step(v: [f64; 8], a: f64, b: f64) -> [f64; 8] {
-        v.map(|x| x * a + b)
-    }
     let a = black_box(0.999_999_9);
     let b = black_box(1e-9);
-    let mut x: [[f64; 8]; 12] = black_box([[1.0; 8]; 12]);
+    let mut x = black_box([1.0f64; 96]);
     for _ in 0..iters {
-        let [x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, x11] = x;
-        x = [
-            step(x0, a, b),
-            step(x1, a, b),
-            step(x2, a, b),
-            step(x3, a, b),
-            step(x4, a, b),
-            step(x5, a, b),
-            step(x6, a, b),
-            step(x7, a, b),
-            step(x8, a, b),
-            step(x9, a, b),
-            step(x10, a, b),
-            step(x11, a, b),
-        ];
+        for v in x.iter_mut() {
+            *v = *v * a + b;
+        }
     }
-    x.iter().flatten().sum()
+    x.iter().sum()
 }
 
-/// The same over 16 scalar chains (the arithmetic of sinter's kernels),
-/// passed through `black_box` every 8 iterations so that the compiler
-/// cannot pack them into vectors.
+/// The same over 12 scalar chains (the arithmetic of sinter's kernels),
+/// pinned to their own registers each iteration by an empty `asm!`, so
+/// that the compiler cannot pack them into vectors: 12 × 2 flops over the
+/// 6-cycle multiply–add latency covers the two multiply and two add pipes.
 #[inline(never)]
 fn scalar_chains(iters: u64) -> f64 {
     let a = black_box(0.999_999_9);
     let b = black_box(1e-9);
-    let (mut x0, mut x1, mut x2, mut x3, mut x4, mut x5, mut x6, mut x7) =
-        (1.0f64, 1.1, 1.2, 1.3, 1.4, 1.5, 1.6, 1.7);
-    let (mut y0, mut y1, mut y2, mut y3, mut y4, mut y5, mut y6, mut y7) =
-        (2.0f64, 2.1, 2.2, 2.3, 2.4, 2.5, 2.6, 2.7);
-    for _ in 0..iters / 8 {
-        for _ in 0..8 {
-            x0 = x0 * a + b;
-            x1 = x1 * a + b;
-            x2 = x2 * a + b;
-            x3 = x3 * a + b;
-            x4 = x4 * a + b;
-            x5 = x5 * a + b;
-            x6 = x6 * a + b;
-            x7 = x7 * a + b;
-            y0 = y0 * a + b;
-            y1 = y1 * a + b;
-            y2 = y2 * a + b;
-            y3 = y3 * a + b;
-            y4 = y4 * a + b;
-            y5 = y5 * a + b;
-            y6 = y6 * a + b;
-            y7 = y7 * a + b;
+    let mut x = [
+        1.0f64, 1.1, 1.2, 1.3, 1.4, 1.5, 1.6, 1.7, 1.8, 1.9, 2.0, 2.1,
+    ];
+    for _ in 0..iters {
+        for v in x.iter_mut() {
+            *v = *v * a + b;
         }
-        (x0, x1, x2, x3, x4, x5, x6, x7) = black_box((x0, x1, x2, x3, x4, x5, x6, x7));
-        (y0, y1, y2, y3, y4, y5, y6, y7) = black_box((y0, y1, y2, y3, y4, y5, y6, y7));
+        let [x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, x11] = &mut x;
+        // SAFETY: an empty instruction string; it only claims to read and
+        // write the twelve registers, which keeps each chain scalar.
+        unsafe {
+            std::arch::asm!(
+                "/* {0} {1} {2} {3} {4} {5} {6} {7} {8} {9} {10} {11} */",
+                inout(xmm_reg) * x0,
+                inout(xmm_reg) * x1,
+                inout(xmm_reg) * x2,
+                inout(xmm_reg) * x3,
+                inout(xmm_reg) * x4,
+                inout(xmm_reg) * x5,
+                inout(xmm_reg) * x6,
+                inout(xmm_reg) * x7,
+                inout(xmm_reg) * x8,
+                inout(xmm_reg) * x9,
+                inout(xmm_reg) * x10,
+                inout(xmm_reg) * x11,
+                options(nomem, nostack, pure)
+            );
+        }
     }
-    x0 + x1 + x2 + x3 + x4 + x5 + x6 + x7 + y0 + y1 + y2 + y3 + y4 + y5 + y6 + y7
+    x.iter().sum()
 }
 
-/// 8 independent square roots (or divisions) an iteration, or one chain.
+/// 8 independent square roots (or divisions) an iteration, kept scalar as
+/// [`scalar_chains`] keeps its chains; or one dependent chain.
 #[inline(never)]
 fn sqrt_div(iters: u64, div: bool, independent: bool) -> f64 {
     let d = black_box(1.000_000_1);
@@ -110,7 +99,22 @@ fn sqrt_div(iters: u64, div: bool, independent: bool) -> f64 {
         } else {
             x[0] = if div { x[0] / d } else { x[0].sqrt() + 1.0 };
         }
-        x = black_box(x);
+        let [x0, x1, x2, x3, x4, x5, x6, x7] = &mut x;
+        // SAFETY: as in `scalar_chains`.
+        unsafe {
+            std::arch::asm!(
+                "/* {0} {1} {2} {3} {4} {5} {6} {7} */",
+                inout(xmm_reg) * x0,
+                inout(xmm_reg) * x1,
+                inout(xmm_reg) * x2,
+                inout(xmm_reg) * x3,
+                inout(xmm_reg) * x4,
+                inout(xmm_reg) * x5,
+                inout(xmm_reg) * x6,
+                inout(xmm_reg) * x7,
+                options(nomem, nostack, pure)
+            );
+        }
     }
     x.iter().sum()
 }
@@ -141,18 +145,18 @@ fn main() {
     let t = best(5, || {
         black_box(scalar_chains(black_box(it)));
     });
-    let f = 2.0 * 16.0 * it as f64 / t;
+    let f = 2.0 * 12.0 * it as f64 / t;
     println!(
-        "| scalar f64 multiply + add, 16 chains | {:.2} Gflop/s | {:.2} flops |",
+        "| scalar f64 multiply + add, 12 chains | {:.2} Gflop/s | {:.2} flops |",
         f / 1e9,
         f / 1e9 / ghz
     );
     let t = best(5, || {
         black_box(vector_chains(black_box(it / 4)));
     });
-    let f = 2.0 * 12.0 * 8.0 * (it / 4) as f64 / t;
+    let f = 2.0 * 96.0 * (it / 4) as f64 / t;
     println!(
-        "| vector f64 multiply + add (12 chains × 8 lanes) | {:.2} Gflop/s | {:.2} flops |",
+        "| vector f64 multiply + add (96 chains, packed by the compiler) | {:.2} Gflop/s | {:.2} flops |",
         f / 1e9,
         f / 1e9 / ghz
     );
@@ -244,9 +248,9 @@ fn main() {
     // Dependent loads over a random cycle (a single-cycle permutation), one
     // 64-byte line a hop: the latency of a cache miss at each level.
     for (name, bytes) in [
-        ("32 KiB (L1)", 32usize << 10),
-        ("1 MiB (L2)", 1 << 20),
-        ("16 MiB (L3)", 16 << 20),
+        ("16 KiB (L1)", 16usize << 10),
+        ("512 KiB (L2)", 512 << 10),
+        ("8 MiB (L3)", 8 << 20),
         ("512 MiB (DRAM)", 512 << 20),
     ] {
         let lines = bytes / 64;

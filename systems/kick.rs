@@ -151,7 +151,7 @@ fn non_finite(res: &Resources, k: usize) -> SimError {
 }
 
 /// The pair impulses in wavefront order: each pair's level is one more
-/// than the highest level among the earlier pairs (in key order) that share
+/// than the highest level among the earlier pairs (in id order) that share
 /// a particle with it, and the impulses run level by level, by key within a
 /// level. Each particle therefore sees its impulses in key order, exactly
 /// as a key-order sweep applies them, so the spins come out the same bits;
@@ -181,17 +181,33 @@ impl ImpulseOrder {
             return;
         }
         self.generation = Some(pl.generation);
-        let mut last = vec![0u32; res.state.len()];
-        let mut level = Vec::with_capacity(n);
-        for k in 0..n {
-            let (i, j) = (pl.i[k] as usize, pl.j[k] as usize);
+        // The sweep runs in the order of the pairs' particle ids, also when
+        // the slots are sorted by cell (`neighbour.order`): an impulse that
+        // stops a relative spin depends on the spins the earlier ones left,
+        // so the order changes the result at first order, and the memory
+        // order must not. (Without the sort, id order is key order.)
+        let st = &res.state;
+        let mut seq: Vec<u32> = (0..n as u32).collect();
+        if !st.in_id_order() {
+            seq.sort_unstable_by_key(|&k| {
+                let (a, b) = (
+                    st.id[pl.i[k as usize] as usize],
+                    st.id[pl.j[k as usize] as usize],
+                );
+                (a.min(b), a.max(b))
+            });
+        }
+        let mut last = vec![0u32; st.len()];
+        let mut level = vec![0u32; n];
+        for &k in &seq {
+            let (i, j) = (pl.i[k as usize] as usize, pl.j[k as usize] as usize);
             let l = last[i].max(last[j]) + 1;
             last[i] = l;
             last[j] = l;
-            level.push(l);
+            level[k as usize] = l;
         }
-        // A stable sort by level keeps key order within a level.
-        self.pairs = (0..n as u32).collect();
+        // A stable sort by level keeps the sweep's order within a level.
+        self.pairs = seq;
         self.pairs.sort_by_key(|&k| level[k as usize]);
         self.removed.clear();
         self.removed.resize(n, (0.0, 0.0));

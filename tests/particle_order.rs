@@ -53,13 +53,15 @@ fn a_sorted_scene_lists_the_same_particles_and_bonds_as_in_id_order() {
     let steps = 400;
     let (a, b) = (run("Id", steps), run("Cells", steps));
     assert!(a.res.state.in_id_order());
+    // The block's own particles, not just the projectile, must move.
+    let st = &b.res.state;
+    let block: Vec<u64> = (0..st.len())
+        .filter(|&k| !st.projectile[k])
+        .map(|k| st.id[k])
+        .collect();
     assert!(
-        !b.res.state.in_id_order(),
-        "the curve must reorder the slots"
-    );
-    assert!(
-        b.res.state.id.windows(2).any(|w| w[0] > w[1]),
-        "slots must not be in id order"
+        block.windows(2).any(|w| w[0] > w[1]),
+        "the block's slots must not be in id order"
     );
     assert!(
         !b.res.bonds.breaks.is_empty(),
@@ -85,6 +87,18 @@ fn a_sorted_scene_lists_the_same_particles_and_bonds_as_in_id_order() {
         for (x, y) in column(&pa, c).iter().zip(column(&pb, c)) {
             let (x, y): (f64, f64) = (x.parse().unwrap(), y.parse().unwrap());
             assert!((x - y).abs() < 1e-9, "column {c}: {x} vs {y}");
+        }
+    }
+    // Spins too: the constant-torque rolling and twisting impulses run as
+    // one sweep in id order, whatever order the slots are in (in rank
+    // order a stopping impulse would see other spins: a first-order change).
+    for c in 7..=9 {
+        for (x, y) in column(&pa, c).iter().zip(column(&pb, c)) {
+            let (x, y): (f64, f64) = (x.parse().unwrap(), y.parse().unwrap());
+            assert!(
+                (x - y).abs() < 1e-7 * x.abs().max(1.0),
+                "column {c}: {x} vs {y}"
+            );
         }
     }
     // The same bonds, in the same rows, lower id first, with the same fates.

@@ -149,12 +149,13 @@ mod tests {
         let r = ranks(
             [
                 (5, DVec3::new(f64::NAN, 0.0, 0.0), 1.0),
-                (6, DVec3::ZERO, 1.0),
-                (7, DVec3::ONE * 3.0, 1.0),
+                (6, DVec3::ONE * 3.0, 1.0),
+                (7, DVec3::ZERO, 1.0),
             ]
             .into_iter(),
         );
         assert_eq!(r.len(), 3);
-        assert!(rank_of(&r, 6) < rank_of(&r, 7));
+        // Against the ids' order: the cells, not the tie-break, decide.
+        assert!(rank_of(&r, 7) < rank_of(&r, 6));
     }
 }

@@ -93,7 +93,7 @@ impl ParticleState {
         (0..n).chain(self.by_id.iter().map(|&s| s as usize))
     }
 
-    /// Whether slots are in id order (not sorted by cell).
+    /// Whether every rank is the id (no cell order), so that slots are in id order.
     pub fn in_id_order(&self) -> bool {
         self.by_id.is_empty()
     }

@@ -171,7 +171,8 @@ pub fn particles_polydata(res: &Resources) -> PolyData {
     // By the ids of their particles, as bonds.csv lists them.
     for (k, _, _) in crate::io::output::bonds_by_id(res) {
         if b.intact[k] {
-            lines.push([row[b.i[k] as usize], row[b.j[k] as usize]]);
+            let (p, q) = (row[b.i[k] as usize], row[b.j[k] as usize]);
+            lines.push([p.min(q), p.max(q)]);
             strain.push(b.strain[k]);
         }
     }

@@ -5,7 +5,7 @@
 //! Each slot is a pure function over the contact geometry [`Geom`] and
 //! kinematics [`Kin`]; the particle–particle and the wall kernels both call
 //! [`evaluate`], so walls get exactly the same laws. Forces are "on i" (the
-//! lower-id particle, docs/physics.md's p); j (n, or the wall) gets the opposite
+//! lower-rank particle, docs/physics.md's p); j (n, or the wall) gets the opposite
 //! force and the torque `m_j`.
 
 use glam::DVec3;
