@@ -441,6 +441,104 @@ mod tests {
         );
     }
 
+    /// Slots sorted by cell (`neighbour.order`) are not in id order; the
+    /// impulses must still come out as one sweep in id order, bit for bit,
+    /// and a sweep in slot order must differ (else this proves nothing).
+    #[test]
+    fn impulses_sweep_in_id_order_when_slots_are_not() {
+        use crate::engine::resources::FrictionOrder;
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let n = 30u64;
+        let beads: Vec<_> = (0..n)
+            .map(|k| testkit::bead(k, DVec3::new(0.01 * k as f64, 0.0, 0.0), DVec3::ZERO))
+            .collect();
+        let mut world = testkit::world(&beads);
+        let h = 1e-6;
+        let mut res = testkit::resources(testkit::glass(None), h);
+        Drift.run(&mut world, &mut res).unwrap();
+        // Slot s holds id perm[s]: as if the slots were sorted by cell.
+        let mut perm: Vec<u64> = (0..n).collect();
+        for i in (1..perm.len()).rev() {
+            perm.swap(i, rng.random_range(0..=i));
+        }
+        res.state.id = perm.clone();
+        let mut by_id: Vec<u32> = (0..n as u32).collect();
+        by_id.sort_unstable_by_key(|&s| perm[s as usize]);
+        res.state.by_id = by_id;
+        assert!(!res.state.in_id_order());
+        let v3 = |rng: &mut rand_chacha::ChaCha8Rng, s: f64| {
+            DVec3::new(
+                rng.random_range(-s..s),
+                rng.random_range(-s..s),
+                rng.random_range(-s..s),
+            )
+        };
+        let mut keys = std::collections::BTreeSet::new();
+        while keys.len() < 120 {
+            let (a, b) = (rng.random_range(0..n as u32), rng.random_range(0..n as u32));
+            if a != b {
+                keys.insert((a.min(b), a.max(b)));
+            }
+        }
+        let pl = &mut res.contacts.pairs;
+        (pl.i, pl.j) = keys.iter().copied().unzip();
+        pl.key = keys
+            .iter()
+            .map(|&(a, b)| (u64::from(a) << 32) | u64::from(b))
+            .collect();
+        // Caps large enough that most impulses stop their pair's relative
+        // spin: then each depends on what the earlier ones left.
+        pl.friction = (0..keys.len())
+            .map(|_| FrictionOrder {
+                n: v3(&mut rng, 1.0).normalize(),
+                roll_cap: rng.random_range(0.0..5e-2),
+                twist_cap: rng.random_range(0.0..5e-2),
+            })
+            .collect();
+        pl.generation = 1;
+        for d in &mut res.state.dy {
+            d.omega = v3(&mut rng, 50.0);
+        }
+        let sweep = |res: &Resources, order: &[usize]| {
+            let mut st = res.state.clone();
+            let pl = &res.contacts.pairs;
+            for &k in order {
+                let (i, j) = (pl.i[k] as usize, pl.j[k] as usize);
+                let (ii, ij) = (st.inv_inertia[i], st.inv_inertia[j]);
+                let (mut wi, mut wj) = (st.dy[i].omega, st.dy[j].omega);
+                apply_impulse(&pl.friction[k], &mut wi, Some(&mut wj), ii, ij, h);
+                st.dy[i].omega = wi;
+                st.dy[j].omega = wj;
+            }
+            st.dy
+                .iter()
+                .map(|d| d.omega.to_array().map(f64::to_bits))
+                .collect::<Vec<_>>()
+        };
+        let mut by_ids: Vec<usize> = (0..keys.len()).collect();
+        by_ids.sort_by_key(|&k| {
+            let (a, b) = (
+                perm[res.contacts.pairs.i[k] as usize],
+                perm[res.contacts.pairs.j[k] as usize],
+            );
+            (a.min(b), a.max(b))
+        });
+        let want = sweep(&res, &by_ids);
+        let in_slot_order = sweep(&res, &(0..keys.len()).collect::<Vec<_>>());
+        assert_ne!(want, in_slot_order, "the test must depend on the order");
+        let mut order = ImpulseOrder::default();
+        order.refresh(&res);
+        friction_impulses(&mut res, &mut order, h);
+        let got: Vec<_> = res
+            .state
+            .dy
+            .iter()
+            .map(|d| d.omega.to_array().map(f64::to_bits))
+            .collect();
+        assert!(got == want, "the impulses did not sweep in id order");
+    }
+
     #[test]
     fn a_non_finite_force_stops_the_step_and_names_the_particle() {
         let mut world = testkit::world(&[testkit::bead(7, DVec3::ZERO, DVec3::ZERO)]);
