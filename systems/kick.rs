@@ -343,6 +343,34 @@ mod tests {
         );
     }
 
+    fn v3(rng: &mut rand_chacha::ChaCha8Rng, s: f64) -> DVec3 {
+        use rand::RngExt;
+        DVec3::new(
+            rng.random_range(-s..s),
+            rng.random_range(-s..s),
+            rng.random_range(-s..s),
+        )
+    }
+
+    /// `count` distinct random pairs of `n` slots as the pair list's slot
+    /// and key columns (keys built from the slots).
+    fn random_pairs(rng: &mut rand_chacha::ChaCha8Rng, n: u32, count: usize, res: &mut Resources) {
+        use rand::RngExt;
+        let mut keys = std::collections::BTreeSet::new();
+        while keys.len() < count {
+            let (a, b) = (rng.random_range(0..n), rng.random_range(0..n));
+            if a != b {
+                keys.insert((a.min(b), a.max(b)));
+            }
+        }
+        let pl = &mut res.contacts.pairs;
+        (pl.i, pl.j) = keys.iter().copied().unzip();
+        pl.key = keys
+            .iter()
+            .map(|&(a, b)| (u64::from(a) << 32) | u64::from(b))
+            .collect();
+    }
+
     /// The wavefront order gives the same bits as a plain key-order sweep
     /// on a random contact graph (each particle in many pairs, caps that
     /// stop some spins and slide others), and it does reorder the pairs,
@@ -360,27 +388,9 @@ mod tests {
         let h = 1e-6;
         let mut res = testkit::resources(testkit::glass(None), h);
         Drift.run(&mut world, &mut res).unwrap();
-        let v3 = |rng: &mut rand_chacha::ChaCha8Rng, s: f64| {
-            DVec3::new(
-                rng.random_range(-s..s),
-                rng.random_range(-s..s),
-                rng.random_range(-s..s),
-            )
-        };
-        let mut keys = std::collections::BTreeSet::new();
-        while keys.len() < 160 {
-            let (a, b) = (rng.random_range(0..n as u32), rng.random_range(0..n as u32));
-            if a != b {
-                keys.insert((a.min(b), a.max(b)));
-            }
-        }
+        random_pairs(&mut rng, n as u32, 160, &mut res);
         let pl = &mut res.contacts.pairs;
-        (pl.i, pl.j) = keys.iter().copied().unzip();
-        pl.key = keys
-            .iter()
-            .map(|&(a, b)| (u64::from(a) << 32) | u64::from(b))
-            .collect();
-        pl.friction = (0..keys.len())
+        pl.friction = (0..pl.i.len())
             .map(|k| FrictionOrder {
                 n: v3(&mut rng, 1.0).normalize(),
                 // Some pairs idle, the rest with caps from gentle to stopping.
@@ -467,29 +477,11 @@ mod tests {
         by_id.sort_unstable_by_key(|&s| perm[s as usize]);
         res.state.by_id = by_id;
         assert!(!res.state.in_id_order());
-        let v3 = |rng: &mut rand_chacha::ChaCha8Rng, s: f64| {
-            DVec3::new(
-                rng.random_range(-s..s),
-                rng.random_range(-s..s),
-                rng.random_range(-s..s),
-            )
-        };
-        let mut keys = std::collections::BTreeSet::new();
-        while keys.len() < 120 {
-            let (a, b) = (rng.random_range(0..n as u32), rng.random_range(0..n as u32));
-            if a != b {
-                keys.insert((a.min(b), a.max(b)));
-            }
-        }
+        random_pairs(&mut rng, n as u32, 120, &mut res);
         let pl = &mut res.contacts.pairs;
-        (pl.i, pl.j) = keys.iter().copied().unzip();
-        pl.key = keys
-            .iter()
-            .map(|&(a, b)| (u64::from(a) << 32) | u64::from(b))
-            .collect();
         // Caps large enough that most impulses stop their pair's relative
         // spin: then each depends on what the earlier ones left.
-        pl.friction = (0..keys.len())
+        pl.friction = (0..pl.i.len())
             .map(|_| FrictionOrder {
                 n: v3(&mut rng, 1.0).normalize(),
                 roll_cap: rng.random_range(0.0..5e-2),
@@ -516,7 +508,7 @@ mod tests {
                 .map(|d| d.omega.to_array().map(f64::to_bits))
                 .collect::<Vec<_>>()
         };
-        let mut by_ids: Vec<usize> = (0..keys.len()).collect();
+        let mut by_ids: Vec<usize> = (0..res.contacts.pairs.len()).collect();
         by_ids.sort_by_key(|&k| {
             let (a, b) = (
                 perm[res.contacts.pairs.i[k] as usize],
@@ -525,7 +517,7 @@ mod tests {
             (a.min(b), a.max(b))
         });
         let want = sweep(&res, &by_ids);
-        let in_slot_order = sweep(&res, &(0..keys.len()).collect::<Vec<_>>());
+        let in_slot_order = sweep(&res, &(0..res.contacts.pairs.len()).collect::<Vec<_>>());
         assert_ne!(want, in_slot_order, "the test must depend on the order");
         let mut order = ImpulseOrder::default();
         order.refresh(&res);

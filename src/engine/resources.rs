@@ -30,12 +30,6 @@ pub fn pair_key(a: u64, b: u64) -> u64 {
     (lo << 32) | hi
 }
 
-/// The two ranks (or ids) of a pair key.
-#[inline]
-pub fn key_ids(k: u64) -> (u64, u64) {
-    (k >> 32, k & 0xffff_ffff)
-}
-
 pub use crate::engine::particles::{Dyn, ParticleState};
 
 /// Per-contact history, carried across neighbour rebuilds by pair key:
