@@ -223,7 +223,7 @@ impl<'a> Ctx<'a> {
             && !bonded
             && (!HOLD || exact_applies(p, hist))
             && window_needed(&g, kin.u.dot(g.n), self.h);
-        let e = evaluate::<RT>(
+        let e = evaluate::<RT, LEDGER>(
             p,
             &Coeffs {
                 c_n: self.c_n[k],

@@ -197,7 +197,7 @@ fn run<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &mut Resources
         );
         let p = materials.by_index(wl.mat[k] as usize);
         let exact = exact && (!HOLD || exact_applies(p, hist));
-        let e = evaluate::<RT>(
+        let e = evaluate::<RT, LEDGER>(
             p,
             &Coeffs {
                 c_n: wl.c_n[k],

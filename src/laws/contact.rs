@@ -295,7 +295,7 @@ pub struct Eval {
 /// dashpot act only over the part of the kick in which the pair overlaps.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-pub fn evaluate<const RT: bool>(
+pub fn evaluate<const RT: bool, const LEDGER: bool>(
     p: &PairParams,
     c: &Coeffs,
     g: &Geom,
@@ -379,16 +379,18 @@ pub fn evaluate<const RT: bool>(
         c_t = cl.c_t.unwrap_or(eta) * ne.window;
         mu_s = cl.mu_s;
         let trial = k_t * hist.s + c_t * u_t;
-        let trial_mag = trial.length();
-        e.trial_t = trial_mag;
+        // Squares decide stick or slip, so a sticking contact of a scene
+        // without the ledger takes no square root here (cap ≥ 0).
+        let trial2 = trial.length_squared();
         if bonded {
+            e.trial_t = trial2.sqrt();
             e.trial_spring = k_t * hist.s.length();
             e.trial_dashpot = c_t * u_t.length();
         }
         let cap = mu_s * e.f_n;
-        if !bonded && trial_mag > cap {
+        if !bonded && trial2 > cap * cap {
             // Slip: force at the cap along its own direction; spring restarts at b × cap.
-            let dir = trial * (1.0 / trial_mag);
+            let dir = trial * (1.0 / trial2.sqrt());
             f_t = cap * dir;
             hist.s = (cl.slip_reset * cap / k_t) * dir;
             // Sliding at the cap: the contact resisted the step's
@@ -397,8 +399,10 @@ pub fn evaluate<const RT: bool>(
             // slip_reset 0 leaves S = 0 between sliding steps); what the
             // spring does not keep of that work is slip. Over the whole
             // drift, also at onset: the kick applies the force for it all.
-            e.w_spring = 0.5 * (f64::from(hist.f_t_prev) + cap) * dir.dot(k.u_half) * h;
-            hist.f_t_prev = cap as f32;
+            if LEDGER {
+                e.w_spring = 0.5 * (f64::from(hist.f_t_prev) + cap) * dir.dot(k.u_half) * h;
+                hist.f_t_prev = cap as f32;
+            }
         } else {
             f_t = trial;
             e.p_tangential_damping = c_t * u_t.length_squared();
@@ -406,8 +410,10 @@ pub fn evaluate<const RT: bool>(
             // change of ½ k_t |S|² for a constant k_t, so a stuck spring
             // books no slip (a trapezoid of f·u over the predicted
             // velocities drifts by O(h³) per unit time, item 20).
-            e.w_spring = 0.5 * k_t * (s_prev + hist.s).dot(ds);
-            hist.f_t_prev = trial_mag as f32;
+            if LEDGER {
+                e.w_spring = 0.5 * k_t * (s_prev + hist.s).dot(ds);
+                hist.f_t_prev = trial2.sqrt() as f32;
+            }
         }
         e.e_tangential = 0.5 * k_t * hist.s.length_squared();
     }
@@ -775,7 +781,7 @@ mod tests {
             for k in 1..=200 {
                 let n = DQuat::from_axis_angle(axis, 0.005 * k as f64) * n0;
                 let g = Geom::spheres(n * 4.7e-3, 2.4e-3, 2.4e-3).unwrap();
-                let e = evaluate::<false>(
+                let e = evaluate::<false, true>(
                     &p,
                     &c,
                     &g,
@@ -854,7 +860,7 @@ mod tests {
         assert!(kin.u.length() < 1e-13 && kin.u_half.length() < 1e-13);
         let steps = 500;
         for _ in 0..steps {
-            evaluate::<false>(
+            evaluate::<false, true>(
                 &p,
                 &c,
                 &g,
