@@ -87,6 +87,9 @@ fn main() {
     if args[1..].iter().any(|a| a == "step") {
         sim.res.params.exact_onset = false;
     }
+    if args[1..].iter().any(|a| a == "noledger") {
+        sim.res.params.energy_ledger = false;
+    }
     if args[1..].iter().any(|a| a == "serial") {
         sim.res.params.parallel = false;
     }

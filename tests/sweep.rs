@@ -937,6 +937,22 @@ fn a_sweep_run_keeps_its_final_state_unless_asked_for_more() {
         let b = std::fs::read(run_dirs(&d.join("all"))[0].join(f)).unwrap();
         assert_eq!(a, b, "{f}");
     }
+    // Only `all` books the energy ledger (energy.csv reads it), and the
+    // ledger never moves a particle: the files above are the same bits.
+    let summary = |dir: &str| -> serde_json::Value {
+        let t = std::fs::read_to_string(run_dirs(&d.join(dir))[0].join("summary.json")).unwrap();
+        serde_json::from_str(&t).unwrap()
+    };
+    let (lean, all) = (summary("default"), summary("all"));
+    assert_eq!(lean["energy_ledger"], false);
+    assert!(lean["energy"].is_null(), "{}", lean["energy"]);
+    assert_eq!(all["energy_ledger"], true);
+    assert!(
+        all["energy"]["kinetic_translational"].as_f64().unwrap() > 0.0,
+        "{}",
+        all["energy"]
+    );
+    assert_eq!(lean["bonds"], all["bonds"]);
     // A bad level: located, valid ones named, nothing written.
     let file = write(&d, "bad.ron", &sweep_file("keep: Everything,"));
     let o = sweep(&file, &d.join("bad"), "1");

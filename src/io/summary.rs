@@ -75,10 +75,13 @@ pub fn summary(sim: &mut Simulation, status: &str, threads: usize) -> Value {
         "projectiles": projectiles,
         "bonds": {"total": res.bonds.table.len(), "intact": intact, "broken": res.bonds.breaks.len()},
         "neighbour_rebuilds": res.diag.neighbour_rebuilds,
+        "energy_ledger": res.params.energy_ledger,
         "fine_steps": sim.fine_steps,
         "coarse_steps": sim.coarse_steps,
         "systems": systems,
-        "energy": Value::Object(energy),
+        // Null without the ledger (a sweep below `keep: all` runs without
+        // it): zeros would read as a run that moved no energy.
+        "energy": if res.params.energy_ledger { Value::Object(energy) } else { Value::Null },
         "guards": {
             "warn_fraction": res.params.guards.warn,
             "severe_fraction": res.params.guards.severe,

@@ -164,6 +164,13 @@ fn run_in(
     // Parallelism is across runs: a large scene must not also fan out inside
     // the pool (results are the same either way; throughput is not).
     sim.res.params.parallel = false;
+    // Nothing a sweep keeps short of `all` reads the energy ledger (its
+    // reports read the final state; energy.csv is an extra), and booking it
+    // is ~7 % of an impact step. The ledger never feeds back into the
+    // motion, so the run's results are the same bits either way.
+    if !plan.keep.extras() {
+        sim.res.params.energy_ledger = false;
+    }
     let r = sim.run(|_| {});
     let status = match &r {
         Ok(()) => "completed".to_string(),
