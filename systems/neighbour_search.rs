@@ -223,7 +223,6 @@ impl NeighbourSearch {
         let order = &self.order;
         let radius = &st.radius;
         let dy = &st.dy;
-        let motion = &st.motion;
         let candidates = |i: usize, out: &mut Vec<(u32, u32)>| {
             let c = cell_of[i] as usize;
             let (cx, cy, cz) = (c % nx, (c / nx) % ny, c / (nx * ny));
@@ -241,7 +240,7 @@ impl NeighbourSearch {
                             continue;
                         }
                         // Two particles that can never move relative to each other need no pair.
-                        if static_pair(&motion[i], &motion[j]) {
+                        if static_pair(&st.motion(i), &st.motion(j)) {
                             continue;
                         }
                         let cut = ri + radius[j] + reach;
@@ -501,7 +500,7 @@ fn build_wall_pairs(res: &Resources, skin: f64) -> Vec<(u32, u16)> {
     for s in 0..st.len() {
         let x = st.dy[s].pos;
         let r = st.radius[s];
-        let held = match st.motion[s] {
+        let held = match st.motion(s) {
             Motion::Free | Motion::Fixed { spin_free: true } => None,
             Motion::Fixed { spin_free: false } => Some(DVec3::ZERO),
             Motion::Prescribed { velocity, .. } => Some(velocity),

@@ -138,11 +138,13 @@ fn a_dense_bed_stays_within_its_memory_per_particle() {
         // twisting laws; a rebuild that built the new list beside the old
         // one added all of that and more.
         let per_pair = if threads == 1 { 104.0 } else { 184.0 };
-        // ~1.04 KB serially at this size (docs/performance.md has the
-        // breakdown); the rolling/twisting history and μ kept without
-        // those laws added ~160 B, the built particle list kept for the
-        // whole run and hecs's doubling archetype storage ~300 B more.
-        let limit = if threads == 1 { 1120.0 } else { 1360.0 };
+        // ~960 B serially at this size (docs/performance.md has the
+        // breakdown); a 56-byte Motion kept for every free particle, in the
+        // dense state and on the entity, added ~110 B, the rolling/twisting
+        // history and μ kept without those laws ~160 B, the built particle
+        // list kept for the whole run and hecs's doubling archetype storage
+        // ~300 B more.
+        let limit = if threads == 1 { 1040.0 } else { 1280.0 };
         assert!(
             m.peak_per_particle < limit,
             "{threads} thread(s): peak {:.0} B a particle",

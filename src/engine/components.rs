@@ -61,6 +61,7 @@ pub struct Projectile;
 
 /// How a particle moves. Free particles follow Newton; the others are driven
 /// and absorb whatever force acts on them (the energy ledger books that work).
+/// Only driven particles carry this component: an entity without it is free.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum Motion {
     /// Integrated from forces and torques.

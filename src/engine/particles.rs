@@ -53,14 +53,41 @@ pub struct ParticleState {
     /// 1/I when the spin is free, 0 when held or prescribed.
     pub inv_inertia: Vec<f64>,
     pub material: Vec<u16>,
-    pub motion: Vec<Motion>,
+    /// Each slot's motion: [`FREE`], or an index into `driven`. Most
+    /// particles are free, and a [`Motion`] is 56 bytes a slot where this
+    /// is 4 (read them with [`ParticleState::motion`]).
+    pub motion_of: Vec<u32>,
+    /// The motions of the slots that are not free, in slot order.
+    pub driven: Vec<Motion>,
     pub projectile: Vec<bool>,
     pub body: Vec<u32>,
     /// slot of an entity, indexed by `Entity::id()`; u32::MAX if not a particle.
     pub slot_of: Vec<u32>,
 }
 
+/// [`ParticleState::motion_of`] of a free particle.
+pub const FREE: u32 = u32::MAX;
+
 impl ParticleState {
+    /// How slot `s` moves.
+    #[inline]
+    pub fn motion(&self, s: usize) -> Motion {
+        match self.motion_of[s] {
+            FREE => Motion::Free,
+            k => self.driven[k as usize],
+        }
+    }
+
+    /// Append slot `len()`'s motion (while the state is built).
+    pub fn push_motion(&mut self, m: Motion) {
+        if m == Motion::Free {
+            self.motion_of.push(FREE);
+        } else {
+            self.motion_of.push(self.driven.len() as u32);
+            self.driven.push(m);
+        }
+    }
+
     pub fn len(&self) -> usize {
         self.id.len()
     }

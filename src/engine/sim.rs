@@ -112,91 +112,85 @@ pub struct Simulation {
 
 /// The components every particle entity carries, in one bundle: each
 /// later `insert_one` would move the particle to another archetype, and
-/// hecs keeps the storage it left (for 10⁵ particles, tens of MB).
-type ParticleBundle = (
-    ParticleId,
-    Position,
-    Velocity,
-    AngularVelocity,
-    Force,
-    Torque,
-    Radius,
-    Mass,
-    Inertia,
-    MaterialId,
-    Motion,
-    Slot,
-);
-
-/// The same with the body id (a flat tuple: hecs would take a nested one for a single component).
-type BodyParticleBundle = (
-    ParticleId,
-    Position,
-    Velocity,
-    AngularVelocity,
-    Force,
-    Torque,
-    Radius,
-    Mass,
-    Inertia,
-    MaterialId,
-    Motion,
-    Slot,
-    BodyId,
-);
+/// hecs keeps the storage it left (for 10⁵ particles, tens of MB). A free
+/// particle carries no [`Motion`] (56 bytes it would store for nothing),
+/// a body's particles carry their [`BodyId`]: four archetypes, each
+/// spawned whole.
+macro_rules! particle_bundle {
+    ($($extra:ty),*) => {
+        (
+            ParticleId,
+            Position,
+            Velocity,
+            AngularVelocity,
+            Force,
+            Torque,
+            Radius,
+            Mass,
+            Inertia,
+            MaterialId,
+            Slot,
+            $($extra),*
+        )
+    };
+}
+type ParticleBundle = particle_bundle!();
+// Flat tuples: hecs would take a nested one for a single component.
+type BodyParticleBundle = particle_bundle!(BodyId);
+type DrivenParticleBundle = particle_bundle!(Motion);
+type DrivenBodyParticleBundle = particle_bundle!(Motion, BodyId);
 
 /// Reserve exactly the archetype storage `particles` will take: spawning
-/// one by one grows it by doubling, up to twice the ~220 bytes a particle
+/// one by one grows it by doubling, up to twice the ~160 bytes a particle
 /// its components need.
 pub fn reserve_particles(world: &mut hecs::World, particles: &[crate::scene::BuiltParticle]) {
-    let with_body = particles.iter().filter(|p| p.body != u32::MAX).count();
-    let plain = particles.len() - with_body;
-    let count = |n: usize| u32::try_from(n).unwrap_or(u32::MAX);
-    if plain > 0 {
-        world.reserve::<ParticleBundle>(count(plain));
+    let mut n = [0usize; 4];
+    for p in particles {
+        n[usize::from(p.body != u32::MAX) + 2 * usize::from(p.motion != Motion::Free)] += 1;
     }
-    if with_body > 0 {
-        world.reserve::<BodyParticleBundle>(count(with_body));
+    let count = |n: usize| u32::try_from(n).unwrap_or(u32::MAX);
+    if n[0] > 0 {
+        world.reserve::<ParticleBundle>(count(n[0]));
+    }
+    if n[1] > 0 {
+        world.reserve::<BodyParticleBundle>(count(n[1]));
+    }
+    if n[2] > 0 {
+        world.reserve::<DrivenParticleBundle>(count(n[2]));
+    }
+    if n[3] > 0 {
+        world.reserve::<DrivenBodyParticleBundle>(count(n[3]));
     }
 }
 
 /// Spawn one particle entity with every component the engine expects
-/// (the dense slot as a placeholder, the body id when there is one).
+/// (the dense slot as a placeholder; the body id and the motion when
+/// there are).
 pub fn spawn_particle(world: &mut hecs::World, p: &crate::scene::BuiltParticle) -> hecs::Entity {
     let inertia = 0.4 * p.mass * p.radius * p.radius;
-    let e = if p.body != u32::MAX {
-        let b: BodyParticleBundle = (
-            ParticleId(p.id),
-            Position(p.position),
-            Velocity(p.velocity),
-            AngularVelocity(p.angular_velocity),
-            Force::default(),
-            Torque::default(),
-            Radius(p.radius),
-            Mass(p.mass),
-            Inertia(inertia),
-            MaterialId(p.material),
-            p.motion,
-            Slot(u32::MAX),
-            BodyId(p.body),
-        );
-        world.spawn(b)
-    } else {
-        let b: ParticleBundle = (
-            ParticleId(p.id),
-            Position(p.position),
-            Velocity(p.velocity),
-            AngularVelocity(p.angular_velocity),
-            Force::default(),
-            Torque::default(),
-            Radius(p.radius),
-            Mass(p.mass),
-            Inertia(inertia),
-            MaterialId(p.material),
-            p.motion,
-            Slot(u32::MAX),
-        );
-        world.spawn(b)
+    macro_rules! spawn {
+        ($($extra:expr),*) => {
+            world.spawn((
+                ParticleId(p.id),
+                Position(p.position),
+                Velocity(p.velocity),
+                AngularVelocity(p.angular_velocity),
+                Force::default(),
+                Torque::default(),
+                Radius(p.radius),
+                Mass(p.mass),
+                Inertia(inertia),
+                MaterialId(p.material),
+                Slot(u32::MAX),
+                $($extra),*
+            ))
+        };
+    }
+    let e = match (p.body != u32::MAX, p.motion != Motion::Free) {
+        (false, false) => spawn!(),
+        (true, false) => spawn!(BodyId(p.body)),
+        (false, true) => spawn!(p.motion),
+        (true, true) => spawn!(p.motion, BodyId(p.body)),
     };
     if p.projectile {
         world.insert_one(e, Projectile).expect("spawned");

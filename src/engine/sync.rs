@@ -126,7 +126,7 @@ pub fn rebuild_state(world: &mut hecs::World, st: &mut ParticleState) {
     st.inv_mass.reserve_exact(n);
     st.inv_inertia.reserve_exact(n);
     st.material.reserve_exact(n);
-    st.motion.reserve_exact(n);
+    st.motion_of.reserve_exact(n);
     st.projectile.reserve_exact(n);
     st.body.reserve_exact(n);
     st.rank.reserve_exact(n);
@@ -134,7 +134,8 @@ pub fn rebuild_state(world: &mut hecs::World, st: &mut ParticleState) {
         st.slot_of[e.id() as usize] = s as u32;
         st.rank.push(rank);
         let ent = world.entity(e).expect("queried");
-        let motion = *ent.get::<&Motion>().expect("particles carry Motion");
+        // Only driven particles carry a Motion.
+        let motion = ent.get::<&Motion>().map_or(Motion::Free, |m| *m);
         let mass = ent.get::<&Mass>().expect("particles carry Mass").0;
         let inertia = ent.get::<&Inertia>().expect("particles carry Inertia").0;
         let vel = ent.get::<&Velocity>().expect("Velocity").0;
@@ -165,7 +166,7 @@ pub fn rebuild_state(world: &mut hecs::World, st: &mut ParticleState) {
         });
         st.material
             .push(ent.get::<&MaterialId>().expect("MaterialId").0);
-        st.motion.push(motion);
+        st.push_motion(motion);
         st.projectile.push(ent.has::<Projectile>());
         st.body
             .push(ent.get::<&BodyId>().map(|b| b.0).unwrap_or(u32::MAX));
