@@ -112,7 +112,7 @@ fn activate_deferred_radii(res: &mut Resources) {
             .remove(&key)
             .expect("listed");
         if let Some(k) = res.contacts.pairs.find(key) {
-            res.contacts.pairs.radii[k] = radii;
+            res.contacts.pairs.set_radii(k, radii, &res.state.radius);
             res.contacts.pairs.hist[k] = ContactHistory::default();
         }
         res.contacts.contact_radii.insert(key, radii);
@@ -235,7 +235,7 @@ pub fn apply_break(
         match after {
             AfterBreak::ContactRadii => {
                 if let Some(k) = res.contacts.pairs.find(key) {
-                    res.contacts.pairs.radii[k] = radii;
+                    res.contacts.pairs.set_radii(k, radii, &res.state.radius);
                 }
                 res.contacts.contact_radii.insert(key, radii);
             }

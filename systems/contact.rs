@@ -120,7 +120,8 @@ impl<'a> Ctx<'a> {
         Ctx {
             i: &self.i[base..][..n],
             j: &self.j[base..][..n],
-            radii: &self.radii[base..][..n],
+            // Empty while no pair has its own contact radii.
+            radii: self.radii.get(base..base + n).unwrap_or(&[]),
             mat: &self.mat[base..][..n],
             c_n: &self.c_n[base..][..n],
             // Empty without rolling/twisting laws (nothing reads it then).
@@ -128,6 +129,12 @@ impl<'a> Ctx<'a> {
             bond: &self.bond[base..][..n],
             ..*self
         }
+    }
+
+    /// The radii pair k's contact sees.
+    #[inline(always)]
+    fn radii_of(&self, k: usize) -> [f64; 2] {
+        crate::engine::resources::radii_in(self.radii, k, self.i[k], self.j[k], self.radius)
     }
 
     /// Pair k's geometry when its surfaces overlap (most evaluated pairs:
@@ -139,7 +146,7 @@ impl<'a> Ctx<'a> {
     /// (~30 instructions a touching pair).
     #[inline(always)]
     fn overlap(&self, k: usize, di: &Dyn, dj: &Dyn) -> Result<Geom, DVec3> {
-        let [ri, rj] = self.radii[k];
+        let [ri, rj] = self.radii_of(k);
         let d = dj.pos - di.pos;
         Geom::spheres(d, ri, rj).ok_or(d)
     }
@@ -159,7 +166,7 @@ impl<'a> Ctx<'a> {
         rt: &mut RtHistory,
         tally: &mut Tally,
     ) -> Option<Hit> {
-        let [ri, rj] = self.radii[k];
+        let [ri, rj] = self.radii_of(k);
         let parted = hist.active;
         if HOLD && parted {
             // Only a contact that was made can be held past touching, so
@@ -307,7 +314,7 @@ impl Ctx<'_> {
         if !normal.holds() {
             return None;
         }
-        let [ri, rj] = self.radii[k];
+        let [ri, rj] = self.radii_of(k);
         let g = Geom::spheres_any(d, ri, rj)?;
         let r = g.r_star();
         let reach = normal.reach(r);
@@ -350,7 +357,7 @@ impl Ctx<'_> {
     /// tangential dashpot; no spring history is kept).
     #[inline(never)]
     fn apart<const LEDGER: bool>(&self, k: usize, di: &Dyn, dj: &Dyn, tally: &mut Tally) -> Option<Hit> {
-        let [ri, rj] = self.radii[k];
+        let [ri, rj] = self.radii_of(k);
         let g = Geom::spheres_any(dj.pos - di.pos, ri, rj)?;
         // Spin terms of the contact-point velocity are tangent to n̂.
         let speed = OnsetSpeed {

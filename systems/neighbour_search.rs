@@ -370,7 +370,9 @@ fn merge_pairs(i: Vec<u32>, j: Vec<u32>, mut old: PairList, res: &Resources) -> 
     let mut mat = Vec::with_capacity(p);
     let mut mu_col = Vec::with_capacity(if keeps_rt { p } else { 0 });
     let mut c_n_col = Vec::with_capacity(p);
-    let mut radii = Vec::with_capacity(p);
+    // The radii column only once some pair has contact radii of its own.
+    let keeps_radii = !res.contacts.contact_radii.is_empty();
+    let mut radii = Vec::with_capacity(if keeps_radii { p } else { 0 });
     let mut bond = Vec::with_capacity(p);
     let mut b = 0usize;
     let bonds = &res.bonds.table;
@@ -411,13 +413,15 @@ fn merge_pairs(i: Vec<u32>, j: Vec<u32>, mut old: PairList, res: &Resources) -> 
                 NO_BOND
             },
         );
-        while radii_iter.peek().is_some_and(|(k, _)| **k < key) {
-            radii_iter.next();
+        if keeps_radii {
+            while radii_iter.peek().is_some_and(|(k, _)| **k < key) {
+                radii_iter.next();
+            }
+            radii.push(match radii_iter.peek() {
+                Some((k, r)) if **k == key => **r,
+                _ => [st.radius[iu], st.radius[ju]],
+            });
         }
-        radii.push(match radii_iter.peek() {
-            Some((k, r)) if **k == key => **r,
-            _ => [st.radius[iu], st.radius[ju]],
-        });
     }
     gather_in_place(&mut hist, &src);
     if keeps_rt {
@@ -721,17 +725,38 @@ mod tests {
                 pl.j.capacity(),
                 pl.mat.capacity(),
                 pl.c_n.capacity(),
-                pl.radii.capacity(),
                 pl.bond.capacity(),
                 pl.hist.capacity(),
             ];
-            assert_eq!(caps, [pl.len(); 8]);
-            // Without rolling/twisting laws, neither their history nor μ.
+            assert_eq!(caps, [pl.len(); 7]);
+            // Without rolling/twisting laws, neither their history nor μ;
+            // without contact radii of their own, no radii column.
             assert_eq!((pl.rt.capacity(), pl.mu.capacity()), (0, 0));
+            assert_eq!(pl.radii.capacity(), 0);
             assert_eq!(pl.out.capacity(), 0);
             assert_eq!(pl.friction.capacity(), 0);
             assert_eq!(pl.bonded_trial.capacity(), 0);
             assert!(pl.incidence.entries.is_empty() && pl.incidence.start.is_empty());
         }
+    }
+
+    #[test]
+    fn the_first_contact_radii_of_a_pair_fill_the_column_from_the_spheres() {
+        let radius = [1.0e-3, 2.0e-3, 3.0e-3];
+        let mut pl = PairList {
+            key: vec![1, 2, 5],
+            i: vec![0, 0, 1],
+            j: vec![1, 2, 2],
+            ..PairList::default()
+        };
+        assert_eq!(pl.radii_of(2, &radius), [2.0e-3, 3.0e-3]);
+        pl.set_radii(1, [0.5e-3, 0.7e-3], &radius);
+        assert_eq!(pl.radii.len(), 3);
+        let seen: Vec<[f64; 2]> = (0..3).map(|k| pl.radii_of(k, &radius)).collect();
+        assert_eq!(seen, [[1.0e-3, 2.0e-3], [0.5e-3, 0.7e-3], [2.0e-3, 3.0e-3]]);
+        // Later ones only overwrite their own pair.
+        pl.set_radii(0, [0.1e-3, 0.2e-3], &radius);
+        assert_eq!(pl.radii_of(1, &radius), [0.5e-3, 0.7e-3]);
+        assert_eq!(pl.radii_of(0, &radius), [0.1e-3, 0.2e-3]);
     }
 }

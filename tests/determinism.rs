@@ -102,7 +102,7 @@ fn run_bed_jkr(n: u64, threads: usize, steps: u64, parallel: bool) -> (String, u
             let (st, pl) = (&s.res.state, &s.res.contacts.pairs);
             held += (0..pl.len())
                 .filter(|&k| {
-                    let [ri, rj] = pl.radii[k];
+                    let [ri, rj] = pl.radii_of(k, &st.radius);
                     let d = st.dy[pl.j[k] as usize].pos - st.dy[pl.i[k] as usize].pos;
                     pl.hist[k].active && d.length() > ri + rj
                 })

@@ -190,7 +190,10 @@ pub struct PairList {
     /// twisting laws exist: without them `mu` is empty.
     pub mu: Vec<f64>,
     pub c_n: Vec<f64>,
-    /// Radii the contact sees (the real radii, or the post-break contact radii).
+    /// Radii the contact sees where some pair's are not its spheres' own
+    /// (the post-break contact radii); empty while no pair has such radii,
+    /// since 16 bytes a pair repeating `ParticleState::radius` were 55 bytes
+    /// a particle of a dense bed. Read it with [`PairList::radii_of`].
     pub radii: Vec<[f64; 2]>,
     /// Index into the bond table, or NO_BOND.
     pub bond: Vec<u32>,
@@ -219,6 +222,33 @@ impl PairList {
     /// Index of a key (binary search).
     pub fn find(&self, key: u64) -> Option<usize> {
         self.key.binary_search(&key).ok()
+    }
+
+    /// The radii pair k's contact sees; `radius`: `ParticleState::radius`.
+    #[inline(always)]
+    pub fn radii_of(&self, k: usize, radius: &[f64]) -> [f64; 2] {
+        radii_in(&self.radii, k, self.i[k], self.j[k], radius)
+    }
+
+    /// Give pair k its own contact radii (the column is filled from the
+    /// spheres' radii the first time).
+    pub fn set_radii(&mut self, k: usize, r: [f64; 2], radius: &[f64]) {
+        if self.radii.is_empty() {
+            self.radii = (0..self.len())
+                .map(|q| [radius[self.i[q] as usize], radius[self.j[q] as usize]])
+                .collect();
+        }
+        self.radii[k] = r;
+    }
+}
+
+/// The radii of pair k (slots i, j) from a radii column that may be empty
+/// (see [`PairList::radii`]).
+#[inline(always)]
+pub fn radii_in(radii: &[[f64; 2]], k: usize, i: u32, j: u32, radius: &[f64]) -> [f64; 2] {
+    match radii.get(k) {
+        Some(r) => *r,
+        None => [radius[i as usize], radius[j as usize]],
     }
 }
 
