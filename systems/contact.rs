@@ -145,13 +145,13 @@ impl<'a> Ctx<'a> {
     /// was merged with the out-of-line paths' and went through the stack
     /// (~30 instructions a touching pair).
     #[inline(always)]
-    fn overlap(&self, k: usize, di: &Dyn, dj: &Dyn) -> Result<Geom, DVec3> {
+    fn overlap(&self, k: usize, di: &Dyn, dj: &Dyn) -> Result<Geom, (DVec3, [f64; 2])> {
         let [ri, rj] = self.radii_of(k);
         let d = dj.pos - di.pos;
-        Geom::spheres(d, ri, rj).ok_or(d)
+        Geom::spheres(d, ri, rj).ok_or((d, [ri, rj]))
     }
 
-    /// Pair k apart at centre offset `d`: a contact that parted ends (or a
+    /// Pair k (radii `[ri, rj]`) apart at centre offset `d`: a contact that parted ends (or a
     /// held one keeps acting), and `contact_onset: Exact` may give a window
     /// force. None when the pair exerts nothing this step.
     #[inline(always)]
@@ -159,14 +159,14 @@ impl<'a> Ctx<'a> {
     fn apart_pair<const RT: bool, const LEDGER: bool, const HOLD: bool>(
         &self,
         k: usize,
-        d: DVec3,
+        (d, [ri, rj]): (DVec3, [f64; 2]),
         di: &Dyn,
         dj: &Dyn,
         hist: &mut ContactHistory,
         rt: &mut RtHistory,
         tally: &mut Tally,
     ) -> Option<Hit> {
-        let [ri, rj] = self.radii_of(k);
+        
         let parted = hist.active;
         if HOLD && parted {
             // Only a contact that was made can be held past touching, so
@@ -433,6 +433,11 @@ fn serial<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &mut Resour
     let (ctx, hist, rt, _out, trials, friction, dy, want_orders) = split_ctx!(res);
     let n = hist.len();
     let ctx = ctx.sub(0, n);
+    // As long as `dy`, so the checks of `dy[i]` cover `radius[i]` too.
+    let ctx = Ctx {
+        radius: &ctx.radius[..dy.len()],
+        ..ctx
+    };
     // Slices, not the vectors: the scatter's stores would otherwise make the
     // compiler reload each vector's pointer and length for every pair.
     let (dy, hist, rt): (&mut [Dyn], &mut [ContactHistory], &mut [RtHistory]) = (dy, hist, rt);
@@ -519,6 +524,10 @@ fn parallel_kernel<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &m
                 let mut no_rt = RtHistory::default();
                 let n = h.len();
                 let ctx = ctx.sub(c * CHUNK, n);
+                let ctx = Ctx {
+                    radius: &ctx.radius[..dy.len()],
+                    ..ctx
+                };
                 let o = &mut o[..n];
                 for q in 0..n {
                     let (i, j) = (ctx.i[q] as usize, ctx.j[q] as usize);
