@@ -139,7 +139,17 @@ fn run_in(
 ) -> Option<State> {
     let run = &plan.runs[i];
     let dir = dir.to_path_buf();
-    let loaded = match crate::scene::load_str(&plan.base, &plan.base_text, &run.sets) {
+    // Nothing a sweep keeps short of `all` reads the energy ledger (its
+    // reports read the final state; energy.csv is an extra), and booking it
+    // is ~7 % of an impact step. The ledger never feeds back into the
+    // motion, so the run's results are the same bits either way. As an
+    // override, so the summary's provenance and a checkpoint the run leaves
+    // say so, and a sweep that sets the field itself keeps its value.
+    let mut sets = run.sets.clone();
+    if !plan.keep.extras() && !sets.iter().any(|s| s.starts_with("run.energy_ledger=")) {
+        sets.push("run.energy_ledger=false".into());
+    }
+    let loaded = match crate::scene::load_str(&plan.base, &plan.base_text, &sets) {
         Ok(l) => l,
         Err(e) => return Some(State::Failed(e.to_string())),
     };
@@ -164,13 +174,6 @@ fn run_in(
     // Parallelism is across runs: a large scene must not also fan out inside
     // the pool (results are the same either way; throughput is not).
     sim.res.params.parallel = false;
-    // Nothing a sweep keeps short of `all` reads the energy ledger (its
-    // reports read the final state; energy.csv is an extra), and booking it
-    // is ~7 % of an impact step. The ledger never feeds back into the
-    // motion, so the run's results are the same bits either way.
-    if !plan.keep.extras() {
-        sim.res.params.energy_ledger = false;
-    }
     let r = sim.run(|_| {});
     let status = match &r {
         Ok(()) => "completed".to_string(),
