@@ -26,17 +26,29 @@ pub fn with_threads<T: Send>(
     threads: Option<usize>,
     f: impl FnOnce() -> T + Send,
 ) -> Result<T, ThreadsError> {
-    let mut b = rayon::ThreadPoolBuilder::new();
     match threads {
-        Some(0) => return Err(ThreadsError::Zero),
-        Some(n) => b = b.num_threads(n),
-        None => {}
+        Some(0) => Err(ThreadsError::Zero),
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .map_err(|source| ThreadsError::Pool { n, source })
+            .map(|p| p.install(f)),
+        // Nobody asked for a size: a pool that cannot start is no error,
+        // the run goes on the calling thread as it always could.
+        None => Ok(match rayon::ThreadPoolBuilder::new().build() {
+            Ok(p) => p.install(f),
+            Err(_) => f(),
+        }),
     }
-    b.build()
-        .map_err(|source| ThreadsError::Pool {
-            n: threads
-                .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
-            source,
-        })
-        .map(|p| p.install(f))
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn a_run_without_a_thread_count_runs_inside_a_pool() {
+        let inside = super::with_threads(None, || rayon::current_thread_index().is_some()).unwrap();
+        assert!(inside);
+        let n = super::with_threads(Some(3), rayon::current_num_threads).unwrap();
+        assert_eq!(n, 3);
+    }
 }
