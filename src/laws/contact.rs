@@ -250,7 +250,8 @@ pub struct Eval {
     pub m_j: DVec3,
     /// The normal force the caps read (|F_N| for non-adhesive laws) \[N\].
     pub f_n: f64,
-    /// |k_t S + C_t u_t| before any cap \[N\] (the bonded shear check reads it).
+    /// Bonded pairs only: |k_t S + C_t u_t|, never capped \[N\] (the bonded
+    /// shear check reads it).
     pub trial_t: f64,
     /// Bonded pairs only: |k_t S| and |C_t u_t| of the trial force \[N\].
     pub trial_spring: f64,
@@ -733,6 +734,99 @@ mod tests {
     use crate::laws::materials::PairParams;
     use crate::laws::normal::{Normal, linear};
     use crate::laws::tangential::{Tangential, spring};
+
+    /// The ledger books energies and never moves anything: a contact that
+    /// sticks, then slides, evaluated with and without it, gives the same
+    /// bits (forces, moments and spring), bonded or not.
+    #[test]
+    fn the_ledger_changes_no_force_and_no_spring() {
+        let p = PairParams {
+            normal: Normal::Linear(linear::Law { k_n: 5.91e4 }),
+            damping: None,
+            tangential: Some(Tangential::Spring(spring::Law {
+                k_t: 1.69e4,
+                c_t: Some(1.3),
+                mu_s: 0.3,
+                slip_reset: 0.5,
+                frame: FrameMethod::Rotate,
+            })),
+            rolling: None,
+            twisting: None,
+            bond: Default::default(),
+            eta_scales: false,
+        };
+        let c = Coeffs {
+            c_n: 1.16,
+            mu: 1.0,
+            inv_mu: 2.0,
+        };
+        for bonded in [false, true] {
+            let mut runs = [ContactHistory::default(); 2];
+            let (mut slid, mut stuck) = (0, 0);
+            for k in 0..400 {
+                // The normal turns slowly while the surfaces shear past each other.
+                let n = DQuat::from_rotation_z(1e-3 * k as f64) * DVec3::X;
+                let g = Geom::spheres(n * (4.8e-3 - 1e-5), 2.4e-3, 2.4e-3).unwrap();
+                let t = n.cross(DVec3::Z);
+                let kin = Kin {
+                    u: 0.1 * t + 1e-3 * n,
+                    u_half: 0.1 * t,
+                    un_half: 0.0,
+                    wi: DVec3::new(0.0, 0.0, 3.0),
+                    wj: DVec3::ZERO,
+                    wi_h: DVec3::new(0.0, 0.0, 3.0),
+                    wj_h: DVec3::ZERO,
+                };
+                let [a, b] = &mut runs;
+                let with = evaluate::<false, true>(
+                    &p,
+                    &c,
+                    &g,
+                    &kin,
+                    a,
+                    &mut RtHistory::default(),
+                    bonded,
+                    false,
+                    1e-6,
+                );
+                let without = evaluate::<false, false>(
+                    &p,
+                    &c,
+                    &g,
+                    &kin,
+                    b,
+                    &mut RtHistory::default(),
+                    bonded,
+                    false,
+                    1e-6,
+                );
+                assert_eq!(
+                    (with.f, with.m_i, with.m_j),
+                    (without.f, without.m_i, without.m_j),
+                    "step {k}"
+                );
+                assert_eq!((a.s, a.n_prev), (b.s, b.n_prev), "step {k}");
+                assert_eq!(
+                    with.trial_t.to_bits(),
+                    without.trial_t.to_bits(),
+                    "step {k}"
+                );
+                let cap = 0.3 * with.f_n;
+                let ft = (with.f - with.f.dot(g.n) * g.n).length();
+                if ft > cap * (1.0 - 1e-9) {
+                    slid += 1
+                } else {
+                    stuck += 1
+                }
+            }
+            // Both regimes were met: below the cap, and at it (bonded
+            // pairs, never capped, beyond it).
+            assert!(
+                stuck > 10 && slid > 10,
+                "{bonded}: {stuck} stuck, {slid} slid"
+            );
+        }
+    }
 
     /// A contact whose normal turns about an axis tilted out of the plane
     /// holding S, with no relative motion: the spring force must stay
