@@ -133,14 +133,15 @@ fn a_dense_bed_stays_within_its_memory_per_particle() {
             m.rebuild_extra_per_pair
         );
         assert!(m.pairs > 2 * m.particles, "{} pairs", m.pairs);
-        // A pair list costs 104 bytes a pair serially (184 with the parallel
+        // A pair list costs 88 bytes a pair serially (168 with the parallel
         // kernel's force slots and incidence) in a scene without rolling or
-        // twisting laws; a rebuild that built the new list beside the old
-        // one added all of that and more.
-        let per_pair = if threads == 1 { 104.0 } else { 184.0 };
+        // twisting laws or contact radii of its own; a rebuild that built
+        // the new list beside the old one added all of that and more.
+        let per_pair = if threads == 1 { 88.0 } else { 168.0 };
         // ~960 B serially at this size (docs/performance.md has the
         // breakdown); a 56-byte Motion kept for every free particle, in the
-        // dense state and on the entity, added ~110 B, the rolling/twisting
+        // dense state and on the entity, added ~110 B, a radii column
+        // repeating the spheres' radii ~55 B, the rolling/twisting
         // history and μ kept without those laws ~160 B, the built particle
         // list kept for the whole run and hecs's doubling archetype storage
         // ~300 B more.
