@@ -403,7 +403,8 @@ macro_rules! split_ctx {
                 bond: &pl.bond,
                 inv_mass: &$res.state.inv_mass,
                 rho0: &$res.bonds.table.rho0,
-                radius: &$res.state.radius,
+                // As long as `dy`, so the checks of `dy[i]` cover `radius[i]` too.
+                radius: &$res.state.radius[..$res.state.dy.len()],
                 id: &$res.state.id,
                 materials: &$res.params.materials,
                 guards: &$res.params.guards,
@@ -433,11 +434,6 @@ fn serial<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &mut Resour
     let (ctx, hist, rt, _out, trials, friction, dy, want_orders) = split_ctx!(res);
     let n = hist.len();
     let ctx = ctx.sub(0, n);
-    // As long as `dy`, so the checks of `dy[i]` cover `radius[i]` too.
-    let ctx = Ctx {
-        radius: &ctx.radius[..dy.len()],
-        ..ctx
-    };
     // Slices, not the vectors: the scatter's stores would otherwise make the
     // compiler reload each vector's pointer and length for every pair.
     let (dy, hist, rt): (&mut [Dyn], &mut [ContactHistory], &mut [RtHistory]) = (dy, hist, rt);
@@ -524,10 +520,6 @@ fn parallel_kernel<const RT: bool, const LEDGER: bool, const HOLD: bool>(res: &m
                 let mut no_rt = RtHistory::default();
                 let n = h.len();
                 let ctx = ctx.sub(c * CHUNK, n);
-                let ctx = Ctx {
-                    radius: &ctx.radius[..dy.len()],
-                    ..ctx
-                };
                 let o = &mut o[..n];
                 for q in 0..n {
                     let (i, j) = (ctx.i[q] as usize, ctx.j[q] as usize);

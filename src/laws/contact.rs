@@ -740,6 +740,17 @@ mod tests {
     /// bits (forces, moments and spring), bonded or not.
     #[test]
     fn the_ledger_changes_no_force_and_no_spring() {
+        fn eval<const LEDGER: bool>(
+            p: &PairParams,
+            c: &Coeffs,
+            g: &Geom,
+            kin: &Kin,
+            hist: &mut ContactHistory,
+            bonded: bool,
+        ) -> Eval {
+            let mut rt = RtHistory::default();
+            evaluate::<false, LEDGER>(p, c, g, kin, hist, &mut rt, bonded, false, 1e-6)
+        }
         let p = PairParams {
             normal: Normal::Linear(linear::Law { k_n: 5.91e4 }),
             damping: None,
@@ -778,28 +789,8 @@ mod tests {
                     wj_h: DVec3::ZERO,
                 };
                 let [a, b] = &mut runs;
-                let with = evaluate::<false, true>(
-                    &p,
-                    &c,
-                    &g,
-                    &kin,
-                    a,
-                    &mut RtHistory::default(),
-                    bonded,
-                    false,
-                    1e-6,
-                );
-                let without = evaluate::<false, false>(
-                    &p,
-                    &c,
-                    &g,
-                    &kin,
-                    b,
-                    &mut RtHistory::default(),
-                    bonded,
-                    false,
-                    1e-6,
-                );
+                let with = eval::<true>(&p, &c, &g, &kin, a, bonded);
+                let without = eval::<false>(&p, &c, &g, &kin, b, bonded);
                 assert_eq!(
                     (with.f, with.m_i, with.m_j),
                     (without.f, without.m_i, without.m_j),
